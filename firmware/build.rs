@@ -1,10 +1,44 @@
-//! Puts `memory.x` on the linker search path for cortex-m-rt's `link.x`.
+//! Puts `memory.x` on the linker search path for cortex-m-rt's `link.x`, and
+//! embeds the table named by `RAILGREEN_TABLE` (default `tables/small.rgt`):
+//! copies it to `OUT_DIR/table.rgt` and writes its shape (N, R = 2·H, M)
+//! and the step count (`RAILGREEN_STEPS`, default 300) to `OUT_DIR/shape.rs`.
 use std::{env, fs, path::PathBuf};
+
+fn u32_at(b: &[u8], o: usize) -> u32 {
+    u32::from_le_bytes(b[o..o + 4].try_into().expect("4 bytes"))
+}
 
 fn main() {
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("OUT_DIR"));
     fs::copy("memory.x", out.join("memory.x")).expect("copy memory.x");
     println!("cargo:rustc-link-search={}", out.display());
     println!("cargo:rerun-if-changed=memory.x");
-    println!("cargo:rerun-if-changed=tables/small.rgt");
+    println!("cargo:rerun-if-env-changed=RAILGREEN_TABLE");
+    println!("cargo:rerun-if-env-changed=RAILGREEN_STEPS");
+    let table = env::var("RAILGREEN_TABLE").unwrap_or_else(|_| "tables/small.rgt".into());
+    println!("cargo:rerun-if-changed={table}");
+    let bytes = fs::read(&table).unwrap_or_else(|e| panic!("RAILGREEN_TABLE={table}: {e}"));
+    assert!(
+        bytes.len() >= 128 && &bytes[..8] == b"RAILGRN\0",
+        "RAILGREEN_TABLE={table}: not a railgreen table"
+    );
+    let version = u16::from_le_bytes([bytes[8], bytes[9]]);
+    let (n, h) = (u32_at(&bytes, 16), u32_at(&bytes, 24));
+    let m = if version >= 2 { u32_at(&bytes, 112) } else { 0 };
+    let steps: u64 = env::var("RAILGREEN_STEPS")
+        .ok()
+        .map(|s| s.parse().expect("RAILGREEN_STEPS: a step count"))
+        .unwrap_or(300);
+    fs::write(out.join("table.rgt"), &bytes).expect("copy table");
+    fs::write(
+        out.join("shape.rs"),
+        format!(
+            "/// Loads N of the embedded table.\npub const N: usize = {n};\n\
+             /// Ring samples per load, 2·H.\npub const R: usize = {};\n\
+             /// Tail modes M of the embedded table.\npub const M: usize = {m};\n\
+             /// Steps run.\npub const STEPS: u64 = {steps};\n",
+            2 * h
+        ),
+    )
+    .expect("write shape.rs");
 }

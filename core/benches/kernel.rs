@@ -14,7 +14,7 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use railgreen_core::table::crc32;
-use railgreen_core::{Coupling, Kernel, Storage, Table, Wheel};
+use railgreen_core::{Coupling, Kernel, State, Storage, Table, Wheel};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -186,9 +186,10 @@ fn bench_kernel<const N: usize, const R: usize>(
     let l = R / 2;
     let bytes = table(N, l, storage);
     let t = bytes.table();
-    let mut k: Box<Kernel<'_, N, R>> = Box::new(Kernel::new(&t).expect("shape"));
+    let k = Kernel::new(&t);
+    let mut s: Box<State<N, R, 0>> = Box::new(State::new(&k).expect("shape"));
     for j in 0..R as u32 {
-        k.push(loads::<N>(j)).expect("finite");
+        s.push(&k, loads::<N>(j)).expect("finite");
     }
     let tag = match storage {
         Storage::F32 => "kernel_f32",
@@ -199,7 +200,7 @@ fn bench_kernel<const N: usize, const R: usize>(
     g.bench_function(BenchmarkId::new(tag, l), |b| {
         b.iter(|| {
             j = j.wrapping_add(1);
-            k.step(black_box(loads::<N>(j)))
+            s.step(&k, black_box(loads::<N>(j)))
         })
     });
 }
@@ -289,8 +290,8 @@ fn bench_coupling<const N: usize, const R: usize>(
         static_load_n: 1e5,
         hertz_n_per_m1_5: 1e11,
     };
-    let k = Kernel::<'_, N, R>::new(&t).expect("shape");
-    let mut c: Box<Coupling<'_, N, R>> =
+    let k = Kernel::new(&t);
+    let mut c: Box<Coupling<'_, N, R, 0>> =
         Box::new(Coupling::new(k, [wheel; N], [0.0; N]).expect("wheels"));
     // 20 µm roughness of wavelength 5 cm at 20 m/s (400 Hz), wheels 1.8 m apart.
     let rough = |n: u64| -> [f32; N] {
@@ -318,12 +319,12 @@ fn bench_coupling<const N: usize, const R: usize>(
         iters as f64 / steps.max(1) as f64
     );
     // The kernel step alone on the same table, for the coupling's overhead.
-    let mut k = Box::new(Kernel::<'_, N, R>::new(&t).expect("shape"));
+    let mut s: Box<State<N, R, 0>> = Box::new(State::new(&k).expect("shape"));
     let mut j = 0u32;
     g.bench_function(BenchmarkId::new(format!("kernel_n{N}"), l), |b| {
         b.iter(|| {
             j = j.wrapping_add(1);
-            k.step(black_box(loads::<N>(j)))
+            s.step(&k, black_box(loads::<N>(j)))
         })
     });
 }

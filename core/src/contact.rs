@@ -37,7 +37,7 @@
 use nalgebra::{SMatrix, SVector};
 
 use crate::error::ContactError;
-use crate::kernel::Kernel;
+use crate::kernel::{Kernel, State};
 
 /// Maximum number of Newton iterations per step (fixed bound on the cost).
 pub const MAX_NEWTON_ITERATIONS: usize = 12;
@@ -105,10 +105,12 @@ pub struct ContactStep<const N: usize> {
 }
 
 /// N wheels on Hertz springs coupled to a [`Kernel`] (configuration: the
-/// wheels; state: kernel history, wheel displacement, velocity, acceleration).
+/// table and the wheels; state: a kernel [`State<N, R, M>`], wheel
+/// displacement, velocity, acceleration).
 #[derive(Clone, Debug)]
-pub struct Coupling<'t, const N: usize, const R: usize> {
-    kernel: Kernel<'t, N, R>,
+pub struct Coupling<'t, const N: usize, const R: usize, const M: usize> {
+    kernel: Kernel<'t>,
+    state: State<N, R, M>,
     wheels: [Wheel; N],
     dt_s: f32,
     /// Newmark wheel compliance per step β = dt²/(4m) (m/N).
@@ -134,14 +136,14 @@ fn hertz<const N: usize>(
     (p, dp)
 }
 
-impl<'t, const N: usize, const R: usize> Coupling<'t, N, R> {
-    /// Couples `wheels` to `kernel` in static equilibrium: prefills the
-    /// kernel with the static loads (keeping its phase), then puts each wheel
+impl<'t, const N: usize, const R: usize, const M: usize> Coupling<'t, N, R, M> {
+    /// Couples `wheels` to `kernel` in static equilibrium: prefills a new
+    /// kernel state with the static loads (at phase 0), then puts each wheel
     /// at rest at `w0_k + r0_k + δ0_k`, where w0 is the static rail deflection
     /// of the prefilled kernel and `roughness_m` the roughness r0 under each
     /// wheel at the start (m).
     pub fn new(
-        mut kernel: Kernel<'t, N, R>,
+        kernel: Kernel<'t>,
         wheels: [Wheel; N],
         roughness_m: [f32; N],
     ) -> Result<Self, ContactError> {
@@ -152,17 +154,19 @@ impl<'t, const N: usize, const R: usize> Coupling<'t, N, R> {
             return Err(ContactError::NonFiniteRoughness { wheel });
         }
         let static_load = SVector::<f32, N>::from(wheels.map(|w| w.static_load_n));
-        kernel.prefill(static_load.into())?;
+        let mut state = State::new(&kernel)?;
+        state.prefill(&kernel, static_load.into())?;
         let dt_s = kernel.dt_s() as f32;
-        let a_mat = SMatrix::<f32, N, N>::from(kernel.instant()).transpose();
-        let w0 = SVector::<f32, N>::from(kernel.history()) + a_mat * static_load;
+        let a_mat = SMatrix::<f32, N, N>::from(state.instant(&kernel)).transpose();
+        let w0 = SVector::<f32, N>::from(state.history(&kernel)) + a_mat * static_load;
         let delta0 = SVector::<f32, N>::from(wheels.map(|w| w.static_compression_m()));
         let hertz = SVector::<f32, N>::from(wheels.map(|w| w.hertz_n_per_m1_5));
         // t_0 is the equilibrium instant with P = Q: record it, so that the
         // first step computes t_1.
-        kernel.push(static_load.into())?;
+        state.push(&kernel, static_load.into())?;
         Ok(Self {
             kernel,
+            state,
             wheels,
             dt_s,
             beta: SVector::<f32, N>::from(wheels.map(|w| dt_s * dt_s / (4.0 * w.unsprung_mass_kg))),
@@ -175,9 +179,14 @@ impl<'t, const N: usize, const R: usize> Coupling<'t, N, R> {
         })
     }
 
-    /// The kernel (rail history, phase, step count).
-    pub fn kernel(&self) -> &Kernel<'t, N, R> {
+    /// The kernel configuration (the table).
+    pub fn kernel(&self) -> &Kernel<'t> {
         &self.kernel
+    }
+
+    /// The kernel state (rail history, phase, step count).
+    pub fn state(&self) -> &State<N, R, M> {
+        &self.state
     }
 
     /// The wheels.
@@ -200,7 +209,7 @@ impl<'t, const N: usize, const R: usize> Coupling<'t, N, R> {
         self.v.into()
     }
 
-    /// Advances one time step, to t_n = n·dt with n = `kernel().steps()`
+    /// Advances one time step, to t_n = n·dt with n = `state().steps()`
     /// before the call (n = 1 for the first step after [`new`](Self::new),
     /// which set up t_0), given the roughness `roughness_m` under each wheel
     /// at t_n (m, positive = dip). Non-finite roughness is rejected and
@@ -210,8 +219,8 @@ impl<'t, const N: usize, const R: usize> Coupling<'t, N, R> {
             return Err(ContactError::NonFiniteRoughness { wheel });
         }
         let dt = self.dt_s;
-        let history = SVector::<f32, N>::from(self.kernel.history());
-        let a_mat = SMatrix::<f32, N, N>::from(self.kernel.instant()).transpose();
+        let history = SVector::<f32, N>::from(self.state.history(&self.kernel));
+        let a_mat = SMatrix::<f32, N, N>::from(self.state.instant(&self.kernel)).transpose();
         let m_mat = a_mat + SMatrix::from_diagonal(&self.beta);
         let z_pred = self.z
             + self.v * dt
@@ -274,7 +283,7 @@ impl<'t, const N: usize, const R: usize> Coupling<'t, N, R> {
                 load: force.iter().position(|x| !x.is_finite()).unwrap_or(0),
             }));
         }
-        self.kernel.push(force.into())?;
+        self.state.push(&self.kernel, force.into())?;
         self.force = force;
         self.z = z;
         self.v = v;
@@ -392,12 +401,9 @@ mod tests {
         let bytes = table_bytes(2, 0.3);
         let t = Table::from_bytes(bytes.as_slice()).unwrap();
         let q = [75e3f32, 80e3];
-        let mut c = Coupling::new(
-            Kernel::<2, { 2 * L }>::new(&t).unwrap(),
-            [wheel(q[0]), wheel(q[1])],
-            [0.0; 2],
-        )
-        .unwrap();
+        let mut c =
+            Coupling::<2, { 2 * L }, 0>::new(Kernel::new(&t), [wheel(q[0]), wheel(q[1])], [0.0; 2])
+                .unwrap();
         let mut max_rel = 0.0f64;
         let mut max_by_block = [0.0f64; 10];
         let mut mean = 0.0f64;
@@ -435,12 +441,8 @@ mod tests {
         let r_hat = 2e-6;
         for f in [40.0f64, 200.0, 700.0] {
             let omega = TAU * f;
-            let mut c = Coupling::new(
-                Kernel::<1, { 2 * L }>::new(&t).unwrap(),
-                [w],
-                [r_hat as f32],
-            )
-            .unwrap();
+            let mut c =
+                Coupling::<1, { 2 * L }, 0>::new(Kernel::new(&t), [w], [r_hat as f32]).unwrap();
             let roughness = |n: usize| (r_hat * (omega * n as f64 * DT).cos()) as f32;
             // settle 0.5 s, then project onto cos/sin over whole periods
             let settle = 5000;
@@ -493,12 +495,9 @@ mod tests {
     fn large_roughness_loses_and_regains_contact_without_nan() {
         let bytes = table_bytes(2, 0.3);
         let t = Table::from_bytes(bytes.as_slice()).unwrap();
-        let mut c = Coupling::new(
-            Kernel::<2, { 2 * L }>::new(&t).unwrap(),
-            [wheel(75e3), wheel(75e3)],
-            [0.0; 2],
-        )
-        .unwrap();
+        let mut c =
+            Coupling::<2, { 2 * L }, 0>::new(Kernel::new(&t), [wheel(75e3), wheel(75e3)], [0.0; 2])
+                .unwrap();
         let (mut lost, mut landed, mut in_flight, mut max_p, mut unconverged) =
             (0usize, 0usize, false, 0.0f32, 0usize);
         for n in 0..20_000 {
@@ -538,7 +537,7 @@ mod tests {
     fn bad_inputs_are_rejected_and_keep_the_state() {
         let bytes = table_bytes(1, 0.0);
         let t = Table::from_bytes(bytes.as_slice()).unwrap();
-        let k = Kernel::<1, { 2 * L }>::new(&t).unwrap();
+        let k = Kernel::new(&t);
         for (bad, field) in [
             (
                 Wheel {
@@ -563,20 +562,20 @@ mod tests {
             ),
         ] {
             assert!(
-                matches!(Coupling::new(k.clone(), [bad], [0.0]), Err(ContactError::OutOfRange { wheel: 0, field: f, .. }) if f == field)
+                matches!(Coupling::<1, { 2 * L }, 0>::new(k, [bad], [0.0]), Err(ContactError::OutOfRange { wheel: 0, field: f, .. }) if f == field)
             );
         }
         assert_eq!(
-            Coupling::new(k.clone(), [wheel(1e4)], [f32::NAN]).unwrap_err(),
+            Coupling::<1, { 2 * L }, 0>::new(k, [wheel(1e4)], [f32::NAN]).unwrap_err(),
             ContactError::NonFiniteRoughness { wheel: 0 }
         );
-        let mut c = Coupling::new(k, [wheel(1e4)], [0.0]).unwrap();
+        let mut c = Coupling::<1, { 2 * L }, 0>::new(k, [wheel(1e4)], [0.0]).unwrap();
         c.step([1e-6]).unwrap();
         let before = (
             c.forces_n(),
             c.wheel_displacement_m(),
             c.wheel_velocity_m_per_s(),
-            c.kernel().steps(),
+            c.state().steps(),
         );
         assert_eq!(
             c.step([f32::INFINITY]),
@@ -588,7 +587,7 @@ mod tests {
                 c.forces_n(),
                 c.wheel_displacement_m(),
                 c.wheel_velocity_m_per_s(),
-                c.kernel().steps()
+                c.state().steps()
             )
         );
         // the static state: at rest on δ0 above the static deflection

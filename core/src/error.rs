@@ -49,17 +49,6 @@ pub enum TableError {
         /// What the field must satisfy.
         requirement: &'static str,
     },
-    /// The table's shape does not fit the kernel's const generics.
-    ShapeMismatch {
-        /// Number of loads N in the table.
-        table_loads: usize,
-        /// Number of lags L in the table.
-        table_lags: usize,
-        /// Number of loads the kernel is built for (const generic `N`).
-        kernel_loads: usize,
-        /// Ring storage length per load of the kernel (const generic `R`), must be ≥ 2·L.
-        ring_len: usize,
-    },
 }
 
 impl fmt::Display for TableError {
@@ -72,7 +61,7 @@ impl fmt::Display for TableError {
             Self::UnsupportedVersion(v) => {
                 write!(
                     f,
-                    "unsupported table format version {v} (this reader reads version 1)"
+                    "unsupported table format version {v} (this reader reads versions 1 and 2; rebuild the table with this railgreen-precompute)"
                 )
             }
             Self::Truncated { expected, actual } => write!(
@@ -95,16 +84,6 @@ impl fmt::Display for TableError {
             Self::OutOfRange { field, requirement } => {
                 write!(f, "table field `{field}` out of range: {requirement}")
             }
-            Self::ShapeMismatch {
-                table_loads,
-                table_lags,
-                kernel_loads,
-                ring_len,
-            } => write!(
-                f,
-                "table shape N = {table_loads}, L = {table_lags} does not fit a kernel with \
-                 N = {kernel_loads}, R = {ring_len} (needs equal N and 2·L ≤ R)"
-            ),
         }
     }
 }
@@ -113,11 +92,29 @@ impl core::error::Error for TableError {}
 
 /// Why a kernel step was refused. The kernel state is unchanged after an error.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum KernelError {
     /// The load of this index (0-based) is NaN or infinite.
     NonFiniteLoad {
         /// Index of the offending load.
         load: usize,
+    },
+    /// The state's storage does not fit the table (or the loads/outputs
+    /// slices have the wrong length): it needs N loads, a ring of ≥ 2·H
+    /// samples per load and room for ≥ M modes per load.
+    ShapeMismatch {
+        /// Number of loads N of the table.
+        table_loads: usize,
+        /// Full-rate lags H of the table.
+        table_lags: usize,
+        /// Tail modes M of the table.
+        table_modes: usize,
+        /// Loads of the state (or length of the loads/outputs slice).
+        state_loads: usize,
+        /// Ring samples per load of the state (const generic `R`).
+        ring_len: usize,
+        /// Modes per load of the state (const generic `M`).
+        mode_capacity: usize,
     },
 }
 
@@ -127,6 +124,19 @@ impl fmt::Display for KernelError {
             Self::NonFiniteLoad { load } => {
                 write!(f, "load {load} is not finite; kernel state left unchanged")
             }
+            Self::ShapeMismatch {
+                table_loads,
+                table_lags,
+                table_modes,
+                state_loads,
+                ring_len,
+                mode_capacity,
+            } => write!(
+                f,
+                "table shape N = {table_loads}, H = {table_lags}, M = {table_modes} does not fit \
+                 a kernel state with N = {state_loads}, R = {ring_len}, M = {mode_capacity} \
+                 (needs equal N, 2·H ≤ R and M ≤ its mode capacity)"
+            ),
         }
     }
 }

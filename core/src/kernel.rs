@@ -1,25 +1,30 @@
-//! The Green's-matrix convolution: ring buffer of past loads and one step.
+//! The Green's-matrix convolution: a read-only configuration ([`Kernel`],
+//! the table) apart from the state (ring of past loads, tail modes).
 //!
-//! A [`Kernel`] borrows the (read-only, possibly flash-resident) weights of a
-//! [`Table`] and owns a small state: for each of the `N` loads a ring of `R`
-//! `f32` samples holding the last `L` loads twice over, so that the last `L`
-//! loads are always one contiguous newest-first slice; a write position; the
-//! Q0.32 phase accumulator; a step counter.
+//! A [`Kernel`] is `Copy` and borrows the (possibly flash-resident) table;
+//! any number of states run on it independently — e.g. the cosine and sine
+//! runs of an envelope measurement. A state is either a [`State<N, R, M>`]
+//! (const-generic arrays, for firmware) or any caller storage seen through a
+//! size-erased [`StateView`] (the host allocates one [`HeapState`] of the
+//! table's exact size, no dispatch over shapes).
 //!
 //! At step n the displacement under load k is
 //!
 //! ```text
-//! w_k(t_n) = Σ_i Σ_{l=0}^{L-1} W_{k,i}(φ_n, l) · P_i(t_{n-l})        (m)
-//!          = history_k + Σ_i instant_{k,i} · P_i(t_n)
+//! w_k(t_n) = Σ_i Σ_{l=0}^{H-1} W_{k,i}(φ_n, l)·P_i(t_{n-l})                 head (m)
+//!          + Σ_i Σ_m a_{k,i,m}(φ_n)·Re s_{i,m}(n) + b_{k,i,m}(φ_n)·Im s_{i,m}(n)   tail
+//! s_{i,m}(n) = Σ_{l≥H} z_m^{l−H}·P_i(t_{n−l})  =  z_m·s_{i,m}(n−1) + P_i(t_{n−H})
 //! ```
 //!
-//! with W interpolated linearly between the two stored phases nearest to
-//! φ_n = (q_n / 2^32)·d, q_n = n·phase_step (wrapping u32). Per step the cost
-//! is 2·N²·(L−1) multiply–adds plus O(N²), independent of the data.
+//! so the tail `W(φ, H + j) = Σ_m a_m Re z_m^j + b_m Im z_m^j` of the memory
+//! costs O(M) per step however long it rings. Head weights and tail
+//! coefficients are interpolated linearly between the two stored phases
+//! nearest to φ_n = (q_n / 2^32)·d, q_n = n·phase_step (wrapping u32). Per
+//! step: 2·N²·(H−1) + 4·N²·M + 4·N·M multiply–adds plus O(N²), independent
+//! of the data. A version-1 table is the case M = 0.
 
-use crate::error::{KernelError, TableError};
-use crate::table::{Payload, Table};
-
+use crate::error::KernelError;
+use crate::table::{Modes, Payload, Table};
 /// A table weight type that the dot product widens to `f32`.
 trait Weight: Copy {
     fn widen(self) -> f32;
@@ -75,49 +80,68 @@ fn reduce(a: [f32; LANES]) -> f32 {
     (s0 + s1) + (s2 + s3)
 }
 
-/// The convolution kernel for `N` loads with ring storage `R ≥ 2·L` per load.
-///
-/// Configuration (the table, borrowed for `'t`) is separate from the state
-/// (ring, phase, step count), which is `N·R·4` bytes plus a few words.
-#[derive(Clone, Debug)]
-pub struct Kernel<'t, const N: usize, const R: usize> {
-    table: Table<'t>,
-    lags: usize,
-    phases: u64,
-    phase_step: u32,
-    bay_m: f32,
-    ring: [[f32; R]; N],
+/// Where a state stands: ring write position, phase accumulator, step count.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Cursor {
     pos: usize,
     phase: u32,
     steps: u64,
 }
 
-impl<'t, const N: usize, const R: usize> Kernel<'t, N, R> {
-    /// Builds a kernel on an unloaded track (all past loads zero), phase 0.
+impl Cursor {
+    /// Number of steps pushed since construction or reset.
     ///
-    /// Fails with [`TableError::ShapeMismatch`] if the table's N differs from
-    /// `N` or if `2·L > R`.
-    pub fn new(table: &Table<'t>) -> Result<Self, TableError> {
-        let lags = table.n_lags();
-        if table.n_loads() != N || lags.checked_mul(2).is_none_or(|r| r > R) {
-            return Err(TableError::ShapeMismatch {
-                table_loads: table.n_loads(),
-                table_lags: lags,
-                kernel_loads: N,
-                ring_len: R,
-            });
-        }
-        Ok(Self {
+    /// ```
+    /// assert_eq!(railgreen_core::kernel::Cursor::default().steps(), 0);
+    /// ```
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Phase accumulator q_n (Q0.32 fraction of the sleeper bay).
+    ///
+    /// ```
+    /// assert_eq!(railgreen_core::kernel::Cursor::default().phase_q32(), 0);
+    /// ```
+    pub fn phase_q32(&self) -> u32 {
+        self.phase
+    }
+}
+
+/// The read-only configuration of the convolution: a validated table and
+/// the constants derived from it. `Copy`, shared by any number of states.
+#[derive(Clone, Copy, Debug)]
+pub struct Kernel<'t> {
+    table: Table<'t>,
+    n: usize,
+    lags: usize,
+    modes: Modes<'t>,
+    phases: u64,
+    phase_step: u32,
+    bay_m: f32,
+}
+
+/// A state's storage as plain slices: what every kernel operation works on.
+struct Parts<'a> {
+    ring: &'a [f32],
+    ring_len: usize,
+    modes: &'a [f32],
+    mode_capacity: usize,
+    cursor: Cursor,
+}
+
+impl<'t> Kernel<'t> {
+    /// The configuration of `table`.
+    pub fn new(table: &Table<'t>) -> Self {
+        Self {
             table: *table,
-            lags,
+            n: table.n_loads(),
+            lags: table.n_lags(),
+            modes: table.modes(),
             phases: table.n_phases() as u64,
             phase_step: table.phase_step(),
             bay_m: table.sleeper_bay_m() as f32,
-            ring: [[0.0; R]; N],
-            pos: 0,
-            phase: 0,
-            steps: 0,
-        })
+        }
     }
 
     /// The table this kernel reads.
@@ -125,39 +149,59 @@ impl<'t, const N: usize, const R: usize> Kernel<'t, N, R> {
         &self.table
     }
 
+    /// Number of loads N.
+    pub fn n_loads(&self) -> usize {
+        self.n
+    }
+
+    /// Full-rate lags H: a state needs a ring of ≥ 2·H samples per load.
+    pub fn n_lags(&self) -> usize {
+        self.lags
+    }
+
+    /// Tail modes M: a state needs room for ≥ M modes per load.
+    pub fn n_modes(&self) -> usize {
+        self.modes.len()
+    }
+
     /// Time step dt (s).
     pub fn dt_s(&self) -> f64 {
         self.table.dt_s()
     }
 
-    /// Number of steps pushed since construction or [`reset`](Self::reset).
-    pub fn steps(&self) -> u64 {
-        self.steps
+    /// Phase φ = (V·t) mod d of the load set in the bay (m) at accumulator `q`.
+    pub fn phase_m(&self, cursor: &Cursor) -> f32 {
+        cursor.phase as f32 * (self.bay_m / 4_294_967_296.0)
     }
 
-    /// Current phase accumulator q_n (Q0.32 fraction of the sleeper bay).
-    pub fn phase_q32(&self) -> u32 {
-        self.phase
+    fn shape(
+        &self,
+        loads: usize,
+        ring_len: usize,
+        mode_capacity: usize,
+    ) -> Result<(), KernelError> {
+        let fits = loads == self.n
+            && self.lags.checked_mul(2).is_some_and(|r| r <= ring_len)
+            && self.modes.len() <= mode_capacity;
+        if fits {
+            Ok(())
+        } else {
+            Err(KernelError::ShapeMismatch {
+                table_loads: self.n,
+                table_lags: self.lags,
+                table_modes: self.modes.len(),
+                state_loads: loads,
+                ring_len,
+                mode_capacity,
+            })
+        }
     }
 
-    /// Current phase φ_n = (V·t_n) mod d of the load set in the bay (m).
-    pub fn phase_m(&self) -> f32 {
-        self.phase as f32 * (self.bay_m / 4_294_967_296.0)
-    }
-
-    /// Back to the unloaded track at phase 0 and step 0.
-    pub fn reset(&mut self) {
-        self.ring = [[0.0; R]; N];
-        self.pos = 0;
-        self.phase = 0;
-        self.steps = 0;
-    }
-
-    /// The two stored phases around the current phase and the weight of the
+    /// The two stored phases around phase `q` and the weight of the
     /// second: W(φ) = (1 − f)·W(φ_p0) + f·W(φ_p1), p1 = (p0 + 1) mod P.
     #[inline]
-    fn phase_rows(&self) -> (usize, usize, f32) {
-        let x = u64::from(self.phase) * self.phases;
+    fn phase_rows(&self, q: u32) -> (usize, usize, f32) {
+        let x = u64::from(q) * self.phases;
         let p0 = (x >> 32) as usize;
         let p1 = if p0 as u64 + 1 == self.phases {
             0
@@ -170,33 +214,32 @@ impl<'t, const N: usize, const R: usize> Kernel<'t, N, R> {
 
     /// Index of row (p, k, i) in the payload (= its scale index).
     #[inline(always)]
-    fn row_index(p: usize, k: usize, i: usize) -> usize {
-        (p * N + k) * N + i
+    fn row_index(&self, p: usize, k: usize, i: usize) -> usize {
+        (p * self.n + k) * self.n + i
     }
 
-    /// `(Σ_{l=1}^{L-1} W_{k,i}(φ_p0, l) · past_l, the same for φ_p1)`,
-    /// `past` newest first (m).
+    /// `Σ_{l=1}^{H-1} W(row, l) · past_l + Σ_m a_m Re s_m + b_m Im s_m`,
+    /// `past` newest first, `tail` = `[Re s, Im s]` (m).
     #[inline(always)]
-    fn history_dots(&self, p0: usize, p1: usize, k: usize, i: usize, past: &[f32]) -> (f32, f32) {
-        let (row0, row1) = (Self::row_index(p0, k, i), Self::row_index(p1, k, i));
-        let lags = |row: usize| row * self.lags + 1..(row + 1) * self.lags;
-        match self.table.payload() {
-            Payload::F32(w) => (
-                dot(w.get(lags(row0)).unwrap_or(&[]), past),
-                dot(w.get(lags(row1)).unwrap_or(&[]), past),
-            ),
+    fn row_dot(&self, row: usize, past: &[f32], tail: &[f32]) -> f32 {
+        let lags = row * self.lags + 1..(row + 1) * self.lags;
+        let head = match self.table.payload() {
+            Payload::F32(w) => dot(w.get(lags).unwrap_or(&[]), past),
             Payload::I16 { scales, values } => {
-                let scale = |row: usize| scales.get(row).copied().unwrap_or(0.0);
-                let dot_row = |row: usize| dot(values.get(lags(row)).unwrap_or(&[]), past);
-                (scale(row0) * dot_row(row0), scale(row1) * dot_row(row1))
+                scales.get(row).copied().unwrap_or(0.0) * dot(values.get(lags).unwrap_or(&[]), past)
             }
+        };
+        if self.modes.is_empty() {
+            head
+        } else {
+            head + dot(self.modes.coefficient_row(row).unwrap_or(&[]), tail)
         }
     }
 
     /// The lag-0 weight W_{k,i}(φ_p, 0) (m/N).
     #[inline(always)]
     fn lag0(&self, p: usize, k: usize, i: usize) -> f32 {
-        let row = Self::row_index(p, k, i);
+        let row = self.row_index(p, k, i);
         let r = row * self.lags;
         match self.table.payload() {
             Payload::F32(w) => w.get(r).copied().unwrap_or(0.0),
@@ -207,93 +250,384 @@ impl<'t, const N: usize, const R: usize> Kernel<'t, N, R> {
         }
     }
 
-    /// Displacement under each load due to the past loads only (lags
-    /// 1..L−1), at the current phase (m).
-    pub fn history(&self) -> [f32; N] {
-        let (p0, p1, f) = self.phase_rows();
+    fn history_into(&self, s: &Parts<'_>, out: &mut [f32]) {
+        let (p0, p1, f) = self.phase_rows(s.cursor.phase);
         let g = 1.0 - f;
         let past_len = self.lags - 1;
-        let mut out = [0.0; N];
+        let tail_len = 2 * self.modes.len();
+        let pos = s.cursor.pos;
         for (k, out_k) in out.iter_mut().enumerate() {
-            *out_k = self.ring.iter().enumerate().fold(0.0, |acc, (i, ring)| {
-                let past = ring.get(self.pos..self.pos + past_len).unwrap_or(&[]);
-                let (h0, h1) = self.history_dots(p0, p1, k, i, past);
-                acc + (g * h0 + f * h1)
-            });
-        }
-        out
-    }
-
-    /// Lag-0 weights `A[k][i]` at the current phase (m/N): the displacement
-    /// under load k per newton of the *current* load i, so that
-    /// `w = history() + A · P`.
-    pub fn instant(&self) -> [[f32; N]; N] {
-        let (p0, p1, f) = self.phase_rows();
-        let g = 1.0 - f;
-        let mut a = [[0.0; N]; N];
-        for (k, row) in a.iter_mut().enumerate() {
-            for (i, a_ki) in row.iter_mut().enumerate() {
-                *a_ki = g * self.lag0(p0, k, i) + f * self.lag0(p1, k, i);
+            let mut acc = 0.0;
+            for i in 0..self.n {
+                let ring = i * s.ring_len + pos;
+                let past = s.ring.get(ring..ring + past_len).unwrap_or(&[]);
+                let modes = i * 2 * s.mode_capacity;
+                let tail = s.modes.get(modes..modes + tail_len).unwrap_or(&[]);
+                let h0 = self.row_dot(self.row_index(p0, k, i), past, tail);
+                let h1 = self.row_dot(self.row_index(p1, k, i), past, tail);
+                acc += g * h0 + f * h1;
             }
+            *out_k = acc;
         }
-        a
     }
 
-    fn check(loads: &[f32; N]) -> Result<(), KernelError> {
+    fn instant_into(&self, cursor: &Cursor, out: &mut [f32]) {
+        let (p0, p1, f) = self.phase_rows(cursor.phase);
+        let g = 1.0 - f;
+        for (r, a) in out.iter_mut().enumerate() {
+            let (k, i) = (r / self.n.max(1), r % self.n.max(1));
+            *a = g * self.lag0(p0, k, i) + f * self.lag0(p1, k, i);
+        }
+    }
+
+    fn check(loads: &[f32]) -> Result<(), KernelError> {
         match loads.iter().position(|x| !x.is_finite()) {
             Some(load) => Err(KernelError::NonFiniteLoad { load }),
             None => Ok(()),
         }
     }
 
-    /// Appends the current step's loads P_i(t_n) (N) to the history and
-    /// advances the phase by one step. Non-finite loads are rejected and
-    /// leave the state unchanged.
-    pub fn push(&mut self, loads: [f32; N]) -> Result<(), KernelError> {
-        Self::check(&loads)?;
-        self.pos = if self.pos == 0 {
-            self.lags - 1
-        } else {
-            self.pos - 1
-        };
-        let (a, b) = (self.pos, self.pos + self.lags);
-        for (ring, x) in self.ring.iter_mut().zip(loads) {
-            if let Some(s) = ring.get_mut(a) {
-                *s = x;
+    /// Writes `loads` at lag 0, moves the oldest head sample (lag H − 1)
+    /// into the tail recursion, advances the phase. Loads are checked.
+    fn push_into(&self, s: &mut StateView<'_>, loads: &[f32]) {
+        let c = &mut *s.cursor;
+        c.pos = if c.pos == 0 { self.lags - 1 } else { c.pos - 1 };
+        let (a, b) = (c.pos, c.pos + self.lags);
+        let m = self.modes.len();
+        for (i, &x) in loads.iter().enumerate() {
+            let ring = s
+                .ring
+                .get_mut(i * s.ring_len..(i + 1) * s.ring_len)
+                .unwrap_or(&mut []);
+            if let Some(v) = ring.get_mut(a) {
+                *v = x;
             }
-            if let Some(s) = ring.get_mut(b) {
-                *s = x;
+            if let Some(v) = ring.get_mut(b) {
+                *v = x;
+            }
+            let oldest = ring.get(a + self.lags - 1).copied().unwrap_or(0.0);
+            let start = i * 2 * s.mode_capacity;
+            let tail = s.modes.get_mut(start..start + 2 * m).unwrap_or(&mut []);
+            let (re, im) = tail.split_at_mut(m.min(tail.len()));
+            let poles = self.modes.poles_re.iter().zip(self.modes.poles_im);
+            for ((re, im), (&zr, &zi)) in re.iter_mut().zip(im.iter_mut()).zip(poles) {
+                let (sr, si) = (*re, *im);
+                *re = zr * sr - zi * si + oldest;
+                *im = zr * si + zi * sr;
             }
         }
-        self.phase = self.phase.wrapping_add(self.phase_step);
-        self.steps = self.steps.wrapping_add(1);
+        c.phase = c.phase.wrapping_add(self.phase_step);
+        c.steps = c.steps.wrapping_add(1);
+    }
+
+    /// Displacement under each load due to the past loads only (head lags
+    /// 1..H−1 and the tail), at the state's phase (m), into `out` (N).
+    ///
+    /// Errors: [`KernelError::ShapeMismatch`] if the state or `out` does not fit.
+    pub fn history(&self, state: &StateView<'_>, out: &mut [f32]) -> Result<(), KernelError> {
+        self.shape(state.loads, state.ring_len, state.mode_capacity)?;
+        self.shape(out.len(), state.ring_len, state.mode_capacity)?;
+        self.history_into(&state.parts(), out);
         Ok(())
     }
 
-    /// One step: returns the rail displacement under each load (m),
-    /// `history() + instant() · loads`, then pushes `loads` (N). Non-finite
-    /// loads are rejected and leave the state unchanged.
-    pub fn step(&mut self, loads: [f32; N]) -> Result<[f32; N], KernelError> {
-        Self::check(&loads)?;
-        let mut w = self.history();
-        let a = self.instant();
-        for (w_k, a_k) in w.iter_mut().zip(&a) {
-            *w_k += a_k.iter().zip(&loads).fold(0.0, |s, (a, p)| s + a * p);
+    /// Lag-0 weights at the state's phase (m/N) into `out` (N·N, row-major
+    /// `out[k·N + i]`): displacement under load k per newton of the
+    /// *current* load i, so that `w = history + A·P`.
+    ///
+    /// Errors: [`KernelError::ShapeMismatch`] if `out.len() ≠ N²`.
+    pub fn instant(&self, state: &StateView<'_>, out: &mut [f32]) -> Result<(), KernelError> {
+        self.shape(state.loads, state.ring_len, state.mode_capacity)?;
+        if out.len() != self.n * self.n {
+            return Err(KernelError::ShapeMismatch {
+                table_loads: self.n,
+                table_lags: self.lags,
+                table_modes: self.modes.len(),
+                state_loads: out.len(),
+                ring_len: state.ring_len,
+                mode_capacity: state.mode_capacity,
+            });
         }
-        self.push(loads)?;
-        Ok(w)
+        self.instant_into(state.cursor, out);
+        Ok(())
+    }
+
+    /// Appends the current step's loads P_i(t_n) (N) and advances the phase
+    /// by one step. Non-finite loads are rejected and leave the state unchanged.
+    pub fn push(&self, state: &mut StateView<'_>, loads: &[f32]) -> Result<(), KernelError> {
+        self.shape(state.loads, state.ring_len, state.mode_capacity)?;
+        self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
+        Self::check(loads)?;
+        self.push_into(state, loads);
+        Ok(())
+    }
+
+    /// One step: the rail displacement under each load (m) into `out`,
+    /// `history + instant · loads`, then pushes `loads` (N). Non-finite
+    /// loads are rejected and leave the state unchanged.
+    pub fn step(
+        &self,
+        state: &mut StateView<'_>,
+        loads: &[f32],
+        out: &mut [f32],
+    ) -> Result<(), KernelError> {
+        self.shape(state.loads, state.ring_len, state.mode_capacity)?;
+        self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
+        self.shape(out.len(), state.ring_len, state.mode_capacity)?;
+        Self::check(loads)?;
+        self.history_into(&state.parts(), out);
+        let (p0, p1, f) = self.phase_rows(state.cursor.phase);
+        let g = 1.0 - f;
+        for (k, w_k) in out.iter_mut().enumerate() {
+            *w_k += loads.iter().enumerate().fold(0.0, |s, (i, p)| {
+                s + (g * self.lag0(p0, k, i) + f * self.lag0(p1, k, i)) * p
+            });
+        }
+        self.push_into(state, loads);
+        Ok(())
     }
 
     /// Fills the whole history with constant loads (N), as if they had been
-    /// acting forever: the steady state of e.g. the static wheel loads,
-    /// instead of an unloaded track. Phase and step count are kept.
-    /// Non-finite loads are rejected and leave the state unchanged.
-    pub fn prefill(&mut self, loads: [f32; N]) -> Result<(), KernelError> {
-        Self::check(&loads)?;
-        for (ring, x) in self.ring.iter_mut().zip(loads) {
-            ring.fill(x);
+    /// acting forever (ring = P, tail s_m = P/(1 − z_m)): the steady state of
+    /// e.g. the static wheel loads instead of an unloaded track. Phase and
+    /// step count are kept. Non-finite loads are rejected, state unchanged.
+    pub fn prefill(&self, state: &mut StateView<'_>, loads: &[f32]) -> Result<(), KernelError> {
+        self.shape(state.loads, state.ring_len, state.mode_capacity)?;
+        self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
+        Self::check(loads)?;
+        let m = self.modes.len();
+        for (i, &x) in loads.iter().enumerate() {
+            if let Some(ring) = state
+                .ring
+                .get_mut(i * state.ring_len..(i + 1) * state.ring_len)
+            {
+                ring.fill(x);
+            }
+            let start = i * 2 * state.mode_capacity;
+            let tail = state.modes.get_mut(start..start + 2 * m).unwrap_or(&mut []);
+            let (re, im) = tail.split_at_mut(m.min(tail.len()));
+            let poles = self.modes.poles_re.iter().zip(self.modes.poles_im);
+            for ((re, im), (&zr, &zi)) in re.iter_mut().zip(im.iter_mut()).zip(poles) {
+                // x / (1 − z) = x (1 − z̄) / |1 − z|²
+                let (u, v) = (1.0 - zr, zi);
+                let den = u * u + v * v;
+                *re = x * u / den;
+                *im = x * v / den;
+            }
         }
         Ok(())
+    }
+}
+
+/// Size-erased view of a kernel state: N rings of `ring_len` samples and N
+/// tail slots of `2·mode_capacity` values in caller storage, and a cursor.
+#[derive(Debug)]
+pub struct StateView<'s> {
+    ring: &'s mut [f32],
+    modes: &'s mut [f32],
+    cursor: &'s mut Cursor,
+    loads: usize,
+    ring_len: usize,
+    mode_capacity: usize,
+}
+
+impl<'s> StateView<'s> {
+    /// A view of `loads` rings of `ring_len` samples (`ring`, `loads·ring_len`
+    /// values) and tail slots of `2·mode_capacity` values (`modes`,
+    /// `loads·2·mode_capacity` values). `None` if a slice has the wrong length.
+    ///
+    /// ```
+    /// use railgreen_core::kernel::{Cursor, StateView};
+    /// let (mut ring, mut modes, mut cursor) = ([0.0f32; 2 * 16], [0.0f32; 2 * 2 * 4], Cursor::default());
+    /// assert!(StateView::new(&mut ring, &mut modes, &mut cursor, 2, 16, 4).is_some());
+    /// ```
+    pub fn new(
+        ring: &'s mut [f32],
+        modes: &'s mut [f32],
+        cursor: &'s mut Cursor,
+        loads: usize,
+        ring_len: usize,
+        mode_capacity: usize,
+    ) -> Option<Self> {
+        let fits = loads.checked_mul(ring_len) == Some(ring.len())
+            && loads
+                .checked_mul(mode_capacity)
+                .and_then(|x| x.checked_mul(2))
+                == Some(modes.len());
+        fits.then_some(Self {
+            ring,
+            modes,
+            cursor,
+            loads,
+            ring_len,
+            mode_capacity,
+        })
+    }
+
+    fn parts(&self) -> Parts<'_> {
+        Parts {
+            ring: self.ring,
+            ring_len: self.ring_len,
+            modes: self.modes,
+            mode_capacity: self.mode_capacity,
+            cursor: *self.cursor,
+        }
+    }
+
+    /// The cursor: step count and phase.
+    pub fn cursor(&self) -> &Cursor {
+        self.cursor
+    }
+
+    /// Back to the unloaded track at phase 0 and step 0.
+    pub fn reset(&mut self) {
+        self.ring.fill(0.0);
+        self.modes.fill(0.0);
+        *self.cursor = Cursor::default();
+    }
+}
+
+/// A kernel state in const-generic arrays: `N` loads, rings of `R ≥ 2·H`
+/// samples, room for `M ≥` the table's modes. `N·(R + 2M)·4` bytes plus a
+/// few words; no allocation.
+#[derive(Clone, Debug)]
+pub struct State<const N: usize, const R: usize, const M: usize> {
+    ring: [[f32; R]; N],
+    modes: [[[f32; M]; 2]; N],
+    cursor: Cursor,
+}
+
+impl<const N: usize, const R: usize, const M: usize> State<N, R, M> {
+    /// An unloaded track at phase 0 for `kernel`.
+    ///
+    /// Errors: [`KernelError::ShapeMismatch`] if N differs from the table's,
+    /// `R < 2·H` or `M` is below the table's mode count.
+    pub fn new(kernel: &Kernel<'_>) -> Result<Self, KernelError> {
+        kernel.shape(N, R, M)?;
+        Ok(Self {
+            ring: [[0.0; R]; N],
+            modes: [[[0.0; M]; 2]; N],
+            cursor: Cursor::default(),
+        })
+    }
+
+    /// The size-erased view of this state.
+    pub fn view(&mut self) -> StateView<'_> {
+        StateView {
+            ring: self.ring.as_flattened_mut(),
+            modes: self.modes.as_flattened_mut().as_flattened_mut(),
+            cursor: &mut self.cursor,
+            loads: N,
+            ring_len: R,
+            mode_capacity: M,
+        }
+    }
+
+    fn parts(&self) -> Parts<'_> {
+        Parts {
+            ring: self.ring.as_flattened(),
+            ring_len: R,
+            modes: self.modes.as_flattened().as_flattened(),
+            mode_capacity: M,
+            cursor: self.cursor,
+        }
+    }
+
+    /// The cursor: step count and phase.
+    pub fn cursor(&self) -> &Cursor {
+        &self.cursor
+    }
+
+    /// Number of steps pushed since construction or [`reset`](Self::reset).
+    pub fn steps(&self) -> u64 {
+        self.cursor.steps
+    }
+
+    /// Current phase accumulator q_n (Q0.32 fraction of the sleeper bay).
+    pub fn phase_q32(&self) -> u32 {
+        self.cursor.phase
+    }
+
+    /// Back to the unloaded track at phase 0 and step 0.
+    pub fn reset(&mut self) {
+        self.view().reset();
+    }
+
+    /// Displacement under each load due to past loads only (m); see
+    /// [`Kernel::history`]. A kernel whose table does not fit gives zeros.
+    pub fn history(&self, kernel: &Kernel<'_>) -> [f32; N] {
+        let mut out = [0.0; N];
+        if kernel.shape(N, R, M).is_ok() {
+            kernel.history_into(&self.parts(), &mut out);
+        }
+        out
+    }
+
+    /// Lag-0 weights `A[k][i]` at the current phase (m/N); see [`Kernel::instant`].
+    pub fn instant(&self, kernel: &Kernel<'_>) -> [[f32; N]; N] {
+        let mut a = [[0.0; N]; N];
+        if kernel.shape(N, R, M).is_ok() {
+            kernel.instant_into(&self.cursor, a.as_flattened_mut());
+        }
+        a
+    }
+
+    /// Appends the current loads (N); see [`Kernel::push`].
+    pub fn push(&mut self, kernel: &Kernel<'_>, loads: [f32; N]) -> Result<(), KernelError> {
+        kernel.push(&mut self.view(), &loads)
+    }
+
+    /// One step: displacement under each load (m); see [`Kernel::step`].
+    pub fn step(&mut self, kernel: &Kernel<'_>, loads: [f32; N]) -> Result<[f32; N], KernelError> {
+        let mut w = [0.0; N];
+        kernel.step(&mut self.view(), &loads, &mut w)?;
+        Ok(w)
+    }
+
+    /// Constant loads acting forever (N); see [`Kernel::prefill`].
+    pub fn prefill(&mut self, kernel: &Kernel<'_>, loads: [f32; N]) -> Result<(), KernelError> {
+        kernel.prefill(&mut self.view(), &loads)
+    }
+}
+
+/// A kernel state on the heap, sized exactly for one table (host use).
+#[cfg(feature = "std")]
+#[derive(Clone, Debug)]
+pub struct HeapState {
+    ring: std::vec::Vec<f32>,
+    modes: std::vec::Vec<f32>,
+    cursor: Cursor,
+    loads: usize,
+    ring_len: usize,
+    mode_capacity: usize,
+}
+
+#[cfg(feature = "std")]
+impl HeapState {
+    /// An unloaded track at phase 0 for `kernel`: N rings of 2·H samples and
+    /// N tail slots of M modes.
+    pub fn new(kernel: &Kernel<'_>) -> Self {
+        let (n, h, m) = (kernel.n_loads(), kernel.n_lags(), kernel.n_modes());
+        Self {
+            ring: std::vec![0.0; n * 2 * h],
+            modes: std::vec![0.0; n * 2 * m],
+            cursor: Cursor::default(),
+            loads: n,
+            ring_len: 2 * h,
+            mode_capacity: m,
+        }
+    }
+
+    /// The size-erased view of this state.
+    pub fn view(&mut self) -> StateView<'_> {
+        StateView {
+            ring: &mut self.ring,
+            modes: &mut self.modes,
+            cursor: &mut self.cursor,
+            loads: self.loads,
+            ring_len: self.ring_len,
+            mode_capacity: self.mode_capacity,
+        }
     }
 }
 
@@ -306,13 +640,58 @@ impl<'t, const N: usize, const R: usize> Kernel<'t, N, R> {
 )]
 mod tests {
     use super::*;
+    use crate::error::KernelError;
     use crate::table::Storage;
-    use crate::test_table::{AlignedBuf, Spec, encode, stored_weights};
+    use crate::test_table::{AlignedBuf, Spec, encode, expanded_weights};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
     use std::vec::Vec;
 
     const U: f64 = f32::EPSILON as f64 / 2.0; // unit roundoff of f32, 2^-24
+
+    /// A configuration and one state, with the single-state API the tests use.
+    #[derive(Clone, Debug)]
+    struct Run<'t, const N: usize, const R: usize, const M: usize = 0> {
+        k: Kernel<'t>,
+        s: State<N, R, M>,
+    }
+
+    impl<'t, const N: usize, const R: usize, const M: usize> Run<'t, N, R, M> {
+        fn new(t: &Table<'t>) -> Result<Self, KernelError> {
+            let k = Kernel::new(t);
+            Ok(Self {
+                s: State::new(&k)?,
+                k,
+            })
+        }
+        fn step(&mut self, p: [f32; N]) -> Result<[f32; N], KernelError> {
+            self.s.step(&self.k, p)
+        }
+        fn push(&mut self, p: [f32; N]) -> Result<(), KernelError> {
+            self.s.push(&self.k, p)
+        }
+        fn prefill(&mut self, p: [f32; N]) -> Result<(), KernelError> {
+            self.s.prefill(&self.k, p)
+        }
+        fn history(&self) -> [f32; N] {
+            self.s.history(&self.k)
+        }
+        fn instant(&self) -> [[f32; N]; N] {
+            self.s.instant(&self.k)
+        }
+        fn steps(&self) -> u64 {
+            self.s.steps()
+        }
+        fn phase_q32(&self) -> u32 {
+            self.s.phase_q32()
+        }
+        fn phase_m(&self) -> f32 {
+            self.k.phase_m(self.s.cursor())
+        }
+        fn reset(&mut self) {
+            self.s.reset();
+        }
+    }
 
     /// Direct f64 evaluation of the documented convolution from the stored
     /// weights: step n, loads `hist[m]` for m ≤ n (`before` for m < 0).
@@ -327,11 +706,16 @@ mod tests {
 
     impl Reference {
         fn new(t: &Table<'_>) -> Self {
+            Self::expanded(t, t.n_lags())
+        }
+
+        /// The tail expanded to `lags` lags (≥ H) in f64.
+        fn expanded(t: &Table<'_>, lags: usize) -> Self {
             Self {
-                w: stored_weights(t),
+                w: expanded_weights(t, lags),
                 n: t.n_loads(),
                 p: t.n_phases(),
-                l: t.n_lags(),
+                l: lags,
                 step: t.phase_step(),
             }
         }
@@ -383,7 +767,7 @@ mod tests {
     ) -> (f64, f64, f64) {
         let t = Table::from_bytes(bytes).unwrap();
         let reference = Reference::new(&t);
-        let mut kernel = Kernel::<N, R>::new(&t).unwrap();
+        let mut kernel = Run::<N, R>::new(&t).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut hist = Vec::new();
         // Rigorous worst case (Higham, Accuracy and Stability, §3.1): every
@@ -470,7 +854,7 @@ mod tests {
         let b = AlignedBuf::new(&random_table(&one, 1));
         compare::<2, 2>(b.as_slice(), 50, 2);
         let t = Table::from_bytes(b.as_slice()).unwrap();
-        let k = Kernel::<2, 2>::new(&t).unwrap();
+        let k = Run::<2, 2>::new(&t).unwrap();
         assert_eq!(k.history(), [0.0; 2]);
         let half = Spec {
             n: 2,
@@ -500,21 +884,41 @@ mod tests {
         };
         let b = AlignedBuf::new(&random_table(&spec, 1));
         let t = Table::from_bytes(b.as_slice()).unwrap();
-        assert!(Kernel::<2, 16>::new(&t).is_ok());
-        let e = Kernel::<2, 15>::new(&t).unwrap_err();
+        assert!(Run::<2, 16>::new(&t).is_ok());
+        let e = Run::<2, 15>::new(&t).unwrap_err();
         assert_eq!(
             e,
-            TableError::ShapeMismatch {
+            KernelError::ShapeMismatch {
                 table_loads: 2,
                 table_lags: 8,
-                kernel_loads: 2,
-                ring_len: 15
+                table_modes: 0,
+                state_loads: 2,
+                ring_len: 15,
+                mode_capacity: 0,
             }
         );
         assert!(matches!(
-            Kernel::<3, 16>::new(&t),
-            Err(TableError::ShapeMismatch { .. })
+            Run::<3, 16>::new(&t),
+            Err(KernelError::ShapeMismatch { .. })
         ));
+        // a state of the wrong shape is refused by every operation, not misread
+        let k = Kernel::new(&t);
+        let mut other = State::<3, 16, 0>::new(&Kernel::new(&t));
+        assert!(other.is_err());
+        let mut small = State::<2, 16, 0>::new(&k).unwrap();
+        let (mut ring, mut modes, mut cursor) = ([0.0f32; 2 * 8], [0.0f32; 0], Cursor::default());
+        let mut short = StateView::new(&mut ring, &mut modes, &mut cursor, 2, 8, 0).unwrap();
+        assert!(matches!(
+            k.push(&mut short, &[1.0, 2.0]),
+            Err(KernelError::ShapeMismatch { .. })
+        ));
+        let mut out = [0.0f32; 3];
+        assert!(matches!(
+            k.step(&mut small.view(), &[1.0, 2.0], &mut out),
+            Err(KernelError::ShapeMismatch { .. })
+        ));
+        other = Err(KernelError::NonFiniteLoad { load: 0 });
+        assert!(other.is_err());
     }
 
     /// Rows whose weights are p-dependent and known, N = 1, L = 3.
@@ -539,7 +943,7 @@ mod tests {
         let (spec, w) = phase_table(4, 1 << 30);
         let b = AlignedBuf::new(&encode(&spec, &w));
         let t = Table::from_bytes(b.as_slice()).unwrap();
-        let mut k = Kernel::<1, 6>::new(&t).unwrap();
+        let mut k = Run::<1, 6>::new(&t).unwrap();
         for n in 0..9 {
             let p = n % 4;
             assert_eq!(k.phase_q32(), (n as u32).wrapping_mul(1 << 30));
@@ -551,7 +955,7 @@ mod tests {
         let (spec, w) = phase_table(4, 0xE000_0000);
         let b = AlignedBuf::new(&encode(&spec, &w));
         let t = Table::from_bytes(b.as_slice()).unwrap();
-        let mut k = Kernel::<1, 6>::new(&t).unwrap();
+        let mut k = Run::<1, 6>::new(&t).unwrap();
         k.push([0.0]).unwrap();
         let want = 0.5 * (w[9] as f32 + w[0] as f32);
         assert!((k.instant()[0][0] - want).abs() <= want * 1e-7);
@@ -567,7 +971,7 @@ mod tests {
         let (spec, w) = phase_table(1, 0x1234_5679);
         let b = AlignedBuf::new(&encode(&spec, &w));
         let t = Table::from_bytes(b.as_slice()).unwrap();
-        let mut k = Kernel::<1, 6>::new(&t).unwrap();
+        let mut k = Run::<1, 6>::new(&t).unwrap();
         for _ in 0..20 {
             assert!((f64::from(k.instant()[0][0]) - w[0]).abs() <= 4.0 * U * w[0]);
             k.push([0.0]).unwrap();
@@ -585,7 +989,7 @@ mod tests {
         let b = AlignedBuf::new(&random_table(&spec, 21));
         let t = Table::from_bytes(b.as_slice()).unwrap();
         let reference = Reference::new(&t);
-        let mut k = Kernel::<2, 128>::new(&t).unwrap();
+        let mut k = Run::<2, 128>::new(&t).unwrap();
         let q = [7.5e4f32, 8.0e4];
         k.prefill(q).unwrap();
         let mut hist = Vec::new();
@@ -599,6 +1003,82 @@ mod tests {
         }
     }
 
+    /// A version-2 table: random head (H = 6) and a tail of three modes
+    /// (|z| ≤ 0.9, so 400 expanded lags reach 1e-18 of the first tail weight).
+    fn modal_table(seed: u64, storage: Storage) -> Vec<u8> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let poles = [
+            [0.9 * 0.3f32.cos(), 0.9 * 0.3f32.sin()],
+            [0.8 * 1.2f32.cos(), 0.8 * 1.2f32.sin()],
+            [0.85, 0.0],
+        ];
+        let (n, p, h) = (2, 3, 6);
+        let coefficients = (0..p * n * n * 2 * poles.len())
+            .map(|_| rng.random_range(-1.0..1.0) * 1e-10)
+            .collect();
+        let spec = Spec {
+            n,
+            p,
+            l: h,
+            storage,
+            modes: Some((poles.to_vec(), coefficients)),
+            ..Spec::default()
+        }
+        .with_phase_step(0x1234_5679);
+        let w: Vec<f64> = (0..p * n * n * h)
+            .map(|_| rng.random_range(-1.0..1.0) * 1e-9)
+            .collect();
+        encode(&spec, &w)
+    }
+
+    #[test]
+    fn modal_tail_equals_its_expanded_convolution() {
+        for storage in [Storage::F32, Storage::I16] {
+            let b = AlignedBuf::new(&modal_table(31, storage));
+            let t = Table::from_bytes(b.as_slice()).unwrap();
+            assert_eq!((t.n_lags(), t.n_modes()), (6, 3));
+            let reference = Reference::expanded(&t, 406);
+            let mut k = Run::<2, 12, 3>::new(&t).unwrap();
+            assert!(Run::<2, 12, 2>::new(&t).is_err(), "room for 2 of 3 modes");
+            let mut rng = ChaCha8Rng::seed_from_u64(8);
+            let mut hist = Vec::new();
+            let mut worst = 0.0f64;
+            for n in 0..1500 {
+                let loads: [f32; 2] = random_loads(&mut rng, 2).try_into().unwrap();
+                hist.push(loads.to_vec());
+                let w = k.step(loads).unwrap();
+                for (j, wj) in w.iter().enumerate() {
+                    let (want, tsum, _) = reference.at(n, &hist, &[0.0; 2], j);
+                    worst = worst.max((f64::from(*wj) - want).abs() / tsum);
+                }
+            }
+            // f32 recursion: each state is a sum of ~1/(1 − |z|) = 10 terms
+            // rounded once per step, far below 1e-5 of Σ|W||P|.
+            assert!(worst < 1e-5, "{storage:?}: {worst:e}");
+        }
+    }
+
+    #[test]
+    fn modal_prefill_is_the_steady_state_and_reset_clears_it() {
+        let b = AlignedBuf::new(&modal_table(5, Storage::F32));
+        let t = Table::from_bytes(b.as_slice()).unwrap();
+        let reference = Reference::expanded(&t, 406);
+        let mut k = Run::<2, 16, 4>::new(&t).unwrap();
+        let q = [7.5e4f32, 8.0e4];
+        k.prefill(q).unwrap();
+        let mut hist = Vec::new();
+        for n in 0..50 {
+            hist.push(q.to_vec());
+            let w = k.step(q).unwrap();
+            for (j, wj) in w.iter().enumerate() {
+                let (want, tsum, _) = reference.at(n, &hist, &q, j);
+                assert!((f64::from(*wj) - want).abs() <= 1e-5 * tsum, "step {n}");
+            }
+        }
+        k.reset();
+        assert_eq!(k.history(), [0.0; 2]);
+    }
+
     #[test]
     fn non_finite_loads_are_rejected_and_keep_the_state() {
         let spec = Spec {
@@ -609,7 +1089,7 @@ mod tests {
         };
         let b = AlignedBuf::new(&random_table(&spec, 2));
         let t = Table::from_bytes(b.as_slice()).unwrap();
-        let mut k = Kernel::<2, 32>::new(&t).unwrap();
+        let mut k = Run::<2, 32>::new(&t).unwrap();
         for j in 0..10 {
             k.push([j as f32, 1.0]).unwrap();
         }
@@ -661,8 +1141,8 @@ mod tests {
             Table::from_bytes(bi.as_slice()).unwrap(),
         );
         let (mut kf, mut ki) = (
-            Kernel::<2, 400>::new(&tf).unwrap(),
-            Kernel::<2, 400>::new(&ti).unwrap(),
+            Run::<2, 400>::new(&tf).unwrap(),
+            Run::<2, 400>::new(&ti).unwrap(),
         );
         // half a count of the larger of the two interpolated rows per weight
         let half_step: Vec<f64> = w

@@ -17,6 +17,8 @@ mod test_table;
 
 pub use contact::{ContactStep, Coupling, Wheel};
 pub use error::{ContactError, KernelError, TableError};
-pub use kernel::Kernel;
+#[cfg(feature = "std")]
+pub use kernel::HeapState;
+pub use kernel::{Cursor, Kernel, State, StateView};
 pub use source::{Constant, Harmonic, LoadSource};
-pub use table::{Header, Payload, Row, Storage, Table};
+pub use table::{Header, Modes, Payload, Row, Storage, Table};

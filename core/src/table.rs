@@ -1,4 +1,4 @@
-//! Zero-copy reader of the railgreen table format, version 1.
+//! Zero-copy reader of the railgreen table format, versions 1 and 2.
 //!
 //! The byte layout is specified in `docs/TABLE_FORMAT.md`; this module is its
 //! reference reader. [`Table::from_bytes`] validates *everything* (size,
@@ -27,8 +27,10 @@ use crate::error::TableError;
 
 /// The eight magic bytes at offset 0.
 pub const MAGIC: [u8; 8] = *b"RAILGRN\0";
-/// The format version written and read by this crate.
-pub const VERSION: u16 = 1;
+/// The format version written by this crate (version 1 is still read).
+pub const VERSION: u16 = 2;
+/// The first format version: a full-rate memory only (no modal tail).
+pub const VERSION_1: u16 = 1;
 /// Length of the fixed part of the header (bytes).
 pub const FIXED_HEADER_LEN: usize = 128;
 /// Length of the NUL-padded ASCII producer field (bytes).
@@ -50,7 +52,11 @@ const OFF_ERROR: usize = 56;
 const OFF_TRACK_HASH: usize = 64;
 const OFF_SCENARIO_HASH: usize = 72;
 const OFF_PRODUCER: usize = 80;
-const OFF_RESERVED: usize = 112;
+const OFF_N_MODES: usize = 112;
+const OFF_MEMORY_LAGS: usize = 116;
+/// Reserved bytes start here in version 1 (n_modes is reserved, zero, there).
+const OFF_RESERVED_V1: usize = 112;
+const OFF_RESERVED: usize = 120;
 
 /// 2^32 as `f64`: one sleeper bay in Q0.32 phase units.
 pub const PHASE_ONE: f64 = 4_294_967_296.0;
@@ -116,7 +122,7 @@ impl Quantity {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Header {
-    /// Format version (always [`VERSION`] after validation).
+    /// Format version ([`VERSION_1`] or [`VERSION`]).
     pub version: u16,
     /// Payload storage.
     pub storage: Storage,
@@ -128,8 +134,14 @@ pub struct Header {
     pub n_loads: u32,
     /// Number of stored phases P ≥ 1 (rows per sleeper bay).
     pub n_phases: u32,
-    /// Number of lags L ≥ 1 (lag 0 included).
+    /// Number of full-rate lags H ≥ 1 (lag 0 included): the head of the memory.
     pub n_lags: u32,
+    /// Number of modes M of the recursive tail (0: the memory ends after the head; always 0 in version 1).
+    pub n_modes: u32,
+    /// Lags the table represents, L ≥ H: the head plus the lags its tail
+    /// was fitted to (= H without a tail). After L steps the response to
+    /// loads before the start has decayed to the table's memory error.
+    pub memory_lags: u32,
     /// Phase advance per step, Q0.32 fraction of the bay: round(V·dt/d·2^32) ≥ 1.
     pub phase_step: u32,
     /// Time step dt (s).
@@ -172,9 +184,19 @@ impl Header {
         self.n_phases as usize
     }
 
-    /// Number of lags L.
+    /// Number of full-rate lags H.
     pub fn n_lags(&self) -> usize {
         self.n_lags as usize
+    }
+
+    /// Number of modes M of the recursive tail.
+    pub fn n_modes(&self) -> usize {
+        self.n_modes as usize
+    }
+
+    /// Lags the table represents, L ≥ H.
+    pub fn memory_lags(&self) -> usize {
+        self.memory_lags as usize
     }
 }
 
@@ -187,6 +209,10 @@ pub struct Layout {
     pub scales: Range<usize>,
     /// Byte range of the weights (`f32` or `i16`).
     pub weights: Range<usize>,
+    /// Byte range of the tail's poles: M real parts then M imaginary parts (`f32`).
+    pub poles: Range<usize>,
+    /// Byte range of the tail's coefficients: `P·N·N` rows of 2·M `f32`.
+    pub coefficients: Range<usize>,
     /// Offset of the CRC-32 (bytes), a multiple of 4.
     pub crc_offset: usize,
     /// Total file size (bytes) = `crc_offset + 4`.
@@ -201,11 +227,18 @@ const fn round_up(x: usize, m: usize) -> Option<usize> {
 }
 
 impl Layout {
-    /// Computes the layout of a table with `n` loads, `p` phases and `l` lags.
+    /// Computes the layout of a table with `n` loads, `p` phases, `l`
+    /// full-rate lags and `m` tail modes (`m = 0`: the version-1 layout).
     ///
     /// Fails with [`TableError::OutOfRange`] (field `"size"`) if a size
-    /// overflows `usize`, or if a dimension is zero.
-    pub fn new(n: usize, p: usize, l: usize, storage: Storage) -> Result<Self, TableError> {
+    /// overflows `usize`, or if `n`, `p` or `l` is zero.
+    pub fn new(
+        n: usize,
+        p: usize,
+        l: usize,
+        m: usize,
+        storage: Storage,
+    ) -> Result<Self, TableError> {
         const fn size() -> TableError {
             TableError::OutOfRange {
                 field: "size",
@@ -249,12 +282,25 @@ impl Layout {
                 (header_len..scales_end, values..values_end)
             }
         };
-        let crc_offset = round_up(weights.end, 4).ok_or_else(size)?;
+        // The tail sections start on 16 bytes when present; without modes the
+        // layout is exactly version 1's.
+        let tail_start = if m == 0 {
+            weights.end
+        } else {
+            round_up(weights.end, 16).ok_or_else(size)?
+        };
+        let pole_bytes = m.checked_mul(8).ok_or_else(size)?;
+        let poles = tail_start..tail_start.checked_add(pole_bytes).ok_or_else(size)?;
+        let coefficient_bytes = rows.checked_mul(pole_bytes).ok_or_else(size)?;
+        let coefficients = poles.end..poles.end.checked_add(coefficient_bytes).ok_or_else(size)?;
+        let crc_offset = round_up(coefficients.end, 4).ok_or_else(size)?;
         let total_len = crc_offset.checked_add(4).ok_or_else(size)?;
         Ok(Self {
             header_len,
             scales,
             weights,
+            poles,
+            coefficients,
             crc_offset,
             total_len,
         })
@@ -312,12 +358,52 @@ impl Row<'_> {
     }
 }
 
+/// The recursive tail of a table, viewed in place: for lags `l ≥ H`,
+/// `W_{k,i}(φ_p, H + j) = Σ_m a_m·Re(z_m^j) + b_m·Im(z_m^j)`, j ≥ 0.
+///
+/// ```
+/// # use railgreen_core::table::Modes;
+/// let m = Modes::default(); // what a version-1 table has: no modes
+/// assert_eq!(m.len(), 0);
+/// assert!(m.coefficient_row(0).is_some_and(|r| r.is_empty()));
+/// ```
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Modes<'a> {
+    /// Real parts of the poles z_m, m = 0..M (each |z_m| < 1).
+    pub poles_re: &'a [f32],
+    /// Imaginary parts of the poles z_m.
+    pub poles_im: &'a [f32],
+    /// `P·N·N` rows `[a_0..a_M, b_0..b_M]` (m/N), order `[p][k][i]`.
+    pub coefficients: &'a [f32],
+}
+
+impl<'a> Modes<'a> {
+    /// Number of modes M.
+    pub fn len(&self) -> usize {
+        self.poles_re.len()
+    }
+
+    /// True if the table has no tail (version 1, or M = 0).
+    pub fn is_empty(&self) -> bool {
+        self.poles_re.is_empty()
+    }
+
+    /// Coefficient row `[a, b]` (2·M values, m/N) of row index `(p·N + k)·N + i`;
+    /// `None` past the last row.
+    pub fn coefficient_row(&self, row: usize) -> Option<&'a [f32]> {
+        let m2 = 2 * self.len();
+        let start = row.checked_mul(m2)?;
+        self.coefficients.get(start..start.checked_add(m2)?)
+    }
+}
+
 /// A validated, zero-copy view of a railgreen table.
 #[derive(Clone, Copy, Debug)]
 pub struct Table<'a> {
     header: Header,
     positions: &'a [u8],
     payload: Payload<'a>,
+    modes: Modes<'a>,
 }
 
 /// CRC-32 (IEEE 802.3, reflected, as zlib / `crc32fast`) of `bytes`.
@@ -393,6 +479,43 @@ fn nonzero(value: u32, field: &'static str) -> Result<usize, TableError> {
     }
 }
 
+/// Views and validates the tail sections: finite poles strictly inside the
+/// unit circle (a stable recursion), finite coefficients.
+fn tail_modes<'a>(bytes: &'a [u8], layout: &Layout, m: usize) -> Result<Modes<'a>, TableError> {
+    let view = |range: Range<usize>| -> Result<&'a [f32], TableError> {
+        if range.is_empty() {
+            // no modes: nothing to view (the range may sit on any 2-byte offset)
+            return Ok(&[]);
+        }
+        let b = bytes.get(range).ok_or_else(|| misaligned(bytes))?;
+        <[f32]>::ref_from_bytes(b).map_err(|_| misaligned(bytes))
+    };
+    let poles = view(layout.poles.clone())?;
+    let (poles_re, poles_im) = poles.split_at(m.min(poles.len()));
+    let stable = poles_re.iter().zip(poles_im).all(|(&re, &im)| {
+        let (re, im) = (f64::from(re), f64::from(im));
+        re.is_finite() && im.is_finite() && re * re + im * im < 1.0
+    });
+    if !stable {
+        return Err(TableError::OutOfRange {
+            field: "poles",
+            requirement: "every pole must be finite with |z| < 1",
+        });
+    }
+    let coefficients = view(layout.coefficients.clone())?;
+    if !coefficients.iter().all(|c| c.is_finite()) {
+        return Err(TableError::OutOfRange {
+            field: "coefficients",
+            requirement: "every tail coefficient must be finite",
+        });
+    }
+    Ok(Modes {
+        poles_re,
+        poles_im,
+        coefficients,
+    })
+}
+
 fn misaligned(bytes: &[u8]) -> TableError {
     TableError::Misaligned {
         address_mod_4: bytes.as_ptr() as usize % 4,
@@ -400,7 +523,7 @@ fn misaligned(bytes: &[u8]) -> TableError {
 }
 
 impl<'a> Table<'a> {
-    /// Validates `bytes` as a version-1 table and views it in place.
+    /// Validates `bytes` as a version-1 or version-2 table and views it in place.
     ///
     /// Checks, in this order: fixed-header length, magic, version, storage
     /// and quantity codes, N, P, L ≥ 1, `header_len`, exact file size,
@@ -420,7 +543,7 @@ impl<'a> Table<'a> {
             return Err(TableError::BadMagic { found: magic });
         }
         let version = u16::from_le_bytes(array(bytes, OFF_VERSION)?);
-        if version != VERSION {
+        if version != VERSION && version != VERSION_1 {
             return Err(TableError::UnsupportedVersion(version));
         }
         let [storage_code] = array(bytes, OFF_STORAGE)?;
@@ -440,7 +563,24 @@ impl<'a> Table<'a> {
         let n = nonzero(n_loads, "n_loads")?;
         let p = nonzero(n_phases, "n_phases")?;
         let l = nonzero(n_lags, "n_lags")?;
-        let layout = Layout::new(n, p, l, storage)?;
+        // Version 1 has reserved zero bytes where version 2 keeps n_modes.
+        let n_modes = u32_at(bytes, OFF_N_MODES)?;
+        let (m, memory_lags, reserved_from) = if version == VERSION_1 {
+            (0, n_lags, OFF_RESERVED_V1)
+        } else {
+            (
+                n_modes as usize,
+                u32_at(bytes, OFF_MEMORY_LAGS)?,
+                OFF_RESERVED,
+            )
+        };
+        if memory_lags < n_lags || (m == 0 && memory_lags != n_lags) {
+            return Err(TableError::OutOfRange {
+                field: "memory_lags",
+                requirement: "must be ≥ n_lags, and equal to it without tail modes",
+            });
+        }
+        let layout = Layout::new(n, p, l, m, storage)?;
         if usize::try_from(header_len).ok() != Some(layout.header_len) {
             return Err(TableError::OutOfRange {
                 field: "header_len",
@@ -504,7 +644,7 @@ impl<'a> Table<'a> {
                 requirement: "must be printable ASCII followed by NUL padding",
             });
         }
-        all_zero(bytes, OFF_RESERVED..FIXED_HEADER_LEN, "reserved")?;
+        all_zero(bytes, reserved_from..FIXED_HEADER_LEN, "reserved")?;
         let positions_end = FIXED_HEADER_LEN + 8 * n;
         all_zero(bytes, positions_end..layout.header_len, "header padding")?;
         let positions =
@@ -562,7 +702,13 @@ impl<'a> Table<'a> {
         };
         all_zero(
             bytes,
-            layout.weights.end..layout.crc_offset,
+            layout.weights.end..layout.poles.start,
+            "payload padding",
+        )?;
+        let modes = tail_modes(bytes, &layout, m)?;
+        all_zero(
+            bytes,
+            layout.coefficients.end..layout.crc_offset,
             "payload padding",
         )?;
 
@@ -575,6 +721,8 @@ impl<'a> Table<'a> {
                 n_loads,
                 n_phases,
                 n_lags,
+                n_modes: m as u32,
+                memory_lags,
                 phase_step,
                 dt_s,
                 speed_m_per_s,
@@ -586,6 +734,7 @@ impl<'a> Table<'a> {
             },
             positions,
             payload,
+            modes,
         })
     }
 
@@ -604,9 +753,25 @@ impl<'a> Table<'a> {
         self.header.n_phases()
     }
 
-    /// Number of lags L.
+    /// Number of full-rate lags H (the head of the memory).
     pub fn n_lags(&self) -> usize {
         self.header.n_lags()
+    }
+
+    /// Number of modes M of the recursive tail (0 for a version-1 table).
+    pub fn n_modes(&self) -> usize {
+        self.header.n_modes()
+    }
+
+    /// Lags the table represents, L ≥ H (the memory: after L steps the
+    /// start of a run is forgotten to the table's memory error).
+    pub fn memory_lags(&self) -> usize {
+        self.header.memory_lags()
+    }
+
+    /// The recursive tail: poles and coefficients, viewed in place.
+    pub fn modes(&self) -> Modes<'a> {
+        self.modes
     }
 
     /// Phase advance per step (Q0.32 fraction of the sleeper bay).
@@ -702,20 +867,20 @@ mod tests {
     #[test]
     fn layout_matches_the_documented_sizes() {
         // N = 2: header 128 + 16 = 144 (already a multiple of 16).
-        let f = Layout::new(2, 3, 5, Storage::F32).unwrap();
+        let f = Layout::new(2, 3, 5, 0, Storage::F32).unwrap();
         assert_eq!(f.header_len, 144);
         assert_eq!(f.weights, 144..144 + 3 * 4 * 5 * 4);
         assert_eq!(f.total_len, 144 + 240 + 4);
         // N = 3: 128 + 24 = 152 -> 160. i16: 27 scales = 108 B -> 160+108 = 268 -> 272,
         // 135 i16 = 270 B -> 542 -> 544, + CRC = 548.
-        let q = Layout::new(3, 3, 5, Storage::I16).unwrap();
+        let q = Layout::new(3, 3, 5, 0, Storage::I16).unwrap();
         assert_eq!(q.header_len, 160);
         assert_eq!(q.scales, 160..268);
         assert_eq!(q.weights, 272..542);
         assert_eq!(q.crc_offset, 544);
         assert_eq!(q.total_len, 548);
-        assert!(Layout::new(usize::MAX / 2, 2, 2, Storage::F32).is_err());
-        assert!(Layout::new(1, 0, 1, Storage::F32).is_err());
+        assert!(Layout::new(usize::MAX / 2, 2, 2, 0, Storage::F32).is_err());
+        assert!(Layout::new(1, 0, 1, 0, Storage::F32).is_err());
     }
 
     #[test]
@@ -808,8 +973,8 @@ mod tests {
             Some(TableError::BadMagic { .. })
         ));
         assert_eq!(
-            patched(8, &2u16.to_le_bytes()),
-            Some(TableError::UnsupportedVersion(2))
+            patched(8, &3u16.to_le_bytes()),
+            Some(TableError::UnsupportedVersion(3))
         );
         let field = |e: Option<TableError>| match e {
             Some(TableError::OutOfRange { field, .. }) => field,

@@ -60,6 +60,9 @@ pub struct Spec {
     pub estimated_error: f64,
     /// Overrides round(V·dt/d·2^32) if set.
     pub phase_step_override: Option<u32>,
+    /// Tail poles `[re, im]` and coefficient rows `[p][k][i][a(M), b(M)]`:
+    /// written as a version-2 table when set.
+    pub modes: Option<(Vec<[f32; 2]>, Vec<f64>)>,
 }
 
 impl Default for Spec {
@@ -77,6 +80,7 @@ impl Default for Spec {
             scenario_hash: 0xfedc_ba98_7654_3210,
             estimated_error: 1e-3,
             phase_step_override: None,
+            modes: None,
         }
     }
 }
@@ -107,7 +111,8 @@ pub fn encode(spec: &Spec, weights: &[f64]) -> Vec<u8> {
     assert_eq!(weights.len(), p * n * n * l);
     let mut b = Vec::new();
     b.extend_from_slice(b"RAILGRN\0");
-    b.extend_from_slice(&1u16.to_le_bytes());
+    let version: u16 = if spec.modes.is_some() { 2 } else { 1 };
+    b.extend_from_slice(&version.to_le_bytes());
     b.push(spec.storage.code());
     b.push(1);
     let header_len = (128 + 8 * n).div_ceil(16) * 16;
@@ -124,6 +129,12 @@ pub fn encode(spec: &Spec, weights: &[f64]) -> Vec<u8> {
     let mut producer = [0u8; 32];
     producer[..19].copy_from_slice(b"railgreen-core test");
     b.extend_from_slice(&producer);
+    if let Some((poles, _)) = &spec.modes {
+        b.extend_from_slice(&(poles.len() as u32).to_le_bytes());
+        // memory_lags: the head plus 400 expanded lags (informative)
+        let memory = if poles.is_empty() { l } else { l + 400 };
+        b.extend_from_slice(&(memory as u32).to_le_bytes());
+    }
     b.resize(128, 0);
     for a in &spec.positions[..n] {
         b.extend_from_slice(&a.to_le_bytes());
@@ -157,6 +168,18 @@ pub fn encode(spec: &Spec, weights: &[f64]) -> Vec<u8> {
             }
         }
     }
+    if let Some((poles, coefficients)) = &spec.modes {
+        assert_eq!(coefficients.len(), p * n * n * 2 * poles.len());
+        pad_to(&mut b, 16);
+        for part in 0..2 {
+            for z in poles {
+                b.extend_from_slice(&z[part].to_le_bytes());
+            }
+        }
+        for c in coefficients {
+            b.extend_from_slice(&(*c as f32).to_le_bytes());
+        }
+    }
     pad_to(&mut b, 4);
     let crc = crc32fast::hash(&b);
     b.extend_from_slice(&crc.to_le_bytes());
@@ -170,6 +193,31 @@ pub fn reseal(b: &mut [u8]) {
         let crc = crc32fast::hash(&b[..end]);
         b[end..].copy_from_slice(&crc.to_le_bytes());
     }
+}
+
+/// Reference: the weights `[p][k][i][l]` for l < `lags` (≥ H), the head
+/// exactly as stored and the tail `Σ a Re z^j + b Im z^j` evaluated in f64
+/// from the stored f32 poles and coefficients.
+pub fn expanded_weights(t: &crate::table::Table<'_>, lags: usize) -> Vec<f64> {
+    let h = t.n_lags();
+    let m = t.modes();
+    let head = stored_weights(t);
+    let mut out = Vec::new();
+    for (row, w) in head.chunks(h).enumerate() {
+        out.extend_from_slice(w);
+        let c = m.coefficient_row(row).unwrap();
+        for j in 0..lags - h {
+            let mut v = 0.0;
+            for q in 0..m.len() {
+                let z =
+                    num_complex::Complex64::new(f64::from(m.poles_re[q]), f64::from(m.poles_im[q]));
+                let zj = z.powu(j as u32);
+                v += f64::from(c[q]) * zj.re + f64::from(c[m.len() + q]) * zj.im;
+            }
+            out.push(v);
+        }
+    }
+    out
 }
 
 /// Reference: all stored weights `[p][k][i][l]` exactly as the kernel sees

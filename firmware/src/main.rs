@@ -1,12 +1,13 @@
-//! railgreen-core on a Cortex-M7 (QEMU `mps2-an500`): the table is read in
-//! place from flash (`include_bytes!`, 4-byte aligned), a `Kernel<2, 256>`
-//! runs [`scenario::STEPS`] steps of deterministic harmonic loads, and each
-//! step is printed over semihosting as f32 bit patterns, for bit-exact
-//! comparison with the host (`tests/tests/firmware.rs`):
+//! railgreen-core on a Cortex-M7 (QEMU `mps2-an500`): the table (chosen at
+//! build time by `RAILGREEN_TABLE`, default `tables/small.rgt`) is read in
+//! place from flash (`include_bytes!`, 4-byte aligned), a kernel state
+//! `State<N, 2·H, M>` of the table's shape runs `STEPS` steps of
+//! deterministic loads, and each step is printed over semihosting as f32 bit
+//! patterns, for bit-exact comparison with the host (`tests/tests/firmware.rs`):
 //!
 //! ```text
-//! railgreen-firmware n=2 p=4 l=128 kernel_bytes=2216
-//! step <n> <P0> <P1> <w0> <w1>     (hex f32 bits: loads N, displacements m)
+//! railgreen-firmware n=2 p=4 l=128 m=0 state_bytes=2072
+//! step <n> <P0> .. <w0> ..     (hex f32 bits: loads N, displacements m)
 //! done <steps>
 //! ```
 //!
@@ -18,25 +19,31 @@ use core::panic::PanicInfo;
 
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
-use railgreen_core::{Kernel, KernelError, Table};
+use railgreen_core::{Kernel, KernelError, State, Table};
 
 mod scenario;
+
+/// Shape of the embedded table and step count, written by `build.rs`.
+mod shape {
+    include!(concat!(env!("OUT_DIR"), "/shape.rs"));
+}
+use shape::{M, N, R, STEPS};
 
 /// `include_bytes!` gives no alignment guarantee; the table is read in place
 /// as `f32`/`u32`, so it must be 4-byte aligned.
 #[repr(C, align(4))]
 struct Aligned<T: ?Sized>(T);
 
-static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!("../tables/small.rgt"));
+static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(env!("OUT_DIR"), "/table.rgt")));
 
-type K = Kernel<'static, { scenario::N }, { scenario::R }>;
+type S = State<N, R, M>;
 
 /// One kernel step, kept out of line so that its instructions can be counted
 /// (QEMU `-d exec` filtered to this function's address range).
 #[inline(never)]
 #[unsafe(no_mangle)]
-fn railgreen_step(k: &mut K, p: [f32; scenario::N]) -> Result<[f32; scenario::N], KernelError> {
-    k.step(p)
+fn railgreen_step(k: &Kernel<'static>, s: &mut S, p: [f32; N]) -> Result<[f32; N], KernelError> {
+    s.step(k, p)
 }
 
 fn fail() -> ! {
@@ -55,43 +62,50 @@ fn main() -> ! {
             fail()
         }
     };
-    let mut kernel = match K::new(&table) {
-        Ok(k) => k,
+    let kernel = Kernel::new(&table);
+    let state = match S::new(&kernel) {
+        Ok(s) => s,
         Err(e) => {
             hprintln!("error kernel {}", e);
             fail()
         }
     };
+    // A static, not the stack: the ring can be tens of KiB.
+    let state = cortex_m::singleton!(: S = state);
+    let Some(state) = state else { fail() };
     hprintln!(
-        "railgreen-firmware n={} p={} l={} kernel_bytes={}",
+        "railgreen-firmware n={} p={} l={} m={} state_bytes={}",
         table.n_loads(),
         table.n_phases(),
         table.n_lags(),
-        core::mem::size_of::<K>()
+        table.n_modes(),
+        core::mem::size_of::<S>()
     );
-    if let Err(e) = kernel.prefill([scenario::STATIC_N; scenario::N]) {
+    if let Err(e) = state.prefill(&kernel, [scenario::STATIC_N; N]) {
         hprintln!("error prefill {}", e);
         fail()
     }
     let dt = table.dt_s();
-    for n in 0..scenario::STEPS {
-        let p = scenario::loads(n, dt);
-        match railgreen_step(&mut kernel, p) {
-            Ok(w) => hprintln!(
-                "step {} {:08x} {:08x} {:08x} {:08x}",
-                n,
-                p[0].to_bits(),
-                p[1].to_bits(),
-                w[0].to_bits(),
-                w[1].to_bits()
-            ),
+    for n in 0..STEPS {
+        let p = scenario::loads::<N>(n, dt);
+        match railgreen_step(&kernel, state, p) {
+            Ok(w) => {
+                let mut line: heapless::String<256> = heapless::String::new();
+                for x in p.iter().chain(&w) {
+                    let _ = core::fmt::Write::write_fmt(
+                        &mut line,
+                        format_args!(" {:08x}", x.to_bits()),
+                    );
+                }
+                hprintln!("step {}{}", n, line)
+            }
             Err(e) => {
                 hprintln!("error step {} {}", n, e);
                 fail()
             }
         }
     }
-    hprintln!("done {}", kernel.steps());
+    hprintln!("done {}", state.steps());
     debug::exit(debug::EXIT_SUCCESS);
     loop {
         cortex_m::asm::wfi();

@@ -1,15 +1,12 @@
 //! The run shared by the firmware and the host test
-//! (`tests/tests/firmware.rs` includes this file): shapes, number of steps,
-//! and the deterministic loads of each step.
+//! (`tests/tests/firmware.rs` includes this file): the deterministic loads
+//! of each step (the shape and step count come from the embedded table, see
+//! `build.rs`).
 
 use railgreen_core::{Constant, Harmonic, LoadSource};
 
-/// Loads N (as in the table).
+/// Load sources (repeated cyclically for tables with more loads).
 pub const N: usize = 2;
-/// Ring length per load, ≥ 2·L (L = 128 in `tables/small.rgt`).
-pub const R: usize = 256;
-/// Steps run and printed.
-pub const STEPS: u64 = 300;
 /// Static wheel load (N), prefilled as if acting forever.
 pub const STATIC_N: f32 = 75e3;
 
@@ -33,10 +30,10 @@ pub const SOURCES: [(Constant, Harmonic); N] = [
     ),
 ];
 
-/// The loads of step `n` (N).
-pub fn loads(n: u64, dt_s: f64) -> [f32; N] {
-    let mut p = [0.0; N];
-    for (p, s) in p.iter_mut().zip(&SOURCES) {
+/// The loads of step `n` (N) for `K` loads (sources repeat cyclically).
+pub fn loads<const K: usize>(n: u64, dt_s: f64) -> [f32; K] {
+    let mut p = [0.0; K];
+    for (p, s) in p.iter_mut().zip(SOURCES.iter().cycle()) {
         *p = s.load_n(n, dt_s);
     }
     p

@@ -135,6 +135,7 @@ fn stages(c: &mut Criterion) {
         n_loads: 2,
         n_phases: 8,
         n_lags: lags,
+        memory_lags: lags,
         dt_s: dt,
         speed_m_per_s: 20.0,
         sleeper_bay_m: d,

@@ -6,7 +6,7 @@
 //! `cargo bench -p railgreen-precompute --bench fe`
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use railgreen_core::Kernel;
+use railgreen_core::{Kernel, State};
 use railgreen_precompute::Track;
 use railgreen_precompute::build::build_table;
 use railgreen_precompute::fe::{FeConfig, FeModel};
@@ -28,11 +28,12 @@ fn steps() -> usize {
 }
 
 fn kernel_run<const R: usize>(t: &railgreen_core::Table<'_>, n: usize) -> f32 {
-    let mut k: Box<Kernel<'_, 2, R>> = Box::new(Kernel::new(t).expect("shape"));
+    let k = Kernel::new(t);
+    let mut s: Box<State<2, R, 0>> = Box::new(State::new(&k).expect("shape"));
     let mut acc = 0.0f32;
     for j in 0..n {
         let p = (2.0 * PI * F * j as f64 * dt()).cos() as f32;
-        let w = k.step(black_box([p, p])).expect("finite");
+        let w = s.step(&k, black_box([p, p])).expect("finite");
         acc += w[0];
     }
     acc

@@ -2,12 +2,14 @@
 
 use crate::green::FieldSolver;
 use crate::matrix::{
-    MatrixOptions, MemoryChoice, PhaseError, choose_memory, green_matrices_with,
+    GreenMatrices, MatrixOptions, PhaseError, choose_memory, green_matrices_with,
     harmonic_difference, matrix_spectrum, phase_interpolation_error, quantization_error,
+    tail_beyond_memory,
 };
 use crate::receptance::{PeriodicTrack, SolveError};
-use crate::scenario::{Precision, Scenario};
-use crate::table_writer::{Storage, TableSpec, TableWriteError, encode_table};
+use crate::scenario::{Precision, Scenario, TailKind};
+use crate::table_writer::{Storage, TableSpec, TableWriteError, TailModes, encode_table_with_tail};
+use crate::tail::{TailFitError, TailOptions, fit_tail};
 use crate::{ConfigError, Track};
 use serde::Serialize;
 use std::fmt;
@@ -17,6 +19,13 @@ use std::time::Instant;
 pub const MAX_MEMORY_S: f64 = 1.0;
 /// Largest phase count tried when choosing it from the accuracy target.
 pub const MAX_AUTO_PHASES: usize = 256;
+/// Full-rate head of a table with a modal tail, s: the broadband first
+/// milliseconds of the response (measured on the paper track: 7.5 ms and
+/// 160 poles fit the tail to 3e-3, 4.4 ms needs 200).
+pub const HEAD_S: f64 = 0.0075;
+/// Hankel window of the pole fit, s: resolves lines 1/(0.044 s) = 23 Hz
+/// apart (the Doppler pairs at 20 m/s are V/d = 33 Hz apart).
+pub const PENCIL_S: f64 = 0.044;
 
 /// What a build did and what each compaction choice costs.
 #[derive(Debug, Clone, Serialize)]
@@ -25,8 +34,12 @@ pub struct BuildReport {
     pub n_loads: usize,
     /// Stored phases P.
     pub phases: usize,
-    /// Lags L.
+    /// Lags computed, L (the fitted memory).
     pub lags: usize,
+    /// Full-rate lags stored, H (= L without a modal tail).
+    pub head_lags: usize,
+    /// Modes of the recursive tail, M (0 without one).
+    pub modes: usize,
     /// Memory `T = L dt`, s.
     pub memory_s: f64,
     /// Time step, s.
@@ -37,6 +50,12 @@ pub struct BuildReport {
     pub reference_frequency_hz: f64,
     /// Truncation at `T`: relative RMS of the response tail beyond it.
     pub memory_error: f64,
+    /// Modal tail: fit residual over lags H..L (broadband, relative L2, worst phase and load).
+    pub tail_fit_error: f64,
+    /// Modal tail: the fit residual's harmonic response at the reference frequency.
+    pub tail_harmonic_error: f64,
+    /// Modal tail: the model's own energy beyond L (relative L2), not checked against samples.
+    pub tail_beyond_memory: f64,
     /// Linear interpolation between P phases, against matrices computed at the midpoints.
     pub phase_error: PhaseError,
     /// Receiver grid (`points_per_bay`, 4-point interpolation onto the moving
@@ -46,7 +65,8 @@ pub struct BuildReport {
     pub grid_error: f64,
     /// 16-bit storage (relative L2), 0 for f32.
     pub quantization_error: f64,
-    /// Sum of the four: the estimated relative error of the kernel's output.
+    /// Sum of memory, tail (fit and beyond), phases, grid and storage: the
+    /// estimated relative error of the kernel's output.
     pub estimated_error: f64,
     /// Storage precision.
     pub storage: Precision,
@@ -60,14 +80,20 @@ impl fmt::Display for BuildReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "N={} L={} phases={} T={:.4} s bytes={} est. error={:.2e} (memory {:.1e}, phases {:.1e} RMS at {} Hz / {:.1e} worst local / {:.1e} broadband, grid {:.1e}, storage {:.1e}) in {:.2} s",
+            "N={} L={} H={} modes={} phases={} T={:.4} s bytes={} est. error={:.2e} (memory {:.1e}, tail fit {:.1e} / {:.1e} at {} Hz, tail beyond T {:.1e}, phases {:.1e} RMS at {} Hz / {:.1e} worst local / {:.1e} broadband, grid {:.1e}, storage {:.1e}) in {:.2} s",
             self.n_loads,
             self.lags,
+            self.head_lags,
+            self.modes,
             self.phases,
             self.memory_s,
             self.bytes,
             self.estimated_error,
             self.memory_error,
+            self.tail_fit_error,
+            self.tail_harmonic_error,
+            self.reference_frequency_hz,
+            self.tail_beyond_memory,
             self.phase_error.harmonic,
             self.reference_frequency_hz,
             self.phase_error.harmonic_worst_local,
@@ -88,6 +114,8 @@ pub enum BuildError {
     Solve(SolveError),
     /// The table could not be encoded.
     Encode(TableWriteError),
+    /// The modal tail could not be fitted.
+    Tail(TailFitError),
 }
 
 impl fmt::Display for BuildError {
@@ -96,6 +124,7 @@ impl fmt::Display for BuildError {
             BuildError::Config(e) => write!(f, "{e}"),
             BuildError::Solve(e) => write!(f, "solver failed {e}"),
             BuildError::Encode(e) => write!(f, "table encoding failed: {e}"),
+            BuildError::Tail(e) => write!(f, "{e}"),
         }
     }
 }
@@ -123,26 +152,29 @@ pub fn build_table(
     let f_ref = scenario
         .frequency_hz
         .unwrap_or_else(|| crate::beam::Beam::new(&track.rail).pinned_pinned_span_hz(d));
-    // Half the error budget each to the memory and to the phase interpolation.
+    // Half the error budget to the phase interpolation, the other half to
+    // the memory (with a modal tail: a quarter to the truncation of the
+    // fitted samples, a quarter to the fit).
     let budget = 0.5 * scenario.accuracy;
+    let modal = scenario.tail == TailKind::Modal;
+    let memory_budget = if modal { 0.5 * budget } else { budget };
     progress("memory", 0, 1);
-    let memory = match scenario.memory {
-        Some(t) => MemoryChoice {
-            memory_s: t,
-            tail_error: f64::NAN,
-        },
-        None => {
-            let mut distances: Vec<f64> = Vec::new();
-            for a in &scenario.loads {
-                for b in &scenario.loads {
-                    distances.push((a - b).abs());
-                }
-            }
-            choose_memory(&periodic, &distances, dt, budget, MAX_MEMORY_S)?
+    let mut distances: Vec<f64> = Vec::new();
+    for a in &scenario.loads {
+        for b in &scenario.loads {
+            distances.push((a - b).abs());
         }
+    }
+    // A given memory still reports what it cuts off.
+    let memory = match scenario.memory {
+        Some(t) => tail_beyond_memory(&periodic, &distances, dt, t, MAX_MEMORY_S)?,
+        None => choose_memory(&periodic, &distances, dt, memory_budget, MAX_MEMORY_S)?,
     };
     progress("memory", 1, 1);
     let lags = ((memory.memory_s / dt).ceil() as usize).max(2);
+    let head_lags = ((HEAD_S / dt).round() as usize).max(2);
+    // A tail shorter than the head is not worth a model.
+    let modal = modal && lags > 2 * head_lags;
     let opts = MatrixOptions {
         points_per_bay: scenario.points_per_bay,
         ..MatrixOptions::default()
@@ -224,20 +256,32 @@ pub fn build_table(
         &|a, b| progress("receiver grid check", a, b),
     )?;
     let grid_error = harmonic_difference(&table, check, &fine, 0, f_ref);
+    let (stored, tail, tail_fit) = if modal {
+        progress("modal tail", 0, 1);
+        let options = TailOptions {
+            head_lags,
+            pencil: ((PENCIL_S / dt).round() as usize).clamp(64, 1500),
+            ..TailOptions::default()
+        };
+        let fit = fit_tail(&table, &options, 0.5 * budget, f_ref).map_err(BuildError::Tail)?;
+        progress("modal tail", 1, 1);
+        let errors = (fit.fit_error, fit.harmonic_error, fit.beyond_memory);
+        (head_of(&table, head_lags), fit.modes, errors)
+    } else {
+        (table, TailModes::default(), (0.0, 0.0, 0.0))
+    };
     let (storage, q_err) = match scenario.storage {
         Precision::F32 => (Storage::F32, 0.0),
-        Precision::I16 => (Storage::I16, quantization_error(&table)),
+        Precision::I16 => (Storage::I16, quantization_error(&stored)),
     };
-    let memory_error = if memory.tail_error.is_nan() {
-        0.0
-    } else {
-        memory.tail_error
-    };
-    let estimated_error = memory_error + phase_error.harmonic + grid_error + q_err;
+    let memory_error = memory.tail_error;
+    let estimated_error =
+        memory_error + tail_fit.0 + tail_fit.2 + phase_error.harmonic + grid_error + q_err;
     let spec = TableSpec {
         n_loads: scenario.loads.len(),
         n_phases: p,
-        n_lags: lags,
+        n_lags: stored.lags,
+        memory_lags: lags,
         dt_s: dt,
         speed_m_per_s: scenario.speed,
         sleeper_bay_m: d,
@@ -247,16 +291,21 @@ pub fn build_table(
         estimated_error,
         storage,
     };
-    let bytes = encode_table(&spec, &table.flat()).map_err(BuildError::Encode)?;
+    let bytes = encode_table_with_tail(&spec, &stored.flat(), &tail).map_err(BuildError::Encode)?;
     let report = BuildReport {
         n_loads: spec.n_loads,
         phases: p,
         lags,
+        head_lags: stored.lags,
+        modes: tail.poles.len(),
         memory_s: lags as f64 * dt,
         dt_s: dt,
         speed_m_per_s: scenario.speed,
         reference_frequency_hz: f_ref,
         memory_error,
+        tail_fit_error: tail_fit.0,
+        tail_harmonic_error: tail_fit.1,
+        tail_beyond_memory: tail_fit.2,
         phase_error,
         grid_error,
         quantization_error: q_err,
@@ -266,6 +315,23 @@ pub fn build_table(
         build_s: start.elapsed().as_secs_f64(),
     };
     Ok((bytes, report))
+}
+
+/// The first `head` lags of every row.
+fn head_of(m: &GreenMatrices, head: usize) -> GreenMatrices {
+    let phases = m
+        .phases
+        .iter()
+        .map(|(phi, w)| {
+            let rows = w.chunks(m.lags).flat_map(|r| r[..head].iter().copied());
+            (*phi, rows.collect())
+        })
+        .collect();
+    GreenMatrices {
+        lags: head,
+        phases,
+        ..m.clone()
+    }
 }
 
 #[cfg(test)]

@@ -126,11 +126,11 @@ mod tests {
         let (bytes, _) = build_table(&Track::paper(), &s, &|_, _, _| {}).unwrap();
         let a = AlignedBytes::new(&bytes);
         let t = a.table().unwrap();
-        let steps = t.n_lags() + (3.2 * 0.6 / 80.0 / t.dt_s()) as usize;
+        let steps = t.memory_lags() + (3.2 * 0.6 / 80.0 / t.dt_s()) as usize;
         let e = harmonic_envelope(&t, 1067.0, &[true, true], steps).unwrap();
         (
-            e.readings(0, t.n_lags(), 0.6).unwrap(),
-            e.readings(1, t.n_lags(), 0.6).unwrap(),
+            e.readings(0, t.memory_lags(), 0.6).unwrap(),
+            e.readings(1, t.memory_lags(), 0.6).unwrap(),
         )
     }
 

@@ -17,6 +17,7 @@ pub mod scenario;
 pub mod simulate;
 pub mod support;
 pub mod table_writer;
+pub mod tail;
 pub mod track;
 pub mod track_info;
 

@@ -271,6 +271,48 @@ pub fn choose_memory(
     tolerance: f64,
     max_memory_s: f64,
 ) -> Result<MemoryChoice, SolveError> {
+    memory_tail(
+        track,
+        distances_m,
+        dt_s,
+        Memory::Tolerance(tolerance),
+        max_memory_s,
+    )
+}
+
+/// The relative RMS tail of the same probe responses beyond a given memory
+/// `memory_s` (s), observed over `max(max_memory_s, 2·memory_s)`: what a
+/// table cut at `memory_s` leaves out (a given `--memory` too).
+pub fn tail_beyond_memory(
+    track: &PeriodicTrack,
+    distances_m: &[f64],
+    dt_s: f64,
+    memory_s: f64,
+    max_memory_s: f64,
+) -> Result<MemoryChoice, SolveError> {
+    memory_tail(
+        track,
+        distances_m,
+        dt_s,
+        Memory::Given(memory_s),
+        max_memory_s.max(2.0 * memory_s),
+    )
+}
+
+/// What sets the memory: a tail tolerance, or a given length (s).
+#[derive(Clone, Copy)]
+enum Memory {
+    Tolerance(f64),
+    Given(f64),
+}
+
+fn memory_tail(
+    track: &PeriodicTrack,
+    distances_m: &[f64],
+    dt_s: f64,
+    memory: Memory,
+    max_memory_s: f64,
+) -> Result<MemoryChoice, SolveError> {
     let d = track.bay_m();
     let probe_dt = dt_s.max(5e-5);
     let samples = (max_memory_s / probe_dt).ceil() as usize;
@@ -312,7 +354,11 @@ pub fn choose_memory(
             let mut tail = 0.0;
             let mut cut = samples;
             for (m, v) in h.iter().enumerate().rev() {
-                if ((tail + v * v) / total).sqrt() > tolerance {
+                let keep = match memory {
+                    Memory::Tolerance(tolerance) => ((tail + v * v) / total).sqrt() > tolerance,
+                    Memory::Given(t) => (m as f64) * probe_dt < t,
+                };
+                if keep {
                     break;
                 }
                 tail += v * v;

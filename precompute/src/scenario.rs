@@ -45,6 +45,20 @@ pub struct Scenario {
     /// Receiver grid points per bay of the Green's functions (spatial resolution before interpolation).
     #[serde(default = "default_points")]
     pub points_per_bay: usize,
+    /// How the memory beyond the full-rate head is stored.
+    #[serde(default)]
+    pub tail: TailKind,
+}
+
+/// How a table stores the memory beyond its full-rate head.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TailKind {
+    /// A recursive tail (damped modes fitted to the rows): O(modes) per step.
+    #[default]
+    Modal,
+    /// The whole memory at full rate (the version-1 layout, M = 0).
+    None,
 }
 
 fn default_accuracy() -> f64 {
@@ -74,6 +88,7 @@ impl Scenario {
             memory: None,
             storage: Precision::F32,
             points_per_bay: 64,
+            tail: TailKind::Modal,
         }
     }
 

@@ -1,20 +1,15 @@
-//! Running the table kernel on the host for any N and table length (dispatch onto the const-generic kernel).
+//! Running the table kernel on the host for any table shape (a heap state of the table's exact size).
 
-use railgreen_core::{Kernel, KernelError, Table, TableError};
+use railgreen_core::{HeapState, Kernel, KernelError, Table, TableError};
 use std::fmt;
-
-/// Largest number of loads the host dispatch covers.
-pub const MAX_LOADS: usize = 8;
 
 /// Why a host kernel run failed.
 #[derive(Debug, Clone, PartialEq)]
 pub enum RunError {
-    /// The table is unreadable or does not fit any kernel shape.
+    /// The table is unreadable.
     Table(TableError),
     /// A load was not finite.
     Kernel(KernelError),
-    /// More loads or lags than the host dispatch covers.
-    Unsupported(String),
 }
 
 impl fmt::Display for RunError {
@@ -22,7 +17,6 @@ impl fmt::Display for RunError {
         match self {
             RunError::Table(e) => write!(f, "table: {e}"),
             RunError::Kernel(e) => write!(f, "kernel: {e}"),
-            RunError::Unsupported(m) => f.write_str(m),
         }
     }
 }
@@ -38,56 +32,6 @@ pub struct KernelRun {
     pub p_n: Vec<Vec<f64>>,
 }
 
-fn run_fixed<const N: usize, const R: usize>(
-    table: &Table<'_>,
-    steps: usize,
-    prefill: Option<&[f64]>,
-    load: &dyn Fn(usize, usize) -> f64,
-) -> Result<KernelRun, RunError> {
-    let mut kernel: Box<Kernel<'_, N, R>> = Box::new(Kernel::new(table).map_err(RunError::Table)?);
-    if let Some(p) = prefill {
-        let mut q = [0f32; N];
-        for (dst, v) in q.iter_mut().zip(p) {
-            *dst = *v as f32;
-        }
-        kernel.prefill(q).map_err(RunError::Kernel)?;
-    }
-    let mut run = KernelRun {
-        w_m: Vec::with_capacity(steps),
-        p_n: Vec::with_capacity(steps),
-    };
-    for n in 0..steps {
-        let mut p = [0f32; N];
-        for (k, dst) in p.iter_mut().enumerate() {
-            *dst = load(k, n) as f32;
-        }
-        let w = kernel.step(p).map_err(RunError::Kernel)?;
-        run.w_m.push(w.iter().map(|&v| f64::from(v)).collect());
-        run.p_n.push(p.iter().map(|&v| f64::from(v)).collect());
-    }
-    Ok(run)
-}
-
-macro_rules! dispatch_ring {
-    ($n:literal, $table:expr, $steps:expr, $prefill:expr, $load:expr) => {{
-        let lags = $table.n_lags();
-        if 2 * lags <= 1 << 10 {
-            run_fixed::<$n, { 1 << 10 }>($table, $steps, $prefill, $load)
-        } else if 2 * lags <= 1 << 13 {
-            run_fixed::<$n, { 1 << 13 }>($table, $steps, $prefill, $load)
-        } else if 2 * lags <= 1 << 15 {
-            run_fixed::<$n, { 1 << 15 }>($table, $steps, $prefill, $load)
-        } else if 2 * lags <= 1 << 17 {
-            run_fixed::<$n, { 1 << 17 }>($table, $steps, $prefill, $load)
-        } else {
-            Err(RunError::Unsupported(format!(
-                "{lags} lags: the host dispatch covers at most {}",
-                1 << 16
-            )))
-        }
-    }};
-}
-
 /// Run the kernel of `table` for `steps` steps with load `load(k, n)` (N) on load `k` at step `n`.
 ///
 /// `prefill`: start in the steady state of these constant loads instead of an unloaded track.
@@ -97,19 +41,32 @@ pub fn run_kernel(
     prefill: Option<&[f64]>,
     load: &dyn Fn(usize, usize) -> f64,
 ) -> Result<KernelRun, RunError> {
-    match table.n_loads() {
-        1 => dispatch_ring!(1, table, steps, prefill, load),
-        2 => dispatch_ring!(2, table, steps, prefill, load),
-        3 => dispatch_ring!(3, table, steps, prefill, load),
-        4 => dispatch_ring!(4, table, steps, prefill, load),
-        5 => dispatch_ring!(5, table, steps, prefill, load),
-        6 => dispatch_ring!(6, table, steps, prefill, load),
-        7 => dispatch_ring!(7, table, steps, prefill, load),
-        8 => dispatch_ring!(8, table, steps, prefill, load),
-        n => Err(RunError::Unsupported(format!(
-            "{n} loads: the host dispatch covers 1..={MAX_LOADS}"
-        ))),
+    let kernel = Kernel::new(table);
+    let n = kernel.n_loads();
+    let mut state = HeapState::new(&kernel);
+    let mut view = state.view();
+    let as_f32 = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+    if let Some(p) = prefill {
+        kernel
+            .prefill(&mut view, &as_f32(p))
+            .map_err(RunError::Kernel)?;
     }
+    let mut run = KernelRun {
+        w_m: Vec::with_capacity(steps),
+        p_n: Vec::with_capacity(steps),
+    };
+    let (mut p, mut w) = (vec![0f32; n], vec![0f32; n]);
+    for step in 0..steps {
+        for (k, dst) in p.iter_mut().enumerate() {
+            *dst = load(k, step) as f32;
+        }
+        kernel
+            .step(&mut view, &p, &mut w)
+            .map_err(RunError::Kernel)?;
+        run.w_m.push(w.iter().map(|&v| f64::from(v)).collect());
+        run.p_n.push(p.iter().map(|&v| f64::from(v)).collect());
+    }
+    Ok(run)
 }
 
 /// Bytes copied into 4-byte-aligned storage, as the zero-copy reader needs.

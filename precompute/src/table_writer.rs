@@ -1,6 +1,7 @@
-//! Writer of the railgreen table format, version 1 (`docs/TABLE_FORMAT.md`).
+//! Writer of the railgreen table format, version 2 (`docs/TABLE_FORMAT.md`).
 //!
-//! [`encode_table`] validates a [`TableSpec`] and its weights and produces
+//! [`encode_table`] validates a [`TableSpec`], its full-rate weights and its
+//! recursive tail ([`TailModes`]) and produces
 //! the exact bytes that `railgreen_core::Table::from_bytes` accepts;
 //! [`write_atomic`] puts them on disk without ever leaving a half-written
 //! file behind.
@@ -24,8 +25,10 @@ pub struct TableSpec {
     pub n_loads: usize,
     /// Number of stored phases P ≥ 1 per sleeper bay.
     pub n_phases: usize,
-    /// Number of lags L ≥ 1 (lag 0 included).
+    /// Number of full-rate lags H ≥ 1 (lag 0 included).
     pub n_lags: usize,
+    /// Lags the table represents (≥ H; ignored and written as H without a tail).
+    pub memory_lags: usize,
     /// Time step dt (s), finite and > 0.
     pub dt_s: f64,
     /// Load speed V (m/s), finite and > 0, with V·dt < d.
@@ -42,6 +45,16 @@ pub struct TableSpec {
     pub estimated_error: f64,
     /// Payload storage.
     pub storage: Storage,
+}
+
+/// The recursive tail of a table: for lags `H + j`, j ≥ 0,
+/// `W = Σ_m a_m Re(z_m^j) + b_m Im(z_m^j)`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TailModes {
+    /// Poles `[re, im]` in f32 (the kernel's own values), each |z| < 1.
+    pub poles: Vec<[f32; 2]>,
+    /// `P·N·N` rows of `[a_0..a_M, b_0..b_M]` (m/N), order `[p][k][i]`.
+    pub coefficients: Vec<f64>,
 }
 
 /// Why a table could not be encoded.
@@ -71,6 +84,10 @@ pub enum TableWriteError {
         /// The value.
         value: f64,
     },
+    /// A pole is not finite or not strictly inside the unit circle, or the
+    /// coefficients do not have P·N·N·2·M finite entries.
+    #[error("tail modes invalid: {0}")]
+    BadTail(&'static str),
     /// The table would not fit the format's u32 fields or memory.
     #[error("table too large: {0}")]
     TooLarge(&'static str),
@@ -123,10 +140,21 @@ fn dim(v: usize, field: &'static str) -> Result<u32, TableWriteError> {
     u32::try_from(v).map_err(|_| invalid(field, "must fit in u32"))
 }
 
-/// Encodes a table. `weights` holds P·N·N·L values W_{k,i}(φ_p, l) in m/N,
-/// order `[p][k][i][l]`. For [`Storage::I16`] each row (fixed p, k, i) gets
-/// the scale max|w|/32767 (stored as f32) and counts round(w/scale).
+/// Encodes a table without a tail (M = 0); see [`encode_table_with_tail`].
 pub fn encode_table(spec: &TableSpec, weights: &[f64]) -> Result<Vec<u8>, TableWriteError> {
+    encode_table_with_tail(spec, weights, &TailModes::default())
+}
+
+/// Encodes a table. `weights` holds P·N·N·H values W_{k,i}(φ_p, l) in m/N,
+/// order `[p][k][i][l]`, l < H = `spec.n_lags`; `tail` continues every row
+/// beyond H. For [`Storage::I16`] each head row (fixed p, k, i) gets the
+/// scale max|w|/32767 (stored as f32) and counts round(w/scale); the tail
+/// is always f32.
+pub fn encode_table_with_tail(
+    spec: &TableSpec,
+    weights: &[f64],
+    tail: &TailModes,
+) -> Result<Vec<u8>, TableWriteError> {
     let n = dim(spec.n_loads, "n_loads")?;
     let p = dim(spec.n_phases, "n_phases")?;
     let l = dim(spec.n_lags, "n_lags")?;
@@ -161,6 +189,30 @@ pub fn encode_table(spec: &TableSpec, weights: &[f64]) -> Result<Vec<u8>, TableW
     {
         return Err(TableWriteError::BadWeight { index, value });
     }
+    let m = tail.poles.len();
+    if !tail.poles.iter().all(|&[re, im]| {
+        let (re, im) = (f64::from(re), f64::from(im));
+        re.is_finite() && im.is_finite() && re * re + im * im < 1.0
+    }) {
+        return Err(TableWriteError::BadTail(
+            "every pole must be finite with |z| < 1",
+        ));
+    }
+    if rows.checked_mul(2 * m) != Some(tail.coefficients.len()) {
+        return Err(TableWriteError::BadTail(
+            "coefficients must have P·N·N·2·M entries",
+        ));
+    }
+    if !tail
+        .coefficients
+        .iter()
+        .all(|c| c.is_finite() && c.abs() <= f64::from(f32::MAX))
+    {
+        return Err(TableWriteError::BadTail(
+            "every coefficient must be a finite f32",
+        ));
+    }
+    let n_modes = u32::try_from(m).map_err(|_| TableWriteError::TooLarge("n_modes"))?;
     let header_len = (FIXED_HEADER_LEN + 8 * spec.n_loads).div_ceil(16) * 16;
     let header_len_u32 =
         u32::try_from(header_len).map_err(|_| TableWriteError::TooLarge("header_len"))?;
@@ -173,6 +225,7 @@ pub fn encode_table(spec: &TableSpec, weights: &[f64]) -> Result<Vec<u8>, TableW
             .checked_mul(2)
             .and_then(|v| v.checked_add(rows * 4 + 32)),
     }
+    .and_then(|v| v.checked_add(16 + 4 * (2 * m + tail.coefficients.len())))
     .ok_or(TableWriteError::TooLarge("payload size overflows usize"))?;
     let mut b = Vec::new();
     b.try_reserve_exact(header_len + payload_bytes + 8)
@@ -199,6 +252,14 @@ pub fn encode_table(spec: &TableSpec, weights: &[f64]) -> Result<Vec<u8>, TableW
     let mut field = [0u8; PRODUCER_LEN];
     field[..producer.len()].copy_from_slice(producer);
     b.extend_from_slice(&field);
+    b.extend_from_slice(&n_modes.to_le_bytes());
+    let memory_lags = if m == 0 {
+        l
+    } else {
+        u32::try_from(spec.memory_lags.max(spec.n_lags))
+            .map_err(|_| invalid("memory_lags", "must fit in u32"))?
+    };
+    b.extend_from_slice(&memory_lags.to_le_bytes());
     b.resize(FIXED_HEADER_LEN, 0); // reserved
     for a in &spec.load_positions_m {
         b.extend_from_slice(&a.to_le_bytes());
@@ -232,6 +293,17 @@ pub fn encode_table(spec: &TableSpec, weights: &[f64]) -> Result<Vec<u8>, TableW
                     b.extend_from_slice(&q.to_le_bytes());
                 }
             }
+        }
+    }
+    if m > 0 {
+        pad_to(&mut b, 16);
+        for part in 0..2 {
+            for z in &tail.poles {
+                b.extend_from_slice(&z[part].to_le_bytes());
+            }
+        }
+        for &c in &tail.coefficients {
+            b.extend_from_slice(&(c as f32).to_le_bytes());
         }
     }
     pad_to(&mut b, 4);
@@ -293,6 +365,7 @@ mod tests {
             n_loads: 2,
             n_phases: 3,
             n_lags: 17,
+            memory_lags: 17,
             dt_s: 1e-4,
             speed_m_per_s: 80.0,
             sleeper_bay_m: 0.6,
@@ -365,7 +438,7 @@ mod tests {
                 }
             }
             // and the kernel accepts it
-            assert!(Kernel::<2, 34>::new(&t).is_ok());
+            assert!(railgreen_core::State::<2, 34, 0>::new(&Kernel::new(&t)).is_ok());
         }
     }
 
@@ -382,6 +455,7 @@ mod tests {
             n_loads: 3,
             n_phases: 3,
             n_lags: 5,
+            memory_lags: 5,
             dt_s: 1e-4,
             speed_m_per_s: 20.0,
             sleeper_bay_m: 0.6,
@@ -398,6 +472,12 @@ mod tests {
             .collect();
         let mut bytes = encode_table(&s, &w).unwrap();
         assert_eq!(bytes.len(), golden.len());
+        // the golden file is version 1; without modes version 2 is the same layout
+        assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), 2);
+        bytes[8..10].copy_from_slice(&golden[8..10]);
+        // version 2's memory_lags (= H without modes) is reserved zero in version 1
+        assert_eq!(u32::from_le_bytes(bytes[116..120].try_into().unwrap()), 5);
+        bytes[116..120].copy_from_slice(&golden[116..120]);
         bytes[80..112].copy_from_slice(&golden[80..112]);
         let end = bytes.len() - 4;
         assert_eq!(&bytes[..end], &golden[..end]);

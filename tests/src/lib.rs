@@ -2,7 +2,7 @@
 
 use railgreen_precompute::Track;
 use railgreen_precompute::build::{BuildReport, build_table};
-use railgreen_precompute::scenario::Scenario;
+use railgreen_precompute::scenario::{Scenario, TailKind};
 use railgreen_precompute::simulate::{AlignedBytes, KernelRun, run_kernel};
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -19,13 +19,15 @@ pub fn positions(n: usize) -> Vec<f64> {
 }
 
 /// Paper track scenario: `loads`, speed `speed`, `spp` steps per period of 1067 Hz, fixed memory
-/// and phase count (no automatic choice, so that tests are fast and reproducible).
+/// and phase count (no automatic choice, so that tests are fast and reproducible) and no modal
+/// tail (the memory ends at `memory_s`, as the direct solver's does).
 pub fn scenario(speed: f64, loads: &[f64], spp: f64, memory_s: f64, phases: usize) -> Scenario {
     let mut s = Scenario::paper(speed);
     s.loads = loads.to_vec();
     s.samples_per_period = Some(spp);
     s.memory = Some(memory_s);
     s.phases = Some(phases);
+    s.tail = TailKind::None;
     s
 }
 

@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use railgreen_core::{Kernel, Storage, Table};
+use railgreen_core::{Kernel, State, Storage, Table};
 use railgreen_precompute::table_writer::{TableSpec, encode_table};
 
 #[path = "../../firmware/src/scenario.rs"]
@@ -35,6 +35,11 @@ mod scenario;
 struct Aligned<T: ?Sized>(T);
 
 static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!("../../firmware/tables/small.rgt"));
+
+/// Shape of `small.rgt` (N = 2, L = 128) and the firmware's default step count.
+const N: usize = 2;
+const R: usize = 256;
+const STEPS: u64 = 300;
 
 const TARGET: &str = "thumbv7em-none-eabihf";
 const QEMU: &str = "qemu-system-arm";
@@ -62,6 +67,7 @@ fn small_table() -> Vec<u8> {
         n_loads: n,
         n_phases: p,
         n_lags: l,
+        memory_lags: l,
         dt_s: 1.0 / (1067.0 * 16.0),
         speed_m_per_s: 20.0,
         sleeper_bay_m: 0.6,
@@ -126,8 +132,16 @@ fn hex_f32(s: &str) -> f32 {
 }
 
 fn build_firmware() -> PathBuf {
+    build_firmware_with(None, STEPS)
+}
+
+/// Builds the firmware around `table` (default `tables/small.rgt`) running `steps` steps.
+fn build_firmware_with(table: Option<&Path>, steps: u64) -> PathBuf {
     let dir = firmware_dir();
-    let target_dir = dir.join("target");
+    let target_dir = match table {
+        None => dir.join("target"),
+        Some(_) => dir.join("target/test-table"),
+    };
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let status = Command::new(cargo)
         .current_dir(&dir)
@@ -140,6 +154,9 @@ fn build_firmware() -> PathBuf {
         .env_remove("CARGO_BUILD_TARGET")
         .env_remove("CARGO_TARGET_DIR")
         .env_remove("CARGO_BUILD_RUSTFLAGS")
+        .env_remove("RAILGREEN_TABLE")
+        .envs(table.map(|t| ("RAILGREEN_TABLE", t.as_os_str().to_owned())))
+        .env("RAILGREEN_STEPS", steps.to_string())
         .status()
         .expect("run cargo build for firmware/");
     assert!(
@@ -209,6 +226,10 @@ fn run_qemu(elf: &Path, extra: &[&str]) -> String {
 }
 
 fn parse(out: &str) -> (usize, Vec<StepLine>) {
+    parse_steps(out, STEPS)
+}
+
+fn parse_steps(out: &str, expected_steps: u64) -> (usize, Vec<StepLine>) {
     let mut kernel_bytes = None;
     let mut steps = Vec::new();
     let mut done = None;
@@ -217,8 +238,8 @@ fn parse(out: &str) -> (usize, Vec<StepLine>) {
         match f.as_slice() {
             ["railgreen-firmware", .., kb] => {
                 kernel_bytes = kb
-                    .strip_prefix("kernel_bytes=")
-                    .map(|v| v.parse().expect("kb"));
+                    .strip_prefix("state_bytes=")
+                    .map(|v| v.parse().expect("state bytes"));
             }
             ["step", n, p0, p1, w0, w1] => steps.push(StepLine {
                 n: n.parse().expect("step index"),
@@ -229,8 +250,8 @@ fn parse(out: &str) -> (usize, Vec<StepLine>) {
             _ => panic!("unexpected firmware output line {line:?}\n{out}"),
         }
     }
-    assert_eq!(done, Some(scenario::STEPS), "no/ wrong `done` line:\n{out}");
-    (kernel_bytes.expect("header line with kernel_bytes"), steps)
+    assert_eq!(done, Some(expected_steps), "no/ wrong `done` line:\n{out}");
+    (kernel_bytes.expect("header line with state_bytes"), steps)
 }
 
 #[test]
@@ -238,27 +259,28 @@ fn firmware_under_qemu_matches_host_kernel_bit_for_bit() {
     let elf = build_firmware();
     let out = run_qemu(&elf, &[]);
     let (kernel_bytes, lines) = parse(&out);
-    assert_eq!(lines.len() as u64, scenario::STEPS);
+    assert_eq!(lines.len() as u64, STEPS);
 
     // The host kernel, same bytes, same loads.
     let table = Table::from_bytes(&TABLE.0).expect("valid table");
-    let mut kernel = Kernel::<{ scenario::N }, { scenario::R }>::new(&table).expect("kernel");
-    kernel
-        .prefill([scenario::STATIC_N; scenario::N])
+    let kernel = Kernel::new(&table);
+    let mut state = State::<N, R, 0>::new(&kernel).expect("state");
+    state
+        .prefill(&kernel, [scenario::STATIC_N; N])
         .expect("prefill");
     let dt = table.dt_s();
     let mut max_ulps = 0u32;
     let mut first_bad = None;
-    for (n, line) in (0..scenario::STEPS).zip(&lines) {
+    for (n, line) in (0..STEPS).zip(&lines) {
         assert_eq!(line.n, n);
-        let p = scenario::loads(n, dt);
+        let p = scenario::loads::<N>(n, dt);
         assert_eq!(
             p.map(f32::to_bits),
             line.p.map(f32::to_bits),
             "step {n}: loads differ (host {p:?}, firmware {:?})",
             line.p
         );
-        let w = kernel.step(p).expect("host step");
+        let w = state.step(&kernel, p).expect("host step");
         assert!(
             w.iter().all(|x| x.is_finite() && *x > 0.0),
             "step {n}: {w:?}"
@@ -277,17 +299,65 @@ fn firmware_under_qemu_matches_host_kernel_bit_for_bit() {
     );
     // The state the firmware reports is the same type as on the host but
     // with 32-bit usize; it is dominated by the ring, N·R·4 bytes.
-    let ring = scenario::N * scenario::R * 4;
+    let ring = N * R * 4;
     assert!(
         (ring..ring + 256).contains(&kernel_bytes),
-        "firmware Kernel<2, 256> is {kernel_bytes} bytes"
+        "firmware State<2, 256, 0> is {kernel_bytes} bytes"
     );
     eprintln!(
-        "firmware: {} steps bit-identical to host; size_of::<Kernel<2, 256>>() = {} B on \
+        "firmware: {} steps bit-identical to host; size_of::<State<2, 256, 0>>() = {} B on \
          thumbv7em ({} B on host)",
         lines.len(),
         kernel_bytes,
-        std::mem::size_of::<Kernel<'static, { scenario::N }, { scenario::R }>>()
+        std::mem::size_of::<State<N, R, 0>>()
+    );
+}
+
+/// The real paper table (V = 20 m/s, two loads 1.8 m apart, 32 steps per
+/// period of 1067 Hz, `--accuracy 1e-2`, modal tail) built by precompute,
+/// embedded in the firmware: bit-exact with the host kernel on it.
+#[test]
+fn firmware_runs_the_paper_table_bit_for_bit() {
+    use railgreen_precompute::build::build_table;
+    use railgreen_precompute::scenario::Scenario;
+    let mut scenario = Scenario::paper(20.0);
+    scenario.accuracy = 1e-2;
+    let (bytes, report) = build_table(
+        &railgreen_precompute::Track::paper(),
+        &scenario,
+        &|_, _, _| {},
+    )
+    .expect("paper table");
+    assert!(report.modes > 0 && bytes.len() <= 262_144, "{report}");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("paper_v20.rgt");
+    std::fs::write(&path, &bytes).expect("write table");
+    let steps = 200;
+    let out = run_qemu(&build_firmware_with(Some(&path), steps), &[]);
+    let (_, lines) = parse_steps(&out, steps);
+    let aligned = railgreen_precompute::simulate::AlignedBytes::new(&bytes);
+    let table = aligned.table().expect("valid table");
+    let kernel = Kernel::new(&table);
+    let mut state = railgreen_core::HeapState::new(&kernel);
+    let mut view = state.view();
+    kernel
+        .prefill(&mut view, &[scenario::STATIC_N; N])
+        .expect("prefill");
+    for (n, line) in (0..steps).zip(&lines) {
+        let p = scenario::loads::<N>(n, table.dt_s());
+        assert_eq!(p.map(f32::to_bits), line.p.map(f32::to_bits), "step {n}");
+        let mut w = [0.0f32; N];
+        kernel.step(&mut view, &p, &mut w).expect("host step");
+        assert_eq!(
+            w.map(f32::to_bits),
+            line.w.map(f32::to_bits),
+            "step {n}: host {w:?}, firmware {:?}",
+            line.w
+        );
+    }
+    eprintln!(
+        "firmware: paper table ({} B, {report}) bit-identical to host over {steps} steps",
+        bytes.len()
     );
 }
 
@@ -348,7 +418,7 @@ fn firmware_step_has_a_fixed_instruction_count() {
         *counts.last_mut().expect("log starts at the entry") += 1;
     }
     let _ = std::fs::remove_file(&log);
-    assert_eq!(counts.len() as u64, scenario::STEPS, "one entry per step");
+    assert_eq!(counts.len() as u64, STEPS, "one entry per step");
     let first = counts[0];
     assert!(
         counts.iter().all(|&c| c == first),
@@ -356,7 +426,7 @@ fn firmware_step_has_a_fixed_instruction_count() {
         counts.iter().min().unwrap(),
         counts.iter().max().unwrap()
     );
-    eprintln!("firmware: {first} instructions per Kernel::<2, 256>::step (N = 2, L = 128)");
+    eprintln!("firmware: {first} instructions per State::<2, 256, 0>::step (N = 2, L = 128)");
 }
 
 /// (major, minor) of `qemu-system-arm --version`.

@@ -5,8 +5,11 @@ use super::precompute::{ScenarioArgs, build_with_progress};
 use super::simulate::{LoadSpec, parse_loads, steps_for};
 use crate::CliError;
 use crate::output::{Csv, write_json};
+use railgreen_precompute::build::MAX_MEMORY_S;
 use railgreen_precompute::convolution::{commensurate_dt, direct_convolution, direct_options};
 use railgreen_precompute::fe::{FeConfig, FeModel};
+use railgreen_precompute::matrix::choose_memory;
+use railgreen_precompute::receptance::PeriodicTrack;
 use railgreen_precompute::simulate::{AlignedBytes, run_kernel};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -37,6 +40,11 @@ pub struct Args {
     /// FE time steps per table time step.
     #[arg(long, default_value_t = 2)]
     fe_substeps: usize,
+    /// Memory of the direct convolution (the reference), s; default: the
+    /// memory after which the track's responses keep less than 1e-3 of their
+    /// RMS, so the reference includes what the table's memory cuts off.
+    #[arg(long)]
+    reference_memory: Option<f64>,
     /// Output folder: `compare.csv` and `metrics.json`.
     #[arg(long)]
     out: PathBuf,
@@ -76,6 +84,22 @@ fn metric(w: &[Vec<f64>], reference: &[Vec<f64>]) -> Metric {
 }
 
 /// Run and report.
+/// The memory of a 1e-3 tail of the track's responses at the loads' distances (s).
+fn reference_memory(
+    track: &railgreen_precompute::Track,
+    loads_m: &[f64],
+    dt_s: f64,
+) -> Result<f64, CliError> {
+    let distances: Vec<f64> = loads_m
+        .iter()
+        .flat_map(|a| loads_m.iter().map(move |b| (a - b).abs()))
+        .collect();
+    let periodic = PeriodicTrack::new(track);
+    let m = choose_memory(&periodic, &distances, dt_s, 1e-3, MAX_MEMORY_S)
+        .map_err(|e| CliError::internal(format!("reference memory: {e}")))?;
+    Ok(m.memory_s)
+}
+
 pub fn run(a: &Args) -> Result<(), CliError> {
     let track = load_track(&a.track)?;
     let mut scenario = a.scenario.scenario(&track)?;
@@ -101,7 +125,16 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     super::require(a.fe_elements_per_bay >= 2 && a.fe_substeps >= 1, || {
         "--fe-elements-per-bay must be >= 2 and --fe-substeps >= 1".into()
     })?;
+    if let Some(t) = a.reference_memory {
+        super::require(t.is_finite() && t > 0.0 && t <= MAX_MEMORY_S, || {
+            format!("--reference-memory must be in (0, {MAX_MEMORY_S}] s, got {t}")
+        })?;
+    }
     let (bytes, report) = build_with_progress(&track, &scenario, a.quiet)?;
+    let reference_memory_s = match a.reference_memory {
+        Some(t) => t,
+        None => reference_memory(&track, &scenario.loads, report.dt_s)?,
+    };
     let aligned = AlignedBytes::new(&bytes);
     let table = aligned.table().map_err(CliError::internal)?;
     let dt = table.dt_s();
@@ -136,7 +169,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             &scenario.loads,
             v,
             dt,
-            report.memory_s,
+            reference_memory_s,
             steps,
             &load,
             &direct_options(),
@@ -196,6 +229,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     #[derive(Serialize)]
     struct Out<'a> {
         table: &'a railgreen_precompute::build::BuildReport,
+        reference_memory_s: f64,
         steps: usize,
         duration_s: f64,
         run_time_s: &'a BTreeMap<&'a str, f64>,
@@ -203,6 +237,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     }
     let out = Out {
         table: &report,
+        reference_memory_s,
         steps,
         duration_s: duration,
         run_time_s: &times,
@@ -210,6 +245,9 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     };
     write_json(&a.out.join("metrics.json"), &out)?;
     println!("table: {report}");
+    if direct_on {
+        println!("direct convolution (reference) memory: {reference_memory_s:.4} s");
+    }
     println!(
         "{:<20} {:>6} {:>14} {:>14}",
         "comparison", "load", "relative RMS", "relative max"

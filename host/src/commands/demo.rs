@@ -158,7 +158,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         let aligned = AlignedBytes::new(&bytes);
         let table = aligned.table().map_err(CliError::internal)?;
         // After L steps the unloaded start is forgotten exactly; then cross 3 bays and a bit.
-        let from = table.n_lags();
+        let from = table.memory_lags();
         let steps = from + (3.2 * d / (speed * table.dt_s())).ceil() as usize;
         let run = |active: &[bool]| {
             harmonic_envelope(&table, LOAD_HZ, active, steps)

@@ -6,7 +6,7 @@ use crate::output::write_atomic;
 use indicatif::{ProgressBar, ProgressStyle};
 use railgreen_precompute::Track;
 use railgreen_precompute::build::{BuildReport, build_table};
-use railgreen_precompute::scenario::{Precision, Scenario};
+use railgreen_precompute::scenario::{Precision, Scenario, TailKind};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::Mutex;
@@ -47,6 +47,9 @@ pub struct ScenarioArgs {
     /// Green's-function receiver points per bay.
     #[arg(long)]
     pub points_per_bay: Option<usize>,
+    /// Memory beyond the full-rate head: `modal` (recursive tail, default) or `none` (all lags at full rate).
+    #[arg(long)]
+    pub tail: Option<String>,
 }
 
 impl ScenarioArgs {
@@ -93,6 +96,17 @@ impl ScenarioArgs {
         }
         if self.memory.is_some() {
             s.memory = self.memory;
+        }
+        if let Some(t) = &self.tail {
+            s.tail = match t.as_str() {
+                "modal" => TailKind::Modal,
+                "none" => TailKind::None,
+                other => {
+                    return Err(CliError::input(format!(
+                        "--tail: expected modal or none, got {other:?}"
+                    )));
+                }
+            };
         }
         if let Some(p) = self.points_per_bay {
             s.points_per_bay = p;

@@ -1,0 +1,142 @@
+//! The modal-tail table (format v2: full-rate head + recursive tail) against
+//! the direct convolution with a *longer* memory than the table's: the
+//! reference includes what the table's fitted memory cuts off, so the
+//! measured error is the table's whole error (head, tail fit, tail beyond
+//! the fitted memory, phase interpolation, receiver grid, f32).
+//!
+//! Every case checks (a) the paper's 1 % target and (b) that the table's
+//! `estimated_error` bounds the measured relative RMS: harmonic in-phase
+//! loads at 1067 Hz (pinned-pinned) and 120 Hz (near the track resonance),
+//! and a seeded white random (broadband) load.
+//!
+//! CI size: N = 2, V = 80 m/s, 16 steps per period of 1067 Hz, 16 phases,
+//! `--accuracy 1e-2` (memory and modes chosen by the build), steps = the
+//! table's memory plus two bays of travel; the reference is the same
+//! scenario at full rate (`--tail none`) with a 0.25 s memory (the direct
+//! solver at that memory takes ~6 min here: measured once, kernel vs direct
+//! 4.7e-3 / 8.6e-3 at 1067 Hz, 3.4e-4 / 4.0e-4 at 120 Hz, 3.8e-3 / 4.2e-3
+//! white, estimate 1.42e-2), so CI isolates the tail: head, fit and what
+//! the fitted memory cuts off. Full size (`#[ignore]`): N = 1, 2, 4 at
+//! V = 20 and 80 m/s, 32 steps per period, phases chosen by the build,
+//! against the direct solver with a 0.3 s memory.
+
+use railgreen_precompute::Track;
+use railgreen_precompute::convolution::{commensurate_dt, direct_convolution_many, direct_options};
+use railgreen_precompute::scenario::{Scenario, TailKind};
+use railgreen_tests::{build, harmonic, kernel, positions, rel_rms};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+type LoadFn<'a> = &'a dyn Fn(usize, usize) -> f64;
+
+/// What the modal table is compared with.
+enum Reference {
+    /// The direct convolution (exact phases, f64) with this memory, s.
+    Direct(f64),
+    /// The same table at full rate (no tail, same phases) with this memory, s.
+    FullRate(f64),
+}
+
+fn modal_vs_long_reference(
+    n: usize,
+    speed: f64,
+    spp: f64,
+    phases: Option<usize>,
+    reference: Reference,
+) {
+    let t = Track::paper();
+    let a = positions(n);
+    let (dt, per_bay) = commensurate_dt(speed, 1.0 / (spp * 1067.0), 0.6);
+    let mut s = Scenario::paper(speed);
+    s.loads = a.clone();
+    s.dt = Some(dt);
+    s.samples_per_period = None;
+    s.accuracy = 1e-2;
+    s.phases = phases;
+    s.tail = TailKind::Modal;
+    let built = build(&t, &s);
+    let r = &built.report;
+    assert!(r.modes > 0, "the build must choose a modal tail: {r}");
+    let est = r.estimated_error;
+    let steps = r.lags + 2 * per_bay;
+    let mut rng = ChaCha8Rng::seed_from_u64(42 + n as u64);
+    let white: Vec<Vec<f64>> = (0..n)
+        .map(|_| (0..steps).map(|_| rng.random_range(-1.0..1.0)).collect())
+        .collect();
+    let (h1067, h120) = (harmonic(1067.0, dt), harmonic(120.0, dt));
+    let white_load = |k: usize, j: usize| white[k][j];
+    let loads: [(&str, LoadFn); 3] = [
+        ("harmonic 1067 Hz", &h1067),
+        ("harmonic 120 Hz", &h120),
+        ("white random", &white_load),
+    ];
+    let fns: Vec<LoadFn> = loads.iter().map(|(_, f)| *f).collect();
+    // Against the full-rate table only the tail differs: its share of the estimate bounds it.
+    let bound = match reference {
+        Reference::Direct(_) => est,
+        Reference::FullRate(_) => r.memory_error + r.tail_fit_error + r.tail_beyond_memory,
+    };
+    let (label, reference_runs): (String, Vec<Vec<Vec<f64>>>) = match reference {
+        Reference::Direct(memory_s) => {
+            let runs = direct_convolution_many(
+                &t,
+                &a,
+                speed,
+                dt,
+                memory_s,
+                steps,
+                &fns,
+                &direct_options(),
+            )
+            .expect("direct convolution");
+            let label = format!("direct ({memory_s} s, {:.1} s)", runs[0].elapsed_s);
+            (label, runs.into_iter().map(|r| r.w_m).collect())
+        }
+        Reference::FullRate(memory_s) => {
+            let mut full = s.clone();
+            full.tail = TailKind::None;
+            full.memory = Some(memory_s);
+            full.phases = Some(r.phases);
+            let long = build(&t, &full);
+            let runs = fns
+                .iter()
+                .map(|f| kernel(&long, steps, None, *f).0.w_m)
+                .collect();
+            (
+                format!("full rate {memory_s} s ({} B)", long.report.bytes),
+                runs,
+            )
+        }
+    };
+    eprintln!("N={n} V={speed}: {r}; reference {label}, {steps} steps");
+    for ((name, load), reference_w) in loads.iter().zip(&reference_runs) {
+        let (kr, _) = kernel(&built, steps, None, *load);
+        for k in 0..n {
+            let e = rel_rms(&kr.w_m, reference_w, k, 0..steps);
+            eprintln!(
+                "N={n} V={speed} {name:17} load {k}: kernel vs {label}: {e:.3e} ({:.2} x estimated {est:.3e})",
+                e / est
+            );
+            assert!(e <= 1e-2, "N={n} V={speed} {name} load {k}: {e} > 1 %");
+            assert!(
+                e <= bound,
+                "N={n} V={speed} {name} load {k}: {e} > bound {bound}"
+            );
+        }
+    }
+}
+
+#[test]
+fn n2_v80_spp16_p16_accuracy_1e2_vs_250ms() {
+    modal_vs_long_reference(2, 80.0, 16.0, Some(16), Reference::FullRate(0.25));
+}
+
+#[test]
+#[ignore = "full size: N = 1, 2, 4 at 20 and 80 m/s, 32 steps per period; tens of minutes"]
+fn n1_n2_n4_v20_v80_spp32_full_size() {
+    for speed in [20.0, 80.0] {
+        for n in [1, 2, 4] {
+            modal_vs_long_reference(n, speed, 32.0, None, Reference::Direct(0.3));
+        }
+    }
+}
