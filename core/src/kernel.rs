@@ -44,40 +44,50 @@ impl Weight for i16 {
     }
 }
 
-/// Accumulators per dot product: lane j mod LANES. Eight lanes hide the add
-/// latency on the host (two SSE registers) and fit easily in the Cortex-M7's
-/// 32 single-precision registers.
-const LANES: usize = 8;
+/// Accumulators per row of a two-row dot product: lane j mod LANES. Two
+/// rows of four lanes are eight accumulators (two SSE registers on the
+/// host), and with the loads of one chunk (4 + 4 weights, 4 samples) they
+/// fit the Cortex-M7's 32 single-precision registers without spilling.
+const LANES: usize = 4;
 
-/// `Σ w_j·x_j` over the common length with `LANES` independent accumulators
-/// combined pairwise, then the tail: the summation order is fixed, so every
-/// target gives the same bits.
+/// `(Σ a_j·x_j, Σ b_j·x_j)` over the common length: the two stored phase
+/// rows against the same history, so each sample is loaded once for two
+/// multiply–adds (on the M7: 3 loads per 2 `vmla` instead of 4). `LANES`
+/// independent accumulators per row combined pairwise, then the tail: the
+/// summation order is fixed, so every target gives the same bits.
 #[inline(always)]
-fn dot<W: Weight>(w: &[W], x: &[f32]) -> f32 {
-    let (wc, xc) = (w.chunks_exact(LANES), x.chunks_exact(LANES));
-    let (wt, xt) = (wc.remainder(), xc.remainder());
-    let mut a = [0.0f32; LANES];
-    for (w, x) in wc.zip(xc) {
-        for (a, (&w, &x)) in a.iter_mut().zip(w.iter().zip(x)) {
-            *a += w.widen() * x;
+fn dot2<W: Weight>(a: &[W], b: &[W], x: &[f32]) -> (f32, f32) {
+    let (ac, bc, xc) = (
+        a.chunks_exact(LANES),
+        b.chunks_exact(LANES),
+        x.chunks_exact(LANES),
+    );
+    let (at, bt, xt) = (ac.remainder(), bc.remainder(), xc.remainder());
+    let (mut sa, mut sb) = ([0.0f32; LANES], [0.0f32; LANES]);
+    for ((a, b), x) in ac.zip(bc).zip(xc) {
+        for (((sa, sb), (&a, &b)), &x) in
+            sa.iter_mut().zip(sb.iter_mut()).zip(a.iter().zip(b)).zip(x)
+        {
+            *sa += a.widen() * x;
+            *sb += b.widen() * x;
         }
     }
-    let tail = wt
+    let (ta, tb) = at
         .iter()
+        .zip(bt)
         .zip(xt)
-        .fold(0.0f32, |t, (&w, &x)| t + w.widen() * x);
-    reduce(a) + tail
+        .fold((0.0f32, 0.0f32), |(ta, tb), ((&a, &b), &x)| {
+            (ta + a.widen() * x, tb + b.widen() * x)
+        });
+    (reduce(sa) + ta, reduce(sb) + tb)
 }
 
-/// Sum of the lanes: the two halves lane by lane, then
-/// `((s0 + s1) + (s2 + s3))`. This order keeps the accumulators in their
-/// natural vector layout on the host (other orders made the vectoriser
-/// shuffle them in every iteration).
+/// Sum of the lanes, `(s0 + s2) + (s1 + s3)`: halves lane by lane first,
+/// which keeps the accumulators in their vector layout on the host.
 #[inline(always)]
-fn reduce(a: [f32; LANES]) -> f32 {
-    let [a0, a1, a2, a3, a4, a5, a6, a7] = a;
-    let (s0, s1, s2, s3) = (a0 + a4, a1 + a5, a2 + a6, a3 + a7);
-    (s0 + s1) + (s2 + s3)
+fn reduce(s: [f32; LANES]) -> f32 {
+    let [s0, s1, s2, s3] = s;
+    (s0 + s2) + (s1 + s3)
 }
 
 /// Where a state stands: ring write position, phase accumulator, step count.
@@ -218,21 +228,30 @@ impl<'t> Kernel<'t> {
         (p * self.n + k) * self.n + i
     }
 
-    /// `Σ_{l=1}^{H-1} W(row, l) · past_l + Σ_m a_m Re s_m + b_m Im s_m`,
+    /// For rows r0 and r1 (the two stored phases):
+    /// `Σ_{l=1}^{H-1} W(r, l) · past_l + Σ_m a_m Re s_m + b_m Im s_m`,
     /// `past` newest first, `tail` = `[Re s, Im s]` (m).
     #[inline(always)]
-    fn row_dot(&self, row: usize, past: &[f32], tail: &[f32]) -> f32 {
-        let lags = row * self.lags + 1..(row + 1) * self.lags;
-        let head = match self.table.payload() {
-            Payload::F32(w) => dot(w.get(lags).unwrap_or(&[]), past),
+    fn row_dots(&self, r0: usize, r1: usize, past: &[f32], tail: &[f32]) -> (f32, f32) {
+        let lags = |row: usize| row * self.lags + 1..(row + 1) * self.lags;
+        let (h0, h1) = match self.table.payload() {
+            Payload::F32(w) => {
+                let row = |r: usize| w.get(lags(r)).unwrap_or(&[]);
+                dot2(row(r0), row(r1), past)
+            }
             Payload::I16 { scales, values } => {
-                scales.get(row).copied().unwrap_or(0.0) * dot(values.get(lags).unwrap_or(&[]), past)
+                let row = |r: usize| values.get(lags(r)).unwrap_or(&[]);
+                let scale = |r: usize| scales.get(r).copied().unwrap_or(0.0);
+                let (d0, d1) = dot2(row(r0), row(r1), past);
+                (scale(r0) * d0, scale(r1) * d1)
             }
         };
         if self.modes.is_empty() {
-            head
+            (h0, h1)
         } else {
-            head + dot(self.modes.coefficient_row(row).unwrap_or(&[]), tail)
+            let row = |r: usize| self.modes.coefficient_row(r).unwrap_or(&[]);
+            let (t0, t1) = dot2(row(r0), row(r1), tail);
+            (h0 + t0, h1 + t1)
         }
     }
 
@@ -263,8 +282,8 @@ impl<'t> Kernel<'t> {
                 let past = s.ring.get(ring..ring + past_len).unwrap_or(&[]);
                 let modes = i * 2 * s.mode_capacity;
                 let tail = s.modes.get(modes..modes + tail_len).unwrap_or(&[]);
-                let h0 = self.row_dot(self.row_index(p0, k, i), past, tail);
-                let h1 = self.row_dot(self.row_index(p1, k, i), past, tail);
+                let (r0, r1) = (self.row_index(p0, k, i), self.row_index(p1, k, i));
+                let (h0, h1) = self.row_dots(r0, r1, past, tail);
                 acc += g * h0 + f * h1;
             }
             *out_k = acc;
