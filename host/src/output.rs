@@ -1,32 +1,170 @@
-//! Atomic output files: CSV, JSON and plots appear whole or not at all.
+//! Output files: CSV, JSON, tables and plots appear whole or not at all.
+//!
+//! A regular file (or a new one) is written to a temporary file beside it and
+//! renamed onto it, so a failure leaves the old contents. The rename only ever
+//! replaces a regular file: a character device or a FIFO (`/dev/null`,
+//! `/dev/stdout`, a named pipe) is written into directly, a symbolic link is
+//! followed to the file it names, and anything else (a directory, a block
+//! device, a socket) is refused.
 
 use crate::CliError;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-/// A temporary file next to `path` (same file system, so the final rename is atomic).
-pub fn temp_beside(path: &Path, suffix: &str) -> Result<tempfile::NamedTempFile, CliError> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    // Output folders are created on demand; a file in the way is an error.
-    std::fs::create_dir_all(dir).map_err(|e| CliError::io(dir, e))?;
-    tempfile::Builder::new()
-        .prefix(".railgreen-")
-        .suffix(suffix)
-        .tempfile_in(dir)
-        .map_err(|e| CliError::io(path, e))
+/// What an output path is now.
+enum Target {
+    /// A regular file or nothing yet: write beside it and rename onto it (the
+    /// path with symbolic links resolved).
+    Replace(PathBuf),
+    /// A character device or a FIFO: write into it.
+    Stream,
 }
 
-/// Move a finished temporary file onto `path`.
-pub fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> Result<(), CliError> {
-    tmp.persist(path).map_err(|e| CliError::io(path, e.error))?;
+#[cfg(unix)]
+fn is_stream(ft: &std::fs::FileType) -> bool {
+    use std::os::unix::fs::FileTypeExt;
+    ft.is_char_device() || ft.is_fifo()
+}
+
+#[cfg(not(unix))]
+fn is_stream(_: &std::fs::FileType) -> bool {
+    false
+}
+
+fn target(path: &Path) -> Result<Target, CliError> {
+    let meta = match std::fs::metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            // Nothing there, or a dangling symbolic link: create the file it names.
+            let resolved = match std::fs::read_link(path) {
+                Ok(link) => match path.parent() {
+                    Some(dir) => dir.join(link),
+                    None => link,
+                },
+                Err(_) => path.to_path_buf(),
+            };
+            return Ok(Target::Replace(resolved));
+        }
+        Err(e) => return Err(CliError::io(path, e)),
+    };
+    let ft = meta.file_type();
+    if ft.is_file() {
+        let resolved = std::fs::canonicalize(path).map_err(|e| CliError::io(path, e))?;
+        Ok(Target::Replace(resolved))
+    } else if is_stream(&ft) {
+        Ok(Target::Stream)
+    } else if ft.is_dir() {
+        Err(CliError::input(format!(
+            "{}: is a directory, not an output file",
+            path.display()
+        )))
+    } else {
+        Err(CliError::input(format!(
+            "{}: is neither a regular file nor a character device or FIFO; refusing to write it",
+            path.display()
+        )))
+    }
+}
+
+/// Same file (device and inode on Unix, canonical path elsewhere), both existing.
+fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return x.is_file() && x.dev() == y.dev() && x.ino() == y.ino();
+        }
+        false
+    }
+    #[cfg(not(unix))]
+    {
+        match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+            (Ok(x), Ok(y)) => x == y,
+            _ => false,
+        }
+    }
+}
+
+/// Check output paths before any work: each must be writable as an output
+/// (not a directory, not a block device), none may be one of the command's
+/// `inputs` (`(flag, path)`), and no two outputs may be the same file.
+pub fn check_outputs(outputs: &[(&str, &Path)], inputs: &[(&str, &Path)]) -> Result<(), CliError> {
+    for (i, &(flag, out)) in outputs.iter().enumerate() {
+        target(out)?;
+        if let Some((in_flag, _)) = inputs.iter().find(|(_, p)| same_file(out, p)) {
+            return Err(CliError::input(format!(
+                "{flag} {}: is the same file as the input {in_flag}; refusing to overwrite an input",
+                out.display()
+            )));
+        }
+        if let Some((other, _)) = outputs[..i]
+            .iter()
+            .find(|(_, p)| same_file(out, p) || out == *p)
+        {
+            return Err(CliError::input(format!(
+                "{flag} {}: is the same file as {other}",
+                out.display()
+            )));
+        }
+    }
     Ok(())
 }
 
-/// Write `bytes` to `path` atomically (temporary file in the same directory, then rename).
+/// A temporary file for the contents of `path`: beside it when the output
+/// replaces a regular file (same file system, so the final rename is atomic),
+/// else in the system's temporary folder.
+pub fn temp_beside(path: &Path, suffix: &str) -> Result<tempfile::NamedTempFile, CliError> {
+    let dir = match target(path)? {
+        Target::Replace(resolved) => match resolved.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        },
+        Target::Stream => std::env::temp_dir(),
+    };
+    // Output folders are created on demand; a file in the way is an error.
+    std::fs::create_dir_all(&dir).map_err(|e| CliError::io(&dir, e))?;
+    tempfile::Builder::new()
+        .prefix(".railgreen-")
+        .suffix(suffix)
+        .tempfile_in(&dir)
+        .map_err(|e| CliError::io(path, e))
+}
+
+/// Move a finished temporary file onto `path` (or copy it into `path` when
+/// that is a character device or a FIFO).
+pub fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> Result<(), CliError> {
+    match target(path)? {
+        Target::Replace(resolved) => {
+            tmp.persist(&resolved)
+                .map_err(|e| CliError::io(path, e.error))?;
+        }
+        Target::Stream => {
+            let mut src = tmp.reopen().map_err(|e| CliError::io(tmp.path(), e))?;
+            let mut dst = std::fs::OpenOptions::new()
+                .write(true)
+                .open(path)
+                .map_err(|e| CliError::io(path, e))?;
+            std::io::copy(&mut src, &mut dst)
+                .and_then(|_| dst.flush())
+                .map_err(|e| CliError::io(path, e))?;
+        }
+    }
+    Ok(())
+}
+
+/// Write `bytes` to `path` atomically (temporary file in the same directory,
+/// then rename), or straight into a character device or FIFO.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
+    if let Target::Stream = target(path)? {
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map_err(|e| CliError::io(path, e))?;
+        return f
+            .write_all(bytes)
+            .and_then(|_| f.flush())
+            .map_err(|e| CliError::io(path, e));
+    }
     let mut tmp = temp_beside(path, ".tmp")?;
     tmp.write_all(bytes)
         .and_then(|_| tmp.as_file().sync_all())

@@ -108,3 +108,203 @@ fn time_step_longer_than_a_bay_per_step_is_rejected() {
     assert!(String::from_utf8(o.stderr).unwrap().contains("dt"));
     assert!(!out.exists());
 }
+
+/// A small table (N = 2 at 0 and 1.8 m, 2 phases, 2 ms memory): built in well under a second.
+fn tiny_table(name: &str) -> PathBuf {
+    let out = tmp(name);
+    let o = railgreen()
+        .args(["precompute", "--speed", "20", "--loads", "0,1.8"])
+        .args(["--samples-per-period", "16", "--phases", "2", "--memory"])
+        .args(["0.002", "--points-per-bay", "8", "--quiet", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    out
+}
+
+/// Run `railgreen args`, expect exit code 2 and a stderr containing `needle`.
+fn fails_with(args: &[&std::ffi::OsStr], needle: &str) {
+    let o = railgreen().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    assert!(err.starts_with("railgreen: error: "), "{err}");
+    assert!(err.contains(needle), "{args:?}: `{needle}` not in {err}");
+}
+
+fn os(s: &str) -> &std::ffi::OsStr {
+    s.as_ref()
+}
+
+#[test]
+fn output_onto_one_of_the_inputs_is_refused_and_the_input_survives() {
+    let track = tmp("own_input.toml");
+    let paper = railgreen()
+        .args(["track-info", "--track", "paper", "--toml"])
+        .output()
+        .unwrap();
+    std::fs::write(&track, &paper.stdout).unwrap();
+    let t = track.as_os_str();
+    fails_with(
+        &[
+            os("receptance"),
+            os("--track"),
+            t,
+            os("--df"),
+            os("100"),
+            os("--out"),
+            t,
+        ],
+        "--out",
+    );
+    fails_with(
+        &[
+            os("receptance"),
+            os("--track"),
+            t,
+            os("--df"),
+            os("100"),
+            os("--out"),
+            os("x.csv"),
+            os("--plot"),
+            t,
+        ],
+        "same file as the input --track",
+    );
+    assert_eq!(std::fs::read(&track).unwrap(), paper.stdout);
+
+    let scenario = tmp("own_input_scenario.toml");
+    let text = "speed = 20.0\nloads = [0.0]\nfrequency_hz = 1067.0\nsamples_per_period = 16.0\nphases = 2\nmemory = 0.002\npoints_per_bay = 8\n";
+    std::fs::write(&scenario, text).unwrap();
+    let s = scenario.as_os_str();
+    fails_with(
+        &[
+            os("precompute"),
+            os("--scenario"),
+            s,
+            os("--quiet"),
+            os("--out"),
+            s,
+        ],
+        "same file as the input --scenario",
+    );
+    fails_with(
+        &[
+            os("precompute"),
+            os("--track"),
+            t,
+            os("--scenario"),
+            s,
+            os("--quiet"),
+            os("--out"),
+            t,
+        ],
+        "same file as the input --track",
+    );
+    assert_eq!(std::fs::read_to_string(&scenario).unwrap(), text);
+    assert_eq!(std::fs::read(&track).unwrap(), paper.stdout);
+
+    let table = tiny_table("own_input.rgt");
+    let bytes = std::fs::read(&table).unwrap();
+    let tb = table.as_os_str();
+    fails_with(
+        &[
+            os("simulate"),
+            os("--table"),
+            tb,
+            os("--load"),
+            os("constant:1"),
+            os("--duration"),
+            os("0.001"),
+            os("--out"),
+            tb,
+        ],
+        "same file as the input --table",
+    );
+    let loads = tmp("own_input_loads.csv");
+    std::fs::write(&loads, "time_s,load_n\n0,1\n1,1\n").unwrap();
+    let spec = format!("csv:{}", loads.display());
+    fails_with(
+        &[
+            os("simulate"),
+            os("--table"),
+            tb,
+            os("--load"),
+            os(&spec),
+            os("--duration"),
+            os("0.001"),
+            os("--out"),
+            loads.as_os_str(),
+        ],
+        "same file as the input --load",
+    );
+    assert_eq!(std::fs::read(&table).unwrap(), bytes);
+    assert_eq!(
+        std::fs::read_to_string(&loads).unwrap(),
+        "time_s,load_n\n0,1\n1,1\n"
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn special_files_are_written_into_not_replaced() {
+    use std::os::unix::fs::FileTypeExt;
+    let fifo = tmp("out.fifo");
+    let _ = std::fs::remove_file(&fifo);
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
+    };
+    let o = railgreen()
+        .args(["receptance", "--f-min", "10", "--f-max", "20", "--df", "10"])
+        .args(["--distances", "0", "--out"])
+        .arg(&fifo)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let ft = std::fs::symlink_metadata(&fifo).unwrap().file_type();
+    assert!(ft.is_fifo(), "the FIFO was replaced by {ft:?}");
+    let text = reader.join().unwrap();
+    assert!(text.starts_with("frequency_hz,distance_m"), "{text}");
+    assert_eq!(text.lines().count(), 3);
+
+    // A symbolic link stays a link; the file it names gets the output.
+    let target = tmp("link_target.csv");
+    let link = tmp("link.csv");
+    std::fs::write(&target, "old").unwrap();
+    let _ = std::fs::remove_file(&link);
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let o = railgreen()
+        .args(["receptance", "--f-min", "10", "--f-max", "20", "--df", "10"])
+        .args(["--distances", "0", "--out"])
+        .arg(&link)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(
+        std::fs::read_to_string(&target)
+            .unwrap()
+            .starts_with("frequency_hz")
+    );
+
+    // A directory is refused before any work.
+    let dir = tmp("out_dir.csv");
+    std::fs::create_dir_all(&dir).unwrap();
+    fails_with(
+        &[os("receptance"), os("--out"), dir.as_os_str()],
+        "is a directory",
+    );
+}

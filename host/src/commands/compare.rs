@@ -4,7 +4,7 @@ use super::load_track;
 use super::precompute::{ScenarioArgs, build_with_progress};
 use super::simulate::{LoadSpec, parse_loads, steps_for};
 use crate::CliError;
-use crate::output::{Csv, write_json};
+use crate::output::{Csv, check_outputs, write_json};
 use railgreen_precompute::convolution::{commensurate_dt, direct_convolution, direct_options};
 use railgreen_precompute::fe::{FeConfig, FeModel};
 use railgreen_precompute::simulate::{AlignedBytes, run_kernel};
@@ -77,6 +77,10 @@ fn metric(w: &[Vec<f64>], reference: &[Vec<f64>]) -> Metric {
 
 /// Run and report.
 pub fn run(a: &Args) -> Result<(), CliError> {
+    let (csv_path, json_path) = (a.out.join("compare.csv"), a.out.join("metrics.json"));
+    let mut inputs = a.scenario.inputs(&a.track);
+    inputs.extend(super::load_files(&a.load));
+    check_outputs(&[("--out", &csv_path), ("--out", &json_path)], &inputs)?;
     let track = load_track(&a.track)?;
     let mut scenario = a.scenario.scenario(&track)?;
     // A whole number of steps per bay: the direct solver then needs the Green's
@@ -191,7 +195,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             csv.row(row)?;
         }
     }
-    csv.save(&a.out.join("compare.csv"))?;
+    csv.save(&csv_path)?;
     let times: BTreeMap<&str, f64> = results.iter().map(|(k, (_, t))| (*k, *t)).collect();
     #[derive(Serialize)]
     struct Out<'a> {
@@ -208,7 +212,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         run_time_s: &times,
         metrics: &metrics,
     };
-    write_json(&a.out.join("metrics.json"), &out)?;
+    write_json(&json_path, &out)?;
     println!("table: {report}");
     println!(
         "{:<20} {:>6} {:>14} {:>14}",

@@ -1,8 +1,8 @@
 //! `railgreen decay-rate`: one-third-octave track decay rates to CSV (and a plot).
 
-use super::load_track;
+use super::{load_track, track_file};
 use crate::CliError;
-use crate::output::Csv;
+use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
 use railgreen_precompute::track_info::decay_rates;
 use std::path::PathBuf;
@@ -26,6 +26,10 @@ pub struct Args {
 
 /// Compute and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
+    let mut outputs = vec![("--out", a.out.as_path())];
+    outputs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
+    let inputs: Vec<_> = track_file(&a.track).into_iter().collect();
+    check_outputs(&outputs, &inputs)?;
     let track = load_track(&a.track)?;
     super::require(a.lines_per_band > 0, || {
         "--lines-per-band: must be > 0".to_string()

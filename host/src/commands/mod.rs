@@ -11,6 +11,22 @@ pub mod track_info;
 
 use crate::CliError;
 use railgreen_precompute::Track;
+use std::path::Path;
+
+/// The file `--track` reads, unless it names a preset.
+pub fn track_file(spec: &str) -> Option<(&'static str, &Path)> {
+    Track::preset(spec)
+        .is_none()
+        .then(|| ("--track", Path::new(spec)))
+}
+
+/// The files of the `csv:FILE` specs among `--load` values.
+pub fn load_files(specs: &[String]) -> impl Iterator<Item = (&'static str, &Path)> {
+    specs
+        .iter()
+        .filter_map(|s| s.strip_prefix("csv:"))
+        .map(|f| ("--load", Path::new(f)))
+}
 
 /// `--track paper|FILE.toml`, validated.
 pub fn load_track(spec: &str) -> Result<Track, CliError> {

@@ -1,14 +1,14 @@
 //! `railgreen precompute`: build the Green's-matrix table of a scenario and write it atomically.
 
-use super::{load_track, parse_list};
+use super::{load_track, parse_list, track_file};
 use crate::CliError;
-use crate::output::write_atomic;
+use crate::output::{check_outputs, write_atomic};
 use indicatif::{ProgressBar, ProgressStyle};
 use railgreen_precompute::Track;
 use railgreen_precompute::build::{BuildReport, build_table};
 use railgreen_precompute::scenario::{Precision, Scenario};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 /// Scenario flags shared by the commands that build tables.
@@ -50,6 +50,13 @@ pub struct ScenarioArgs {
 }
 
 impl ScenarioArgs {
+    /// The files the scenario is read from (with the `--track` spec): `(flag, path)`.
+    pub fn inputs<'a>(&'a self, track: &'a str) -> Vec<(&'static str, &'a Path)> {
+        let mut v: Vec<_> = track_file(track).into_iter().collect();
+        v.extend(self.scenario.as_deref().map(|p| ("--scenario", p)));
+        v
+    }
+
     /// The scenario from the file or the flags; flags override file values where both are given.
     pub fn scenario(&self, track: &Track) -> Result<Scenario, CliError> {
         let d = track.support.d;
@@ -162,6 +169,7 @@ pub fn build_with_progress(
 
 /// Build and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
+    check_outputs(&[("--out", &a.out)], &a.scenario.inputs(&a.track))?;
     let track = load_track(&a.track)?;
     let scenario = a.scenario.scenario(&track)?;
     let (bytes, report) = build_with_progress(&track, &scenario, a.quiet)?;

@@ -1,8 +1,8 @@
 //! `railgreen receptance`: cross receptances of the track against frequency (the paper's Fig. 3.1).
 
-use super::{load_track, parse_list, require};
+use super::{load_track, parse_list, require, track_file};
 use crate::CliError;
-use crate::output::Csv;
+use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
 use railgreen_precompute::Track;
 use railgreen_precompute::receptance::{Method, frequency_grid, solver, sweep};
@@ -59,6 +59,10 @@ pub fn parse_source(text: &str, bay_m: f64) -> Result<f64, CliError> {
 
 /// Compute and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
+    let mut outputs = vec![("--out", a.out.as_path())];
+    outputs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
+    let inputs: Vec<_> = track_file(&a.track).into_iter().collect();
+    check_outputs(&outputs, &inputs)?;
     let track = load_track(&a.track)?;
     let d = track.support.d;
     let xi = parse_source(&a.source, d)?;

@@ -1,7 +1,7 @@
 //! `railgreen simulate`: run the table kernel with harmonic, constant or CSV loads.
 
 use crate::CliError;
-use crate::output::Csv;
+use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
 use crate::table_file::TableFile;
 use railgreen_precompute::simulate::run_kernel;
@@ -206,6 +206,11 @@ pub fn steps_for(duration: f64, dt: f64) -> Result<usize, CliError> {
 
 /// Run and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
+    let mut outputs = vec![("--out", a.out.as_path())];
+    outputs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
+    let mut inputs = vec![("--table", a.table.as_path())];
+    inputs.extend(super::load_files(&a.load));
+    check_outputs(&outputs, &inputs)?;
     let file = TableFile::read(&a.table)?;
     let table = file.table(&a.table)?;
     let dt = table.dt_s();
