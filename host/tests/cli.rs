@@ -308,3 +308,78 @@ fn special_files_are_written_into_not_replaced() {
         "is a directory",
     );
 }
+
+/// `load_n` of each load index in a `simulate` CSV.
+fn loads_by_index(csv: &std::path::Path) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let mut by: Vec<Vec<f64>> = vec![Vec::new(); 2];
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        by[f[2].parse::<usize>().unwrap()].push(f[3].parse().unwrap());
+    }
+    by
+}
+
+#[test]
+fn csv_with_one_column_per_load_is_used_column_by_column() {
+    let table = tiny_table("two_col.rgt");
+    let out = tmp("two_col_out.csv");
+    let run = |csv: &str, name: &str| {
+        let f = tmp(name);
+        std::fs::write(&f, csv).unwrap();
+        railgreen()
+            .args(["simulate", "--table"])
+            .arg(&table)
+            .arg(format!("--load=csv:{}", f.display()))
+            .args(["--duration", "0.001", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    // Columns named per load, in either order.
+    for (csv, name) in [
+        (
+            "time_s,load_0_n,load_1_n\n0,10,-20\n1,10,-20\n",
+            "two_col.csv",
+        ),
+        (
+            "time_s,load_1_n,load_0_n\n0,-20,10\n1,-20,10\n",
+            "two_col_swapped.csv",
+        ),
+    ] {
+        let o = run(csv, name);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let by = loads_by_index(&out);
+        assert!(
+            by[0].iter().all(|&p| p == 10.0),
+            "{csv}: load 0 {:?}",
+            by[0]
+        );
+        assert!(
+            by[1].iter().all(|&p| p == -20.0),
+            "{csv}: load 1 {:?}",
+            by[1]
+        );
+    }
+    // One column: the same history for both.
+    let o = run("time_s,load_n\n0,7\n1,7\n", "one_col.csv");
+    assert!(o.status.success());
+    assert!(loads_by_index(&out).iter().flatten().all(|&p| p == 7.0));
+    // Three columns for two loads, or columns not named per load: errors naming what is wrong.
+    std::fs::remove_file(&out).unwrap();
+    let o = run(
+        "time_s,load_0_n,load_1_n,load_2_n\n0,1,2,3\n1,1,2,3\n",
+        "three_col.csv",
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("3 load columns") && err.contains("2 load(s)"),
+        "{err}"
+    );
+    let o = run("time_s,front,rear\n0,1,2\n1,1,2\n", "unnamed_cols.csv");
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no column `load_0_n`"), "{err}");
+    assert!(!out.exists());
+}

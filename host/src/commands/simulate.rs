@@ -15,7 +15,12 @@ pub struct Args {
     #[arg(long)]
     table: PathBuf,
     /// Load history: `harmonic:freq=HZ,amp=N[,phase=RAD]`, `constant:N` or `csv:FILE`
-    /// (columns `time_s,load_0_n[,load_1_n,..]`, linear between rows). Once for all loads or once per load.
+    /// (linear between rows). Once for all loads or once per load.
+    ///
+    /// A CSV has a header row, the time column first, then either one load column
+    /// (`time_s,load_n`: that history for every load it is given for) or one column
+    /// per load of the table, matched by name (`time_s,load_0_n,load_1_n,..`, any
+    /// order). Any other number of load columns is an error.
     #[arg(long, required = true)]
     load: Vec<String>,
     /// Simulated time, s.
@@ -76,7 +81,12 @@ fn number(name: &str, text: &str) -> Result<f64, CliError> {
     }
 }
 
-/// Parse the `--load` values into one spec per load.
+/// Parse the `--load` values into one spec per load (`n` loads).
+///
+/// A `csv:FILE` has a time column first and then either one load column (the
+/// same history for every load it is given for) or one column per load,
+/// matched by its header name `load_<i>_n` (in any order); any other number of
+/// load columns is an error naming both counts.
 pub fn parse_loads(specs: &[String], n: usize, duration: f64) -> Result<Vec<LoadSpec>, CliError> {
     if specs.len() != 1 && specs.len() != n {
         return Err(CliError::input(format!(
@@ -84,19 +94,24 @@ pub fn parse_loads(specs: &[String], n: usize, duration: f64) -> Result<Vec<Load
             specs.len()
         )));
     }
+    let mut files: std::collections::BTreeMap<&str, LoadCsv> = Default::default();
     let mut out = Vec::new();
     for k in 0..n {
         let spec = &specs[if specs.len() == 1 { 0 } else { k }];
-        out.push(parse_one(
-            spec,
-            if specs.len() == 1 { 0 } else { k },
-            duration,
-        )?);
+        match spec.strip_prefix("csv:") {
+            Some(file) => {
+                if !files.contains_key(file) {
+                    files.insert(file, LoadCsv::read(Path::new(file), duration)?);
+                }
+                out.push(files[file].history(k, n)?);
+            }
+            None => out.push(parse_one(spec)?),
+        }
     }
     Ok(out)
 }
 
-fn parse_one(spec: &str, column: usize, duration: f64) -> Result<LoadSpec, CliError> {
+fn parse_one(spec: &str) -> Result<LoadSpec, CliError> {
     let (kind, rest) = spec.split_once(':').ok_or_else(|| {
         CliError::input(format!(
             "--load: `{spec}` is not harmonic:..., constant:N or csv:FILE"
@@ -130,61 +145,119 @@ fn parse_one(spec: &str, column: usize, duration: f64) -> Result<LoadSpec, CliEr
             }
             Ok(LoadSpec::Harmonic { freq, amp, phase })
         }
-        "csv" => read_csv(Path::new(rest), column, duration),
         _ => Err(CliError::input(format!("--load: unknown kind `{kind}`"))),
     }
 }
 
-fn read_csv(path: &Path, column: usize, duration: f64) -> Result<LoadSpec, CliError> {
-    let mut r = csv::Reader::from_path(path)
-        .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
-    let mut pts = Vec::new();
-    for (line, rec) in r.records().enumerate() {
-        let rec = rec.map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
-        let field = |c: usize| -> Result<f64, CliError> {
-            let text = rec.get(c).ok_or_else(|| {
-                CliError::input(format!(
-                    "{}: row {}: missing column {}",
-                    path.display(),
-                    line + 2,
-                    c + 1
-                ))
-            })?;
-            let v: f64 = text.trim().parse().map_err(|_| {
-                CliError::input(format!(
-                    "{}: row {}: `{text}` is not a number",
-                    path.display(),
-                    line + 2
-                ))
-            })?;
-            if v.is_finite() {
-                Ok(v)
-            } else {
-                Err(CliError::input(format!(
-                    "{}: row {}: {v} is not finite",
-                    path.display(),
-                    line + 2
-                )))
-            }
-        };
-        let t = field(0)?;
-        if pts.last().is_some_and(|p: &(f64, f64)| t <= p.0) {
-            return Err(CliError::input(format!(
-                "{}: row {}: time_s must increase",
-                path.display(),
-                line + 2
+/// A load CSV: the time column and every load column with its header name.
+struct LoadCsv {
+    path: PathBuf,
+    times: Vec<f64>,
+    columns: Vec<(String, Vec<f64>)>,
+}
+
+impl LoadCsv {
+    fn read(path: &Path, duration: f64) -> Result<Self, CliError> {
+        let bad = |msg: String| CliError::input(format!("{}: {msg}", path.display()));
+        let mut r = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
+        let header = r.headers().map_err(|e| bad(e.to_string()))?.clone();
+        if header.len() < 2 {
+            return Err(bad(format!(
+                "needs a time column and at least one load column, header has {} column(s)",
+                header.len()
             )));
         }
-        pts.push((t, field(column + 1)?));
-    }
-    match (pts.first(), pts.last()) {
-        (Some(a), Some(b)) if pts.len() >= 2 && a.0 <= 0.0 && b.0 >= duration => {
-            Ok(LoadSpec::Table(pts))
+        let mut times = Vec::new();
+        let mut columns: Vec<(String, Vec<f64>)> = header
+            .iter()
+            .skip(1)
+            .map(|h| (h.trim().to_string(), Vec::new()))
+            .collect();
+        for (line, rec) in r.records().enumerate() {
+            let row = line + 2;
+            let rec = rec.map_err(|e| bad(e.to_string()))?;
+            let field = |c: usize| -> Result<f64, CliError> {
+                let text = rec
+                    .get(c)
+                    .ok_or_else(|| bad(format!("row {row}: missing column {}", c + 1)))?;
+                let v: f64 = text
+                    .trim()
+                    .parse()
+                    .map_err(|_| bad(format!("row {row}: `{text}` is not a number")))?;
+                if v.is_finite() {
+                    Ok(v)
+                } else {
+                    Err(bad(format!("row {row}: {v} is not finite")))
+                }
+            };
+            let t = field(0)?;
+            if times.last().is_some_and(|&p| t <= p) {
+                return Err(bad(format!("row {row}: time_s must increase")));
+            }
+            times.push(t);
+            for (c, (_, col)) in columns.iter_mut().enumerate() {
+                col.push(field(c + 1)?);
+            }
         }
-        _ => Err(CliError::input(format!(
-            "{}: needs at least two rows covering 0 ..= {duration} s",
-            path.display()
-        ))),
+        match (times.first(), times.last()) {
+            (Some(&a), Some(&b)) if times.len() >= 2 && a <= 0.0 && b >= duration => {}
+            _ => {
+                return Err(bad(format!(
+                    "needs at least two rows covering 0 ..= {duration} s"
+                )));
+            }
+        }
+        Ok(LoadCsv {
+            path: path.to_path_buf(),
+            times,
+            columns,
+        })
+    }
+
+    /// The history of load `k` of `n`: the only load column, or the one named `load_<k>_n`.
+    fn history(&self, k: usize, n: usize) -> Result<LoadSpec, CliError> {
+        let names = || {
+            self.columns
+                .iter()
+                .map(|(h, _)| format!("`{h}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let column = match self.columns.as_slice() {
+            [(_, only)] => only,
+            cols if cols.len() == n => {
+                let want = format!("load_{k}_n");
+                &cols
+                    .iter()
+                    .find(|(h, _)| *h == want)
+                    .ok_or_else(|| {
+                        CliError::input(format!(
+                            "{}: no column `{want}` for load {k} (load columns {}); name the \
+                             columns load_0_n .. load_{}_n, one per load",
+                            self.path.display(),
+                            names(),
+                            n - 1
+                        ))
+                    })?
+                    .1
+            }
+            cols => {
+                return Err(CliError::input(format!(
+                    "{}: {} load columns ({}) but the table has {n} load(s): give one load \
+                     column (the same history for every load) or one column load_<i>_n per load",
+                    self.path.display(),
+                    cols.len(),
+                    names()
+                )));
+            }
+        };
+        Ok(LoadSpec::Table(
+            self.times
+                .iter()
+                .copied()
+                .zip(column.iter().copied())
+                .collect(),
+        ))
     }
 }
 
