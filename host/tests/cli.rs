@@ -383,3 +383,44 @@ fn csv_with_one_column_per_load_is_used_column_by_column() {
     assert!(err.contains("no column `load_0_n`"), "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn reference_frequency_at_or_above_nyquist_is_rejected_naming_the_flags() {
+    let out = tmp("nyquist.rgt");
+    let base = [
+        "precompute",
+        "--speed",
+        "20",
+        "--loads",
+        "0",
+        "--quiet",
+        "--out",
+    ];
+    let mut args: Vec<&std::ffi::OsStr> = base.iter().map(|s| os(s)).collect();
+    args.push(out.as_os_str());
+    let with = |extra: &[&'static str]| {
+        let mut a = args.clone();
+        a.extend(extra.iter().map(|s| os(s)));
+        a
+    };
+    fails_with(&with(&["--samples-per-period", "1"]), "Nyquist");
+    fails_with(
+        &with(&["--samples-per-period", "1"]),
+        "`--samples-per-period`",
+    );
+    fails_with(&with(&["--dt", "0.0074"]), "`--dt` = 7.4000e-3 s");
+    fails_with(&with(&["--dt", "0.0074"]), "--frequency");
+    assert!(!out.exists());
+    // Below 8 steps per period: built, with a warning.
+    let o = railgreen()
+        .args(with(&["--samples-per-period", "4", "--phases", "2"]))
+        .args(["--memory", "0.002", "--points-per-bay", "8"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("railgreen: warning: ") && err.contains("4.000 steps per period"),
+        "{err}"
+    );
+}

@@ -1,6 +1,6 @@
 //! A moving-load scenario: speed, initial load positions, time step and table resolution.
 
-use crate::track::ConfigError;
+use crate::track::{ConfigError, Track};
 use serde::{Deserialize, Serialize};
 
 /// Storage precision of the table weights.
@@ -60,6 +60,9 @@ fn default_points() -> usize {
 /// Default steps per period of the reference frequency.
 pub const DEFAULT_SAMPLES_PER_PERIOD: f64 = 32.0;
 
+/// Fewer steps per period of the reference frequency than this draw a warning.
+pub const WARN_SAMPLES_PER_PERIOD: f64 = 8.0;
+
 impl Scenario {
     /// The paper's scenario: two loads 1.8 m apart at `speed`, 32 steps per period of 1067 Hz.
     pub fn paper(speed: f64) -> Self {
@@ -100,9 +103,34 @@ impl Scenario {
             (None, None, Some(f)) => Ok(1.0 / (DEFAULT_SAMPLES_PER_PERIOD * f)),
             _ => Err(err(
                 "dt",
-                "missing: give dt, or frequency_hz (and samples_per_period)",
+                "missing: give `dt`, or `frequency_hz` (and `samples_per_period`)",
             )),
         }
+    }
+
+    /// The reference frequency on `track`, Hz: `frequency_hz`, else the
+    /// rail's pinned-pinned frequency over one bay (what the build uses).
+    pub fn reference_frequency_hz(&self, track: &Track) -> f64 {
+        self.frequency_hz.unwrap_or_else(|| {
+            crate::beam::Beam::new(&track.rail).pinned_pinned_span_hz(track.support.d)
+        })
+    }
+
+    /// [`Scenario::validate`] on `track`, and the time step against the
+    /// reference frequency (also the implicit one): an error at or above the
+    /// Nyquist frequency `1/(2 dt)`; the warnings to print (fewer than
+    /// [`WARN_SAMPLES_PER_PERIOD`] steps per period).
+    pub fn validate_for(&self, track: &Track) -> Result<Vec<String>, ConfigError> {
+        self.validate(track.support.d)?;
+        let f = self.reference_frequency_hz(track);
+        let what = if self.frequency_hz.is_some() {
+            format!("`frequency_hz` = {f} Hz")
+        } else {
+            format!(
+                "{f:.1} Hz (the rail's pinned-pinned frequency, as `frequency_hz` is not given)"
+            )
+        };
+        sampling(&what, f, self.dt_s()?)
     }
 
     /// Check every value.
@@ -143,6 +171,9 @@ impl Scenario {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(err("dt", &format!("must be > 0 s, got {dt}")));
         }
+        if let Some(f) = self.frequency_hz {
+            sampling(&format!("`frequency_hz` = {f} Hz"), f, dt)?;
+        }
         if self.speed * dt >= bay_m {
             return Err(err(
                 "dt",
@@ -171,6 +202,33 @@ impl Scenario {
         }
         Ok(())
     }
+}
+
+/// The time step `dt` against the reference frequency `f` (described by
+/// `what`): an error at or above Nyquist, else the warnings.
+fn sampling(what: &str, f: f64, dt: f64) -> Result<Vec<String>, ConfigError> {
+    let steps = 1.0 / (f * dt);
+    let advice = "raise `samples_per_period` or lower `dt`";
+    if steps <= 2.0 * (1.0 + 1e-12) {
+        return Err(err(
+            "frequency_hz",
+            &format!(
+                "the reference frequency {what} is at or above the Nyquist frequency 1/(2 dt) = \
+                 {:.1} Hz of the time step `dt` = {dt:.4e} s ({steps:.3} steps per period): give \
+                 more than 2 steps per period ({advice}; {WARN_SAMPLES_PER_PERIOD} or more for an \
+                 accurate table)",
+                0.5 / dt
+            ),
+        ));
+    }
+    if steps < WARN_SAMPLES_PER_PERIOD {
+        return Ok(vec![format!(
+            "the time step `dt` = {dt:.4e} s gives {steps:.3} steps per period of the reference \
+             frequency {what}, fewer than {WARN_SAMPLES_PER_PERIOD}: the table resolves that \
+             frequency poorly ({advice})"
+        )]);
+    }
+    Ok(Vec::new())
 }
 
 fn err(field: &str, message: &str) -> ConfigError {
@@ -205,5 +263,38 @@ mod tests {
         let e = Scenario::from_toml_str("speed = 20\nloads = [0]\ndt = 1e-4\nspeeed = 3", 0.6)
             .unwrap_err();
         assert!(e.message.contains("speeed"));
+    }
+
+    #[test]
+    fn reference_frequency_at_or_above_nyquist_is_rejected_and_coarse_sampling_warned() {
+        let t = Track::paper();
+        let mut s = Scenario::paper(20.0);
+        for spp in [1.0, 2.0, 1.5] {
+            s.samples_per_period = Some(spp);
+            let e = s.validate_for(&t).unwrap_err();
+            assert_eq!(e.field, "frequency_hz", "{spp}");
+            assert!(e.message.contains("Nyquist"), "{e}");
+        }
+        // dt = 0.0074 s at 1067 Hz: 0.13 steps per period.
+        s.samples_per_period = None;
+        s.dt = Some(0.0074);
+        let e = s.validate(0.6).unwrap_err();
+        assert!(
+            e.message.contains("Nyquist") && e.message.contains("`dt`"),
+            "{e}"
+        );
+        // Without frequency_hz the reference is the pinned-pinned frequency (~1 kHz here).
+        s.frequency_hz = None;
+        assert_eq!(s.validate_for(&t).unwrap_err().field, "frequency_hz");
+        s.dt = None;
+        s.frequency_hz = Some(1067.0);
+        s.samples_per_period = Some(4.0);
+        let w = s.validate_for(&t).unwrap();
+        assert!(
+            w.len() == 1 && w[0].contains("4.000 steps per period"),
+            "{w:?}"
+        );
+        s.samples_per_period = Some(8.0);
+        assert!(s.validate_for(&t).unwrap().is_empty());
     }
 }

@@ -115,8 +115,55 @@ impl ScenarioArgs {
                 }
             };
         }
-        s.validate(d)?;
+        let from_file = self.scenario.as_deref();
+        let warnings = s.validate_for(track).map_err(|e| match from_file {
+            Some(path) => CliError::input(format!("{}: {e}", path.display())),
+            None => CliError::input(flag_names(&e)),
+        })?;
+        for w in warnings {
+            let w = match from_file {
+                Some(_) => w,
+                None => flag_names_in(&w),
+            };
+            eprintln!("railgreen: warning: {w}");
+        }
         Ok(s)
+    }
+}
+
+/// Scenario keys and the flags that set them.
+const FLAGS: [(&str, &str); 10] = [
+    ("speed", "--speed"),
+    ("loads", "--loads"),
+    ("dt", "--dt"),
+    ("samples_per_period", "--samples-per-period"),
+    ("frequency_hz", "--frequency"),
+    ("accuracy", "--accuracy"),
+    ("phases", "--phases"),
+    ("memory", "--memory"),
+    ("storage", "--storage"),
+    ("points_per_bay", "--points-per-bay"),
+];
+
+/// `text` with every scenario key quoted in backticks (`` `dt` ``) named as its flag.
+fn flag_names_in(text: &str) -> String {
+    FLAGS.iter().fold(text.to_string(), |t, (key, flag)| {
+        t.replace(&format!("`{key}`"), &format!("`{flag}`"))
+    })
+}
+
+/// A scenario error when the scenario came from the flags: named by the flag.
+fn flag_names(e: &railgreen_precompute::ConfigError) -> String {
+    let field = e.field.split('[').next().unwrap_or_default();
+    let flag = FLAGS
+        .iter()
+        .find(|(key, _)| *key == field)
+        .map_or(e.field.as_str(), |(_, flag)| flag);
+    let message = flag_names_in(&e.message);
+    if flag.is_empty() {
+        message
+    } else {
+        format!("{flag}: {message}")
     }
 }
 
