@@ -286,6 +286,9 @@ mod tests {
         let dt = 0.6 / 8.0 / speed;
         let mut s = Scenario::paper(speed);
         s.dt = Some(dt);
+        // 1067 Hz is above this dt's Nyquist frequency (267 Hz); the reference
+        // frequency only sets where the estimate is measured, not the table.
+        s.frequency_hz = Some(100.0);
         s.memory = Some(0.01);
         s.phases = Some(8);
         let (bytes, report) = build_table(&t, &s, &|_, _, _| {}).unwrap();
