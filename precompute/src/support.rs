@@ -47,6 +47,10 @@ pub struct SupportModel {
 
 impl SupportModel {
     /// Assemble the support of `track` (layers that are absent are rigid ground).
+    ///
+    /// A sleeper without a ballast rests on rigid ground: the ground holds it
+    /// (its degrees of freedom are fixed), so the support is the pad on rigid
+    /// ground and the sleeper's `Ms`, `Js`, `h1` have no effect.
     pub fn new(track: &Track) -> Self {
         let s = &track.support;
         let h = track.rail.h;
@@ -57,9 +61,9 @@ impl SupportModel {
             mass.len() - 1
         };
         let pad = &s.pad;
-        match &s.sleeper {
+        match s.sleeper.as_ref().filter(|_| s.ballast.is_some()) {
             None => {
-                // Pad on rigid ground.
+                // Pad on rigid ground (no sleeper, or a sleeper held by rigid ground).
                 elements.push(el(&[(THETA, h)], pad.kx, pad.cx));
                 elements.push(el(&[(W, 1.0)], pad.kr, pad.cr));
                 elements.push(el(&[(THETA, 1.0)], pad.k_alpha, pad.c_alpha));
@@ -98,7 +102,7 @@ impl SupportModel {
         }
     }
 
-    /// Number of internal degrees of freedom (0 for a pad on rigid ground, up to 5).
+    /// Number of internal degrees of freedom (0 for a pad or a sleeper on rigid ground, up to 5).
     pub fn internal_dofs(&self) -> usize {
         self.mass.len() - 2
     }
@@ -296,6 +300,80 @@ mod tests {
         // The Maxwell element carries no static load.
         let series = 1.0 / (1.0 / p.kr + 1.0 / b.kb + 1.0 / g.ks);
         assert!((k0 - series).abs() < 1e-9 * series, "{k0} vs {series}");
+    }
+
+    /// Static `K_s` of every layout against springs in series (vertical) and
+    /// in parallel (rotation at the rail: the pad's `k_alpha` and its `kx` at lever arm `h`).
+    #[test]
+    fn every_documented_layout_has_its_static_stiffness() {
+        let paper = Track::paper();
+        let p = paper.support.pad.clone();
+        let (kb, ks) = (120e6, 60e6);
+        let h = paper.rail.h;
+        let series = |k: &[f64]| 1.0 / k.iter().map(|k| 1.0 / k).sum::<f64>();
+        let mut sleeper_on_ground = Track::paper();
+        sleeper_on_ground.support.ballast = None;
+        sleeper_on_ground.support.subgrade = None;
+        let mut massless_ballast = Track::paper();
+        massless_ballast.support.ballast.as_mut().unwrap().mb = 0.0;
+        let pad_on_ground = |mut t: Track| {
+            t.support.pad.k_alpha = p.k_alpha;
+            t.support.pad.c_alpha = p.c_alpha;
+            t
+        };
+        let cases = [
+            ("paper", Track::paper(), series(&[p.kr, kb, ks]), None),
+            (
+                "massless ballast",
+                massless_ballast,
+                series(&[p.kr, kb, ks]),
+                None,
+            ),
+            (
+                "pad-sleeper-ballast",
+                Track::pad_sleeper_ballast(),
+                series(&[p.kr, kb]),
+                None,
+            ),
+            (
+                "sleeper on rigid ground",
+                sleeper_on_ground,
+                p.kr,
+                Some(p.k_alpha + h * h * p.kx),
+            ),
+            (
+                "pad on rigid ground",
+                pad_on_ground(Track::one_layer()),
+                p.kr,
+                Some(p.k_alpha + h * h * p.kx),
+            ),
+        ];
+        for (name, t, vertical, rotation) in cases {
+            t.validate().unwrap();
+            let k = SupportModel::new(&t).stiffness(0.0).unwrap().map(|z| z.re);
+            assert!(
+                (k[(0, 0)] - vertical).abs() < 1e-9 * vertical,
+                "{name}: {k} vs {vertical}"
+            );
+            if let Some(r) = rotation {
+                assert!((k[(1, 1)] - r).abs() < 1e-9 * r, "{name}: {k} vs {r}");
+                assert!(k[(0, 1)].abs() < 1e-9 * r, "{name}: {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn sleeper_on_rigid_ground_is_the_pad_on_rigid_ground_at_every_frequency() {
+        let mut t = Track::paper();
+        t.support.ballast = None;
+        t.support.subgrade = None;
+        let mut pad = t.clone();
+        pad.support.sleeper = None;
+        let (a, b) = (SupportModel::new(&t), SupportModel::new(&pad));
+        for f in [0.0, 1.0, 55.0, 1074.0, 5000.0] {
+            let w = 2.0 * std::f64::consts::PI * f;
+            assert_eq!(a.stiffness(w).unwrap(), b.stiffness(w).unwrap(), "{f} Hz");
+        }
     }
 
     #[test]

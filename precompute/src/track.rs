@@ -5,9 +5,10 @@
 //! the doc comment of each field gives the unit. Optional layers may be left
 //! out of a file: no `[support.ballast]` mass means a massless ballast node,
 //! no `[support.subgrade]` means rigid ground under the ballast, no
-//! `[support.ballast]` at all means the sleeper rests on rigid ground, and no
-//! `[support.sleeper]` means the pad sits on rigid ground (the one-layer
-//! track of the literature).
+//! `[support.ballast]` at all means the sleeper rests on rigid ground (the
+//! ground holds it fixed, so the support is the pad on rigid ground and the
+//! sleeper's parameters have no effect), and no `[support.sleeper]` means the
+//! pad sits on rigid ground (the one-layer track of the literature).
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -128,7 +129,7 @@ pub struct Support {
     /// Half sleeper; absent = pad on rigid ground.
     #[serde(default)]
     pub sleeper: Option<Sleeper>,
-    /// Ballast; absent = sleeper on rigid ground.
+    /// Ballast; absent = sleeper on rigid ground (held fixed: the support is then the pad on rigid ground).
     #[serde(default)]
     pub ballast: Option<Ballast>,
     /// Subgrade; absent = ballast on rigid ground.
@@ -355,8 +356,9 @@ impl Track {
                 });
             }
         }
-        if s.sleeper.is_some() {
-            // The sleeper's longitudinal/rotational pair must be held statically.
+        if s.sleeper.is_some() && s.ballast.is_some() {
+            // The sleeper's longitudinal/rotational pair must be held statically
+            // (on rigid ground, without a ballast, the ground holds it).
             let k = crate::support::SupportModel::new(self).static_internal_determinant();
             if k.is_none_or(|det| det <= 0.0) {
                 return Err(ConfigError {

@@ -215,6 +215,96 @@ mod tests {
         assert!(info.resonances_hz.iter().any(|&f| f < 200.0));
     }
 
+    /// Static point stiffness above a sleeper and at mid-span of a Timoshenko
+    /// beam on discrete 2x2 springs `k_s` (on `[w, theta]`) every `d`, by the
+    /// direct stiffness method: the static Timoshenko element matrix is exact
+    /// for nodal loads, so with nodes at the sleepers and mid-spans the only
+    /// approximation is the finite length (60 bays; the bowl decays within a
+    /// few bays).
+    fn beam_on_discrete_springs(t: &Track, k_s: nalgebra::Matrix2<f64>) -> (f64, f64) {
+        let r = &t.rail;
+        let (ei, gak) = (r.e * r.i, r.kappa * r.mu * r.s);
+        let len = t.support.d / 2.0;
+        let phi = 12.0 * ei / (gak * len * len);
+        let c = ei / ((1.0 + phi) * len.powi(3));
+        let l = len;
+        let ke = nalgebra::Matrix4::new(
+            12.0,
+            6.0 * l,
+            -12.0,
+            6.0 * l,
+            6.0 * l,
+            (4.0 + phi) * l * l,
+            -6.0 * l,
+            (2.0 - phi) * l * l,
+            -12.0,
+            -6.0 * l,
+            12.0,
+            -6.0 * l,
+            6.0 * l,
+            (2.0 - phi) * l * l,
+            -6.0 * l,
+            (4.0 + phi) * l * l,
+        ) * c;
+        let bays = 60;
+        let nodes = 2 * bays + 1;
+        let mut k = nalgebra::DMatrix::<f64>::zeros(2 * nodes, 2 * nodes);
+        for e in 0..nodes - 1 {
+            for i in 0..4 {
+                for j in 0..4 {
+                    k[(2 * e + i, 2 * e + j)] += ke[(i, j)];
+                }
+            }
+        }
+        for n in (0..nodes).step_by(2) {
+            for i in 0..2 {
+                for j in 0..2 {
+                    k[(2 * n + i, 2 * n + j)] += k_s[(i, j)];
+                }
+            }
+        }
+        let lu = k.lu();
+        let stiffness = |node: usize| {
+            let mut f = nalgebra::DVector::<f64>::zeros(2 * nodes);
+            f[2 * node] = 1.0;
+            1.0 / lu.solve(&f).unwrap()[2 * node]
+        };
+        (stiffness(bays), stiffness(bays + 1))
+    }
+
+    #[test]
+    fn static_stiffness_of_every_layout_is_a_beam_on_discrete_springs() {
+        let mut sleeper_on_ground = Track::paper();
+        sleeper_on_ground.name = "sleeper on rigid ground".into();
+        sleeper_on_ground.support.ballast = None;
+        sleeper_on_ground.support.subgrade = None;
+        for t in [
+            Track::paper(),
+            Track::pad_sleeper_ballast(),
+            sleeper_on_ground,
+            Track::one_layer(),
+        ] {
+            let k_s = crate::support::SupportModel::new(&t)
+                .stiffness(0.0)
+                .unwrap()
+                .map(|z| z.re);
+            let (sleeper, mid_span) = beam_on_discrete_springs(&t, k_s);
+            let s = TrackInfo::compute(&t).unwrap().static_stiffness_n_per_m;
+            let e = ((s.sleeper - sleeper) / sleeper)
+                .abs()
+                .max(((s.mid_span - mid_span) / mid_span).abs());
+            eprintln!(
+                "{}: sleeper {sleeper:e} N/m, mid-span {mid_span:e} N/m; solver {e:.1e} off",
+                t.name
+            );
+            assert!(
+                e < 1e-9,
+                "{}: {s:?} vs sleeper {sleeper:e}, mid-span {mid_span:e}",
+                t.name
+            );
+        }
+    }
+
     #[test]
     fn pinned_pinned_band_decays_slowest() {
         let t = Track::paper();
