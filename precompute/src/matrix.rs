@@ -129,8 +129,12 @@ pub fn green_matrices_with(
     let dt_s = solver.spectrum().dt_s;
     let n = positions_m.len();
     let dy = d / solver.points_per_bay() as f64;
-    // Distinct sources: (phase + a_k) mod d, rounded to 1e-12 m.
-    let key = |x: f64| (x.rem_euclid(d) * 1e12).round() as i64;
+    // Distinct sources: (phase + a_k) mod d, rounded to 1e-12 m. A position
+    // within 5e-13 m below d (phase + a_k = -1.8 or 3.6 m in floating point)
+    // rounds to d: wrapped to 0, the key of the source it is, so that the
+    // request's source (k 1e-12 m) keys back to the same source.
+    let per_bay = (d * 1e12).round() as i64;
+    let key = |x: f64| ((x.rem_euclid(d) * 1e12).round() as i64).rem_euclid(per_bay);
     let mut sources: BTreeMap<i64, Vec<Range<i64>>> = BTreeMap::new();
     let travel = speed_m_per_s * dt_s * (lags.saturating_sub(1)) as f64;
     for &phi in phases_m {
