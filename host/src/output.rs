@@ -172,6 +172,79 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
     persist(tmp, path)
 }
 
+/// The outputs of one command in a folder, all or none: written into a
+/// temporary folder inside the destination and moved in together by
+/// [`Staged::commit`]; on failure (or drop) nothing reaches the destination.
+pub struct Staged {
+    dest: PathBuf,
+    names: Vec<String>,
+    tmp: tempfile::TempDir,
+}
+
+impl Staged {
+    /// Stage the files `names` for the folder `dest` (created if needed):
+    /// each destination is checked now, before any work.
+    pub fn new(dest: &Path, names: &[String]) -> Result<Self, CliError> {
+        std::fs::create_dir_all(dest).map_err(|e| CliError::io(dest, e))?;
+        for name in names {
+            target(&dest.join(name))?;
+        }
+        let tmp = tempfile::Builder::new()
+            .prefix(".railgreen-")
+            .tempdir_in(dest)
+            .map_err(|e| CliError::io(dest, e))?;
+        Ok(Staged {
+            dest: dest.to_path_buf(),
+            names: names.to_vec(),
+            tmp,
+        })
+    }
+
+    /// Where to write the output `name` (one of the staged names) for now.
+    pub fn path(&self, name: &str) -> PathBuf {
+        debug_assert!(self.names.iter().any(|n| n == name), "{name} not staged");
+        self.tmp.path().join(name)
+    }
+
+    /// Move every staged file to the destination. Every destination is
+    /// checked again first; if a move still fails, the files already moved
+    /// are removed again.
+    pub fn commit(self) -> Result<(), CliError> {
+        let mut moves = Vec::new();
+        for name in &self.names {
+            let (from, to) = (self.tmp.path().join(name), self.dest.join(name));
+            if !from.exists() {
+                return Err(CliError::internal(format!(
+                    "{}: was not written",
+                    to.display()
+                )));
+            }
+            moves.push((from, target(&to)?, to));
+        }
+        let mut done: Vec<&Path> = Vec::new();
+        for (from, kind, to) in &moves {
+            let moved = match kind {
+                Target::Replace(resolved) => {
+                    std::fs::rename(from, resolved).map_err(|e| CliError::io(to, e))
+                }
+                Target::Stream => std::fs::read(from)
+                    .and_then(|bytes| std::fs::write(to, bytes))
+                    .map_err(|e| CliError::io(to, e)),
+            };
+            if let Err(e) = moved {
+                for p in done {
+                    let _ = std::fs::remove_file(p);
+                }
+                return Err(e);
+            }
+            if let Target::Replace(resolved) = kind {
+                done.push(resolved);
+            }
+        }
+        Ok(())
+    }
+}
+
 /// A CSV document built in memory and written atomically.
 pub struct Csv {
     writer: csv::Writer<Vec<u8>>,
@@ -209,4 +282,45 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), Cli
     let mut text = serde_json::to_string_pretty(value).map_err(CliError::internal)?;
     text.push('\n');
     write_atomic(path, text.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn staged_outputs_arrive_all_or_none() {
+        let root = tempfile::tempdir().unwrap();
+        let dest = root.path().join("out");
+        let names = ["a.csv".to_string(), "b.json".to_string()];
+        let st = Staged::new(&dest, &names).unwrap();
+        write_atomic(&st.path("a.csv"), b"a").unwrap();
+        write_atomic(&st.path("b.json"), b"b").unwrap();
+        assert!(!dest.join("a.csv").exists());
+        // The last destination becomes impossible after the work: nothing arrives.
+        std::fs::create_dir(dest.join("b.json")).unwrap();
+        let e = st.commit().unwrap_err();
+        assert!(e.to_string().contains("is a directory"), "{e}");
+        let left: Vec<_> = std::fs::read_dir(&dest)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(left, vec![std::ffi::OsString::from("b.json")]);
+        // Without the obstacle both arrive and the temporary folder is gone.
+        std::fs::remove_dir(dest.join("b.json")).unwrap();
+        let st = Staged::new(&dest, &names).unwrap();
+        write_atomic(&st.path("a.csv"), b"a").unwrap();
+        write_atomic(&st.path("b.json"), b"b").unwrap();
+        st.commit().unwrap();
+        let mut left: Vec<_> = std::fs::read_dir(&dest)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        left.sort();
+        assert_eq!(
+            left,
+            vec![std::ffi::OsString::from("a.csv"), "b.json".into()]
+        );
+        assert_eq!(std::fs::read(dest.join("b.json")).unwrap(), b"b");
+    }
 }

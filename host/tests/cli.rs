@@ -424,3 +424,112 @@ fn reference_frequency_at_or_above_nyquist_is_rejected_naming_the_flags() {
         "{err}"
     );
 }
+
+#[test]
+fn dt_together_with_samples_per_period_is_a_conflict() {
+    let out = tmp("conflict.rgt");
+    fails_with(
+        &[
+            "precompute",
+            "--speed",
+            "20",
+            "--loads",
+            "0",
+            "--dt",
+            "1e-4",
+            "--frequency",
+            "1067",
+            "--samples-per-period",
+            "16",
+            "--phases",
+            "1",
+            "--memory",
+            "0.001",
+            "--points-per-bay",
+            "8",
+            "--quiet",
+            "--out",
+        ]
+        .map(os)
+        .into_iter()
+        .chain([out.as_os_str()])
+        .collect::<Vec<_>>(),
+        "--dt 0.0001 and --samples-per-period 16 both set the time step",
+    );
+    assert!(!out.exists());
+    let scenario = tmp("conflict_scenario.toml");
+    std::fs::write(
+        &scenario,
+        "speed = 20.0\nloads = [0.0]\ndt = 1e-4\nfrequency_hz = 1067.0\nsamples_per_period = 16.0\n",
+    )
+    .unwrap();
+    fails_with(
+        &[
+            os("precompute"),
+            os("--scenario"),
+            scenario.as_os_str(),
+            os("--out"),
+            out.as_os_str(),
+        ],
+        "dt: 0.0001 conflicts with `samples_per_period` = 16",
+    );
+    assert!(!out.exists());
+}
+
+/// Entries of `dir`, sorted.
+fn entries(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn compare_and_demo_whose_last_output_cannot_be_written_leave_nothing() {
+    let dir = tmp("compare_partial");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("metrics.json")).unwrap();
+    fails_with(
+        &[
+            os("compare"),
+            os("--speed"),
+            os("20"),
+            os("--loads"),
+            os("0"),
+            os("--samples-per-period"),
+            os("16"),
+            os("--phases"),
+            os("2"),
+            os("--memory"),
+            os("0.002"),
+            os("--points-per-bay"),
+            os("8"),
+            os("--method"),
+            os("direct"),
+            os("--duration"),
+            os("0.003"),
+            os("--quiet"),
+            os("--out"),
+            dir.as_os_str(),
+        ],
+        "metrics.json: is a directory",
+    );
+    assert_eq!(entries(&dir), vec!["metrics.json".to_string()]);
+
+    let dir = tmp("demo_partial");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("summary.json")).unwrap();
+    fails_with(
+        &[
+            os("demo"),
+            os("--quick"),
+            os("--quiet"),
+            os("--out"),
+            dir.as_os_str(),
+        ],
+        "summary.json: is a directory",
+    );
+    assert_eq!(entries(&dir), vec!["summary.json".to_string()]);
+}

@@ -21,7 +21,7 @@ pub struct Scenario {
     pub speed: f64,
     /// Initial positions `a_i` of the loads, m (any N >= 1).
     pub loads: Vec<f64>,
-    /// Time step `dt`, s; or give `samples_per_period` of `frequency_hz`.
+    /// Time step `dt`, s; or give `samples_per_period` of `frequency_hz` (a file giving both is an error).
     #[serde(default)]
     pub dt: Option<f64>,
     /// Time steps per period of `frequency_hz` (used when `dt` is absent).
@@ -86,6 +86,15 @@ impl Scenario {
             field: String::new(),
             message: format!("malformed scenario file: {}", e.message()),
         })?;
+        if let (Some(dt), Some(n)) = (s.dt, s.samples_per_period) {
+            return Err(err(
+                "dt",
+                &format!(
+                    "{dt} conflicts with `samples_per_period` = {n}: both set the time step \
+                     (dt = 1 / (samples_per_period x frequency_hz)); give one of them"
+                ),
+            ));
+        }
         s.validate(bay_m)?;
         Ok(s)
     }
@@ -263,6 +272,21 @@ mod tests {
         let e = Scenario::from_toml_str("speed = 20\nloads = [0]\ndt = 1e-4\nspeeed = 3", 0.6)
             .unwrap_err();
         assert!(e.message.contains("speeed"));
+    }
+
+    #[test]
+    fn a_file_giving_both_dt_and_samples_per_period_is_a_conflict() {
+        let text =
+            "speed = 20\nloads = [0]\ndt = 1e-4\nfrequency_hz = 1067\nsamples_per_period = 16";
+        let e = Scenario::from_toml_str(text, 0.6).unwrap_err();
+        assert_eq!(e.field, "dt");
+        assert!(e.message.contains("`samples_per_period` = 16"), "{e}");
+        // dt with a reference frequency alone is fine (the frequency is where accuracy is measured).
+        let s = Scenario::from_toml_str(
+            "speed = 20\nloads = [0]\ndt = 1e-4\nfrequency_hz = 1067",
+            0.6,
+        );
+        assert_eq!(s.unwrap().dt_s().unwrap(), 1e-4);
     }
 
     #[test]

@@ -4,7 +4,7 @@ use super::load_track;
 use super::precompute::{ScenarioArgs, build_with_progress};
 use super::simulate::{LoadSpec, parse_loads, steps_for};
 use crate::CliError;
-use crate::output::{Csv, check_outputs, write_json};
+use crate::output::{Csv, Staged, check_outputs, write_json};
 use railgreen_precompute::convolution::{commensurate_dt, direct_convolution, direct_options};
 use railgreen_precompute::fe::{FeConfig, FeModel};
 use railgreen_precompute::simulate::{AlignedBytes, run_kernel};
@@ -77,10 +77,16 @@ fn metric(w: &[Vec<f64>], reference: &[Vec<f64>]) -> Metric {
 
 /// Run and report.
 pub fn run(a: &Args) -> Result<(), CliError> {
-    let (csv_path, json_path) = (a.out.join("compare.csv"), a.out.join("metrics.json"));
+    let (csv_name, json_name) = ("compare.csv", "metrics.json");
     let mut inputs = a.scenario.inputs(&a.track);
     inputs.extend(super::load_files(&a.load));
-    check_outputs(&[("--out", &csv_path), ("--out", &json_path)], &inputs)?;
+    check_outputs(
+        &[
+            ("--out", &a.out.join(csv_name)),
+            ("--out", &a.out.join(json_name)),
+        ],
+        &inputs,
+    )?;
     let track = load_track(&a.track)?;
     let mut scenario = a.scenario.scenario(&track)?;
     // A whole number of steps per bay: the direct solver then needs the Green's
@@ -195,7 +201,9 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             csv.row(row)?;
         }
     }
-    csv.save(&csv_path)?;
+    // Both files are written into a temporary folder and moved in together.
+    let staged = Staged::new(&a.out, &[csv_name.into(), json_name.into()])?;
+    csv.save(&staged.path(csv_name))?;
     let times: BTreeMap<&str, f64> = results.iter().map(|(k, (_, t))| (*k, *t)).collect();
     #[derive(Serialize)]
     struct Out<'a> {
@@ -212,7 +220,8 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         run_time_s: &times,
         metrics: &metrics,
     };
-    write_json(&json_path, &out)?;
+    write_json(&staged.path(json_name), &out)?;
+    staged.commit()?;
     println!("table: {report}");
     println!(
         "{:<20} {:>6} {:>14} {:>14}",

@@ -2,7 +2,7 @@
 
 use super::precompute::build_with_progress;
 use crate::CliError;
-use crate::output::{Csv, write_atomic, write_json};
+use crate::output::{Csv, Staged, write_atomic, write_json};
 use crate::plot::{Axes, Series, line_plot};
 use railgreen_precompute::Track;
 use railgreen_precompute::build::BuildReport;
@@ -57,7 +57,26 @@ fn amplitude(r: &Readings) -> Amplitude {
     }
 }
 
-fn fig_3_1(track: &Track, a: &Args) -> Result<(), CliError> {
+/// Speeds of the demo, m/s.
+const SPEEDS: [f64; 2] = [20.0, 80.0];
+
+/// Every file the demo writes into its folder.
+fn output_names() -> Vec<String> {
+    let mut names = vec![
+        "fig3_1_receptance.csv".to_string(),
+        "fig3_1_receptance.png".to_string(),
+    ];
+    for speed in SPEEDS {
+        let tag = format!("v{speed}");
+        names.push(format!("table_{tag}.rgt"));
+        names.push(format!("{tag}_time_histories.csv"));
+        names.push(format!("{tag}_amplitude.png"));
+    }
+    names.push("summary.json".into());
+    names
+}
+
+fn fig_3_1(track: &Track, a: &Args, out: &Staged) -> Result<(), CliError> {
     let freqs = frequency_grid(10.0, 3000.0, if a.quick { 2.0 } else { 1.0 });
     super::receptance::write_sweep(
         track,
@@ -65,16 +84,16 @@ fn fig_3_1(track: &Track, a: &Args) -> Result<(), CliError> {
         track.support.d / 2.0,
         &[0.0, 0.5, 1.0, 1.5, 2.0, 2.5],
         &freqs,
-        &a.out.join("fig3_1_receptance.csv"),
+        &out.path("fig3_1_receptance.csv"),
         Some((
-            &a.out.join("fig3_1_receptance.png"),
+            &out.path("fig3_1_receptance.png"),
             "Fig. 3.1: receptance of the paper track, unit force at mid-span",
         )),
     )
 }
 
 fn envelope_outputs(
-    a: &Args,
+    out: &Staged,
     tag: &str,
     speed: f64,
     single: &Envelope,
@@ -106,7 +125,7 @@ fn envelope_outputs(
             ])?;
         }
     }
-    csv.save(&a.out.join(format!("{tag}_time_histories.csv")))?;
+    csv.save(&out.path(&format!("{tag}_time_histories.csv")))?;
     // Like the paper's Figs. 3.2-3.3: amplitude under each load against its position in the bay.
     let series: Vec<Series> = cases
         .iter()
@@ -131,17 +150,18 @@ fn envelope_outputs(
         y_label: "amplitude, nm per N",
         log_y: false,
     };
-    line_plot(&a.out.join(format!("{tag}_amplitude.png")), &axes, &series)
+    line_plot(&out.path(&format!("{tag}_amplitude.png")), &axes, &series)
 }
 
 /// Run the demo.
 pub fn run(a: &Args) -> Result<(), CliError> {
     let track = Track::paper();
     let d = track.support.d;
-    std::fs::create_dir_all(&a.out).map_err(|e| CliError::io(&a.out, e))?;
-    fig_3_1(&track, a)?;
+    // Everything is written into a temporary folder and moved in at the end.
+    let out = Staged::new(&a.out, &output_names())?;
+    fig_3_1(&track, a, &out)?;
     let mut summary = BTreeMap::new();
-    for speed in [20.0, 80.0] {
+    for speed in SPEEDS {
         let tag = format!("v{speed}");
         let mut s = Scenario::paper(speed);
         s.loads = vec![0.0, SPACING_M];
@@ -153,7 +173,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             s.accuracy = 1e-2;
         }
         let (bytes, report) = build_with_progress(&track, &s, a.quiet)?;
-        write_atomic(&a.out.join(format!("table_{tag}.rgt")), &bytes)?;
+        write_atomic(&out.path(&format!("table_{tag}.rgt")), &bytes)?;
         eprintln!("table {tag}: {report}");
         let aligned = AlignedBytes::new(&bytes);
         let table = aligned.table().map_err(CliError::internal)?;
@@ -171,7 +191,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
                 .ok_or_else(|| CliError::internal("no sleeper crossing in the window"))
         };
         let (r_single, r_trail, r_lead) = (read(&single, 0)?, read(&pair, 0)?, read(&pair, 1)?);
-        envelope_outputs(a, &tag, speed, &single, &pair, from)?;
+        envelope_outputs(&out, &tag, speed, &single, &pair, from)?;
         summary.insert(
             tag,
             SpeedSummary {
@@ -202,7 +222,8 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             );
         }
     }
-    write_json(&a.out.join("summary.json"), &summary)?;
+    write_json(&out.path("summary.json"), &summary)?;
+    out.commit()?;
     println!("wrote {}", a.out.display());
     Ok(())
 }

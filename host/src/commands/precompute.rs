@@ -23,7 +23,7 @@ pub struct ScenarioArgs {
     /// Initial load positions a_i, m, comma separated.
     #[arg(long)]
     pub loads: Option<String>,
-    /// Time step, s (default: --samples-per-period of --frequency).
+    /// Time step, s (default: 1 / (--samples-per-period x --frequency); not together with --samples-per-period).
     #[arg(long)]
     pub dt: Option<f64>,
     /// Reference frequency, Hz (sets dt with --samples-per-period; accuracy is measured there).
@@ -60,6 +60,12 @@ impl ScenarioArgs {
     /// The scenario from the file or the flags; flags override file values where both are given.
     pub fn scenario(&self, track: &Track) -> Result<Scenario, CliError> {
         let d = track.support.d;
+        if let (Some(dt), Some(n)) = (self.dt, self.samples_per_period) {
+            return Err(CliError::input(format!(
+                "--dt {dt} and --samples-per-period {n} both set the time step \
+                 (dt = 1 / (samples per period x frequency)): give one of them"
+            )));
+        }
         let mut s = match &self.scenario {
             Some(path) => {
                 let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
