@@ -5,7 +5,8 @@
 //! replaces a regular file: a character device or a FIFO (`/dev/null`,
 //! `/dev/stdout`, a named pipe) is written into directly, a symbolic link is
 //! followed to the file it names, and anything else (a directory, a block
-//! device, a socket) is refused.
+//! device, a socket) is refused. New files get the usual mode, `0666` less the
+//! umask.
 
 use crate::CliError;
 use std::io::Write;
@@ -112,7 +113,7 @@ pub fn check_outputs(outputs: &[(&str, &Path)], inputs: &[(&str, &Path)]) -> Res
 
 /// A temporary file for the contents of `path`: beside it when the output
 /// replaces a regular file (same file system, so the final rename is atomic),
-/// else in the system's temporary folder.
+/// else in the system's temporary folder. Created with mode `0666` less the umask.
 pub fn temp_beside(path: &Path, suffix: &str) -> Result<tempfile::NamedTempFile, CliError> {
     let dir = match target(path)? {
         Target::Replace(resolved) => match resolved.parent() {
@@ -123,11 +124,16 @@ pub fn temp_beside(path: &Path, suffix: &str) -> Result<tempfile::NamedTempFile,
     };
     // Output folders are created on demand; a file in the way is an error.
     std::fs::create_dir_all(&dir).map_err(|e| CliError::io(&dir, e))?;
-    tempfile::Builder::new()
-        .prefix(".railgreen-")
-        .suffix(suffix)
-        .tempfile_in(&dir)
-        .map_err(|e| CliError::io(path, e))
+    let mut b = tempfile::Builder::new();
+    b.prefix(".railgreen-").suffix(suffix);
+    #[cfg(unix)]
+    {
+        // The usual mode of a new file: open(2) takes 0666 off the umask
+        // (tempfile's default is 0600 whatever the umask).
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    b.tempfile_in(&dir).map_err(|e| CliError::io(path, e))
 }
 
 /// Move a finished temporary file onto `path` (or copy it into `path` when

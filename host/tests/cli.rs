@@ -533,3 +533,31 @@ fn compare_and_demo_whose_last_output_cannot_be_written_leave_nothing() {
     );
     assert_eq!(entries(&dir), vec!["summary.json".to_string()]);
 }
+
+#[cfg(unix)]
+#[test]
+fn outputs_get_mode_0666_less_the_umask() {
+    use std::os::unix::fs::PermissionsExt;
+    let bin = env!("CARGO_BIN_EXE_railgreen");
+    for (umask, mode) in [("022", 0o644), ("027", 0o640), ("077", 0o600)] {
+        let csv = tmp(&format!("umask_{umask}.csv"));
+        let png = tmp(&format!("umask_{umask}.png"));
+        let table = tmp(&format!("umask_{umask}.rgt"));
+        let _ = (std::fs::remove_file(&csv), std::fs::remove_file(&png));
+        let script = format!(
+            "umask {umask} && \"$0\" receptance --df 1000 --distances 0 --out \"$1\" --plot \"$2\" && \
+             \"$0\" precompute --speed 20 --loads 0 --samples-per-period 16 --phases 1 \
+             --memory 0.001 --points-per-bay 8 --quiet --out \"$3\""
+        );
+        let o = Command::new("sh")
+            .args(["-c", &script, bin])
+            .args([&csv, &png, &table])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        for f in [&csv, &png, &table] {
+            let m = std::fs::metadata(f).unwrap().permissions().mode() & 0o777;
+            assert_eq!(m, mode, "umask {umask}: {} has mode {m:o}", f.display());
+        }
+    }
+}
