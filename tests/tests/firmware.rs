@@ -16,7 +16,10 @@
 //! float on the M7, SSE2 on the host) and `libm::cos` are likewise
 //! deterministic. Any difference is therefore a bug, not rounding.
 //!
-//! QEMU is required: without `qemu-system-arm` on PATH the test fails.
+//! The two QEMU tests need `qemu-system-arm` and the `thumbv7em-none-eabihf`
+//! target, so `cargo test --workspace` lists them as ignored; run them with
+//! `cargo test -p railgreen-tests --test firmware -- --ignored` (`.ci/run`
+//! does). Run so without QEMU or the target, they fail saying what to install.
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -234,6 +237,7 @@ fn parse(out: &str) -> (usize, Vec<StepLine>) {
 }
 
 #[test]
+#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test -p railgreen-tests --test firmware -- --ignored`"]
 fn firmware_under_qemu_matches_host_kernel_bit_for_bit() {
     let elf = build_firmware();
     let out = run_qemu(&elf, &[]);
@@ -322,6 +326,7 @@ fn elf32_symbol(elf: &[u8], name: &str) -> Option<(u32, u32)> {
 /// out-of-line `railgreen_step` (one instruction per translation block, no
 /// chaining); the log is split at the function's entry address.
 #[test]
+#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test -p railgreen-tests --test firmware -- --ignored`"]
 fn firmware_step_has_a_fixed_instruction_count() {
     let elf = build_firmware();
     let (addr, size) =
