@@ -107,7 +107,9 @@ impl Mesh {
                     });
                 }
             };
-            match &s.sleeper {
+            // A sleeper without a ballast rests on rigid ground, which holds it:
+            // the pad on rigid ground (as in `SupportModel`).
+            match s.sleeper.as_ref().filter(|_| s.ballast.is_some()) {
                 None => {
                     push(&[(th, h)], pad.kx, pad.cx);
                     push(&[(w, 1.0)], pad.kr, pad.cr);

@@ -87,6 +87,21 @@ fn static_deflection_of_a_pad_only_track() {
     }
 }
 
+#[test]
+fn static_deflection_of_a_sleeper_on_rigid_ground() {
+    // No ballast: the ground holds the sleeper, in the FE as in the periodic solver.
+    let mut t = Track::paper();
+    t.support.ballast = None;
+    t.support.subgrade = None;
+    let p = PeriodicTrack::new(&t);
+    let m = FeModel::new(&t, &FeConfig::new(40, 4, 1e-4)).unwrap();
+    for x in [12.0, 12.3] {
+        let g = p.point(0.0, x).unwrap().re;
+        let w = m.static_deflection(x, x).unwrap();
+        assert!((w - g).abs() < 1e-9 * g.abs(), "x = {x}: {w} vs {g}");
+    }
+}
+
 /// Mesh and time-step convergence of the steady harmonic point receptance at mid-span.
 ///
 /// Newmark's harmonic steady state equals the FE frequency response at the
