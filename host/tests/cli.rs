@@ -561,3 +561,40 @@ fn outputs_get_mode_0666_less_the_umask() {
         }
     }
 }
+
+#[test]
+fn layer_loss_factors_are_read_and_printed_by_track_info() {
+    let paper = railgreen()
+        .args(["track-info", "--track", "paper", "--toml"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8(paper.stdout)
+        .unwrap()
+        .replace("[support.pad]\n", "[support.pad]\neta = 0.25\n")
+        .replace("[support.ballast]\n", "[support.ballast]\neta = 1.0\n");
+    let f = tmp("layer_eta.toml");
+    std::fs::write(&f, &text).unwrap();
+    let o = railgreen()
+        .args(["track-info", "--toml", "--track"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let printed = String::from_utf8(o.stdout).unwrap();
+    let pad = printed.split("[support.pad]").nth(1).unwrap();
+    assert!(
+        pad.split('[').next().unwrap().contains("eta = 0.25"),
+        "{printed}"
+    );
+    let ballast = printed.split("[support.ballast]").nth(1).unwrap();
+    assert!(
+        ballast.split('[').next().unwrap().contains("eta = 1.0"),
+        "{printed}"
+    );
+    let bad = text.replace("eta = 1.0", "eta = 3.0");
+    std::fs::write(&f, bad).unwrap();
+    fails_with(
+        &[os("track-info"), os("--track"), f.as_os_str()],
+        "support.ballast.eta: must be in [0, 2]",
+    );
+}

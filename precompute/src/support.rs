@@ -33,6 +33,8 @@ struct Element {
     k: f64,
     /// Viscous damping, N s/m or N m s/rad.
     c: f64,
+    /// Hysteretic loss factor of the spring (its layer's).
+    eta: f64,
 }
 
 /// The support of one sleeper, ready to give `K_s(omega)`.
@@ -41,8 +43,6 @@ pub struct SupportModel {
     elements: Vec<Element>,
     /// Mass (or rotational inertia) of every degree of freedom; 0 and 1 are the rail's (unused).
     mass: Vec<f64>,
-    /// Hysteretic loss factor on every spring.
-    eta: f64,
 }
 
 impl SupportModel {
@@ -61,45 +61,44 @@ impl SupportModel {
             mass.len() - 1
         };
         let pad = &s.pad;
+        let (ep, eb, eg) = (s.pad_eta(), s.ballast_eta(), s.subgrade_eta());
         match s.sleeper.as_ref().filter(|_| s.ballast.is_some()) {
             None => {
                 // Pad on rigid ground (no sleeper, or a sleeper held by rigid ground).
-                elements.push(el(&[(THETA, h)], pad.kx, pad.cx));
-                elements.push(el(&[(W, 1.0)], pad.kr, pad.cr));
-                elements.push(el(&[(THETA, 1.0)], pad.k_alpha, pad.c_alpha));
+                elements.push(el(&[(THETA, h)], pad.kx, pad.cx, ep));
+                elements.push(el(&[(W, 1.0)], pad.kr, pad.cr, ep));
+                elements.push(el(&[(THETA, 1.0)], pad.k_alpha, pad.c_alpha, ep));
             }
             Some(sl) => {
                 let x = add_dof(sl.ms, &mut mass);
                 let z = add_dof(sl.ms, &mut mass);
                 let alpha = add_dof(sl.js, &mut mass);
                 let h1 = sl.h1;
-                elements.push(el(&[(THETA, h), (x, -1.0), (alpha, h1)], pad.kx, pad.cx));
-                elements.push(el(&[(W, 1.0), (z, -1.0)], pad.kr, pad.cr));
-                elements.push(el(&[(THETA, 1.0), (alpha, -1.0)], pad.k_alpha, pad.c_alpha));
+                let pad_x = [(THETA, h), (x, -1.0), (alpha, h1)];
+                elements.push(el(&pad_x, pad.kx, pad.cx, ep));
+                elements.push(el(&[(W, 1.0), (z, -1.0)], pad.kr, pad.cr, ep));
+                let pad_alpha = [(THETA, 1.0), (alpha, -1.0)];
+                elements.push(el(&pad_alpha, pad.k_alpha, pad.c_alpha, ep));
                 if let Some(b) = &s.ballast {
-                    elements.push(el(&[(x, 1.0)], b.kl, b.cl));
-                    elements.push(el(&[(alpha, 1.0)], b.k_beta, b.c_beta));
+                    elements.push(el(&[(x, 1.0)], b.kl, b.cl, eb));
+                    elements.push(el(&[(alpha, 1.0)], b.k_beta, b.c_beta, eb));
                     match &s.subgrade {
-                        None => elements.push(el(&[(z, 1.0)], b.kb, b.cb)),
+                        None => elements.push(el(&[(z, 1.0)], b.kb, b.cb, eb)),
                         Some(g) => {
                             let v = add_dof(b.mb, &mut mass);
-                            elements.push(el(&[(z, 1.0), (v, -1.0)], b.kb, b.cb));
-                            elements.push(el(&[(v, 1.0)], g.ks, g.cs));
+                            elements.push(el(&[(z, 1.0), (v, -1.0)], b.kb, b.cb, eb));
+                            elements.push(el(&[(v, 1.0)], g.ks, g.cs, eg));
                             if g.ks1 > 0.0 {
                                 let v1 = add_dof(0.0, &mut mass);
-                                elements.push(el(&[(v, 1.0), (v1, -1.0)], g.ks1, 0.0));
-                                elements.push(el(&[(v1, 1.0)], 0.0, g.cs1));
+                                elements.push(el(&[(v, 1.0), (v1, -1.0)], g.ks1, 0.0, eg));
+                                elements.push(el(&[(v1, 1.0)], 0.0, g.cs1, eg));
                             }
                         }
                     }
                 }
             }
         }
-        SupportModel {
-            elements,
-            mass,
-            eta: s.eta,
-        }
+        SupportModel { elements, mass }
     }
 
     /// Number of internal degrees of freedom (0 for a pad or a sleeper on rigid ground, up to 5).
@@ -107,18 +106,15 @@ impl SupportModel {
         self.mass.len() - 2
     }
 
-    /// Full dynamic stiffness `K + i omega C - omega^2 M` (hysteretic loss `k (1 + i eta sgn omega)`).
+    /// Full dynamic stiffness `K + i omega C - omega^2 M` (hysteretic loss `k (1 + i eta sgn omega)`,
+    /// `eta` of each spring's layer).
     fn dynamic(&self, omega: f64) -> DMatrix<Complex64> {
         let n = self.mass.len();
         let mut d = DMatrix::<Complex64>::zeros(n, n);
         // Hysteretic loss is odd in frequency so that the time responses stay real.
-        let hyst = if omega == 0.0 {
-            0.0
-        } else {
-            self.eta * omega.signum()
-        };
+        let sign = if omega == 0.0 { 0.0 } else { omega.signum() };
         for e in &self.elements {
-            let z = Complex64::new(e.k, e.k * hyst + omega * e.c);
+            let z = Complex64::new(e.k, e.k * e.eta * sign + omega * e.c);
             for &(i, bi) in &e.terms {
                 for &(j, bj) in &e.terms {
                     d[(i, j)] += z * (bi * bj);
@@ -176,17 +172,19 @@ impl SupportModel {
     }
 }
 
-fn el(terms: &[(Dof, f64)], k: f64, c: f64) -> Element {
+fn el(terms: &[(Dof, f64)], k: f64, c: f64, eta: f64) -> Element {
     Element {
         terms: terms.to_vec(),
         k,
         c,
+        eta,
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::receptance::ReceptanceSolver;
     use nalgebra::SMatrix;
 
     /// `K_s = A - B C^-1 B^T` exactly as printed in DESIGN.md §2 (with kl, cl, k_beta, c_beta).
@@ -390,6 +388,79 @@ mod tests {
         assert!(
             (k - expected).norm() < 0.02 * expected.norm(),
             "{k} vs {expected}"
+        );
+    }
+
+    /// The vertical chain of the paper's support (rail, pad, sleeper, ballast
+    /// mass, subgrade with its Maxwell element) in closed form, with each
+    /// layer's own loss factor and no viscous damping but the Maxwell dashpot:
+    /// each `eta` acts on the imaginary part of its own layer's springs only.
+    #[test]
+    fn each_layers_eta_acts_on_its_own_springs_only() {
+        let mut t = Track::paper();
+        let s = &mut t.support;
+        s.eta = 0.05;
+        s.pad.cr = 0.0;
+        s.pad.eta = Some(0.25);
+        let b = s.ballast.as_mut().unwrap();
+        b.cb = 0.0;
+        b.eta = Some(1.0);
+        let g = s.subgrade.as_mut().unwrap();
+        g.cs = 0.0;
+        g.eta = Some(0.4);
+        t.validate().unwrap();
+        let (p, b, g) = (
+            &t.support.pad,
+            t.support.ballast.as_ref().unwrap(),
+            t.support.subgrade.as_ref().unwrap(),
+        );
+        let ms = t.support.sleeper.as_ref().unwrap().ms;
+        let m = SupportModel::new(&t);
+        for f in [1.0, 30.0, 120.0, 1067.0] {
+            let w = 2.0 * std::f64::consts::PI * f;
+            let i = Complex64::i();
+            let kp = p.kr * (1.0 + 0.25 * i);
+            let kb = b.kb * (1.0 + 1.0 * i);
+            let ks = g.ks * (1.0 + 0.4 * i);
+            let ks1 = g.ks1 * (1.0 + 0.4 * i);
+            let maxwell = ks1 * (i * w * g.cs1) / (ks1 + i * w * g.cs1);
+            let dv = kb + ks + maxwell - w * w * b.mb;
+            let dz = kp + kb - w * w * ms - kb * kb / dv;
+            let expected = kp - kp * kp / dz;
+            let k = m.stiffness(w).unwrap()[(0, 0)];
+            assert!(
+                (k - expected).norm() < 1e-10 * expected.norm(),
+                "{f} Hz: {k} vs {expected}"
+            );
+        }
+    }
+
+    #[test]
+    fn layer_etas_equal_to_support_eta_change_nothing() {
+        let mut t = Track::paper();
+        t.support.eta = 0.1;
+        let mut layered = t.clone();
+        layered.support.pad.eta = Some(0.1);
+        layered.support.ballast.as_mut().unwrap().eta = Some(0.1);
+        layered.support.subgrade.as_mut().unwrap().eta = Some(0.1);
+        let (a, b) = (SupportModel::new(&t), SupportModel::new(&layered));
+        let (pa, pb) = (
+            crate::receptance::PeriodicTrack::new(&t),
+            crate::receptance::PeriodicTrack::new(&layered),
+        );
+        for f in [0.0, 10.0, 300.0, 1067.0] {
+            let w = 2.0 * std::f64::consts::PI * f;
+            assert_eq!(a.stiffness(w).unwrap(), b.stiffness(w).unwrap(), "{f} Hz");
+            for x in [0.0, 0.3] {
+                assert_eq!(pa.point(w, x).unwrap(), pb.point(w, x).unwrap(), "{f} Hz");
+            }
+        }
+        // A different pad eta does change the receptance.
+        layered.support.pad.eta = Some(0.3);
+        let pc = crate::receptance::PeriodicTrack::new(&layered);
+        assert_ne!(
+            pa.point(6000.0, 0.3).unwrap(),
+            pc.point(6000.0, 0.3).unwrap()
         );
     }
 

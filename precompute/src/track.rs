@@ -60,6 +60,9 @@ pub struct Pad {
     /// Rotational damping `c_alpha`, N m s/rad.
     #[serde(default)]
     pub c_alpha: f64,
+    /// Hysteretic loss factor of the pad's springs (default `support.eta`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eta: Option<f64>,
 }
 
 /// Half sleeper (per rail).
@@ -99,6 +102,9 @@ pub struct Ballast {
     /// Rotational damping `c_beta`, N m s/rad.
     #[serde(default)]
     pub c_beta: f64,
+    /// Hysteretic loss factor of the ballast's springs `kb`, `kl`, `k_beta` (default `support.eta`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eta: Option<f64>,
 }
 
 /// Subgrade: Kelvin–Voigt `ks, cs` in parallel with a Maxwell element `ks1` + `cs1` in series.
@@ -113,6 +119,9 @@ pub struct Subgrade {
     pub ks1: f64,
     /// Maxwell dashpot `cs1`, N s/m.
     pub cs1: f64,
+    /// Hysteretic loss factor of the subgrade's springs `ks`, `ks1` (default `support.eta`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eta: Option<f64>,
 }
 
 /// One support (at every sleeper, per rail).
@@ -121,7 +130,7 @@ pub struct Subgrade {
 pub struct Support {
     /// Sleeper spacing `d` (the sleeper bay), m.
     pub d: f64,
-    /// Hysteretic loss factor applied to every support spring (`k (1 + i eta)`).
+    /// Hysteretic loss factor of every support spring (`k (1 + i eta)`), unless its layer gives its own `eta`.
     #[serde(default)]
     pub eta: f64,
     /// Rail pad.
@@ -135,6 +144,36 @@ pub struct Support {
     /// Subgrade; absent = ballast on rigid ground.
     #[serde(default)]
     pub subgrade: Option<Subgrade>,
+}
+
+impl Support {
+    /// Loss factor of the pad's springs: `pad.eta`, else `eta`.
+    pub fn pad_eta(&self) -> f64 {
+        self.pad.eta.unwrap_or(self.eta)
+    }
+
+    /// Loss factor of the ballast's springs: `ballast.eta`, else `eta`.
+    pub fn ballast_eta(&self) -> f64 {
+        self.ballast
+            .as_ref()
+            .and_then(|b| b.eta)
+            .unwrap_or(self.eta)
+    }
+
+    /// Loss factor of the subgrade's springs: `subgrade.eta`, else `eta`.
+    pub fn subgrade_eta(&self) -> f64 {
+        self.subgrade
+            .as_ref()
+            .and_then(|g| g.eta)
+            .unwrap_or(self.eta)
+    }
+
+    /// Whether any support spring has a hysteretic loss factor.
+    pub fn has_hysteretic_loss(&self) -> bool {
+        [self.pad_eta(), self.ballast_eta(), self.subgrade_eta()]
+            .iter()
+            .any(|&e| e != 0.0)
+    }
 }
 
 /// The whole track: rail and the support repeated every `support.d`.
@@ -200,6 +239,7 @@ impl Track {
                     cr: 30e3,
                     k_alpha: 597e3,
                     c_alpha: 64.0,
+                    eta: None,
                 },
                 sleeper: Some(Sleeper {
                     ms: 145.0,
@@ -214,12 +254,14 @@ impl Track {
                     cl: 52e3,
                     k_beta: 0.0,
                     c_beta: 0.0,
+                    eta: None,
                 }),
                 subgrade: Some(Subgrade {
                     ks: 60e6,
                     cs: 150e3,
                     ks1: 100e6,
                     cs1: 600e3,
+                    eta: None,
                 }),
             },
         }
@@ -319,6 +361,7 @@ impl Track {
         non_negative("support.pad.cr", p.cr)?;
         non_negative("support.pad.k_alpha", p.k_alpha)?;
         non_negative("support.pad.c_alpha", p.c_alpha)?;
+        layer_loss("support.pad.eta", p.eta)?;
         if let Some(sl) = &s.sleeper {
             positive("support.sleeper.Ms", sl.ms)?;
             positive("support.sleeper.Js", sl.js)?;
@@ -337,6 +380,7 @@ impl Track {
             non_negative("support.ballast.cl", b.cl)?;
             non_negative("support.ballast.k_beta", b.k_beta)?;
             non_negative("support.ballast.c_beta", b.c_beta)?;
+            layer_loss("support.ballast.eta", b.eta)?;
         } else if s.subgrade.is_some() {
             return Err(ConfigError {
                 field: "support.ballast".into(),
@@ -348,6 +392,7 @@ impl Track {
             non_negative("support.subgrade.cs", g.cs)?;
             non_negative("support.subgrade.ks1", g.ks1)?;
             non_negative("support.subgrade.cs1", g.cs1)?;
+            layer_loss("support.subgrade.eta", g.eta)?;
             if g.ks1 > 0.0 && g.cs1 == 0.0 {
                 return Err(ConfigError {
                     field: "support.subgrade.cs1".into(),
@@ -412,6 +457,13 @@ fn loss(field: &str, v: f64) -> Result<(), ConfigError> {
     check(field, v, (0.0..1.0).contains(&v), "in [0, 1)")
 }
 
+/// A layer's own loss factor, when given: `>= 0` (ballast loss factors reach 1).
+fn layer_loss(field: &str, v: Option<f64>) -> Result<(), ConfigError> {
+    v.map_or(Ok(()), |v| {
+        check(field, v, (0.0..=2.0).contains(&v), "in [0, 2]")
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -458,6 +510,28 @@ mod tests {
         t.support.pad.k_alpha = 0.0;
         t.support.ballast.as_mut().unwrap().kl = 0.0;
         assert_eq!(t.validate().unwrap_err().field, "support");
+    }
+
+    #[test]
+    fn layer_loss_factors_round_trip_and_are_checked() {
+        let mut t = Track::paper();
+        t.support.pad.eta = Some(0.25);
+        t.support.ballast.as_mut().unwrap().eta = Some(1.0);
+        let text = t.to_toml();
+        assert!(
+            text.contains("[support.pad]") && text.contains("eta = 0.25"),
+            "{text}"
+        );
+        assert!(text.contains("eta = 1.0"), "{text}");
+        assert_eq!(Track::from_toml_str(&text).unwrap(), t);
+        assert_eq!(t.support.pad_eta(), 0.25);
+        assert_eq!(t.support.ballast_eta(), 1.0);
+        assert_eq!(t.support.subgrade_eta(), t.support.eta);
+        // Without layer etas the TOML (and so the track hash) is as before.
+        assert!(!Track::paper().to_toml().contains("eta = 0.25"));
+        let bad = text.replace("eta = 1.0", "eta = -0.5");
+        let e = Track::from_toml_str(&bad).unwrap_err();
+        assert_eq!(e.field, "support.ballast.eta", "{e}");
     }
 
     #[test]

@@ -45,11 +45,16 @@ impl FeModel {
     pub fn new(track: &Track, cfg: &FeConfig) -> Result<Self, FeError> {
         cfg.validate()?;
         track.validate().map_err(FeError::Track)?;
-        if track.rail.eta != 0.0 || track.support.eta != 0.0 {
+        let s = &track.support;
+        if track.rail.eta != 0.0 || s.has_hysteretic_loss() {
             return Err(FeError::Unsupported(format!(
-                "hysteretic loss factors (rail.eta = {}, support.eta = {}) are frequency-domain \
-                 only; set them to 0 (use viscous damping) for the time-domain model",
-                track.rail.eta, track.support.eta
+                "hysteretic loss factors (rail.eta = {}, support pad/ballast/subgrade eta = \
+                 {}/{}/{}) are frequency-domain only; set them to 0 (use viscous damping) for \
+                 the time-domain model",
+                track.rail.eta,
+                s.pad_eta(),
+                s.ballast_eta(),
+                s.subgrade_eta()
             )));
         }
         let mesh = Mesh::new(

@@ -470,6 +470,12 @@ fn bad_settings_and_inputs_are_errors() {
         FeModel::new(&lossy, &FeConfig::new(40, 4, 1e-5)),
         Err(FeError::Unsupported(_))
     ));
+    let mut lossy_pad = Track::paper();
+    lossy_pad.support.pad.eta = Some(0.25);
+    assert!(matches!(
+        FeModel::new(&lossy_pad, &FeConfig::new(40, 4, 1e-5)),
+        Err(FeError::Unsupported(_))
+    ));
     let mut bad = Track::paper();
     bad.support.pad.kr = -1.0;
     assert!(matches!(
