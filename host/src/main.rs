@@ -53,7 +53,23 @@ impl From<railgreen_precompute::ConfigError> for CliError {
 
 impl From<railgreen_precompute::receptance::SolveError> for CliError {
     fn from(e: railgreen_precompute::receptance::SolveError) -> Self {
-        CliError::Input(format!("solver failed {e}"))
+        // A failure the program calls internal is not the input's fault.
+        if e.message.starts_with("internal") {
+            CliError::Internal(format!("solver failed {e}"))
+        } else {
+            CliError::Input(format!("solver failed {e}"))
+        }
+    }
+}
+
+impl From<railgreen_precompute::build::BuildError> for CliError {
+    fn from(e: railgreen_precompute::build::BuildError) -> Self {
+        use railgreen_precompute::build::BuildError;
+        match e {
+            BuildError::Config(e) => e.into(),
+            BuildError::Solve(e) => e.into(),
+            BuildError::Encode(_) => CliError::Internal(e.to_string()),
+        }
     }
 }
 
@@ -89,7 +105,24 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion)
+                || e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            {
+                // --help, --version, or no subcommand: clap's text as it is.
+                let _ = e.print();
+                return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+            }
+            // Usage errors in the one style of every error, exit code 2.
+            let text = e.render().to_string();
+            let text = text.strip_prefix("error: ").unwrap_or(&text);
+            eprint!("railgreen: error: {text}");
+            return ExitCode::from(2);
+        }
+    };
     let result = match cli.command {
         Command::Receptance(a) => commands::receptance::run(&a),
         Command::TrackInfo(a) => commands::track_info::run(&a),
@@ -109,5 +142,34 @@ fn main() -> ExitCode {
                 CliError::Internal(_) => 1,
             })
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use railgreen_precompute::receptance::SolveError;
+
+    #[test]
+    fn internal_solver_failures_exit_1_not_2() {
+        let e = |m: &str| {
+            CliError::from(SolveError {
+                omega: 0.0,
+                message: m.into(),
+            })
+        };
+        assert!(matches!(
+            e("internal: receiver outside its Green's-function grid"),
+            CliError::Internal(_)
+        ));
+        assert!(matches!(
+            e("source jump system is singular"),
+            CliError::Input(_)
+        ));
+        let b = railgreen_precompute::build::BuildError::Solve(SolveError {
+            omega: 1.0,
+            message: "internal: x".into(),
+        });
+        assert!(matches!(CliError::from(b), CliError::Internal(_)));
     }
 }

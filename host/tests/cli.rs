@@ -598,3 +598,66 @@ fn layer_loss_factors_are_read_and_printed_by_track_info() {
         "support.ballast.eta: must be in [0, 2]",
     );
 }
+
+#[test]
+fn usage_and_toml_errors_say_where_in_one_style() {
+    // clap's usage errors: the same prefix and exit code as every other error.
+    fails_with(
+        &[os("receptance"), os("--bogus"), os("1")],
+        "unexpected argument '--bogus'",
+    );
+    fails_with(
+        &[
+            os("precompute"),
+            os("--speed"),
+            os("x"),
+            os("--out"),
+            os("a"),
+        ],
+        "--speed",
+    );
+    // A TOML error names the file, the line and the key.
+    let paper = railgreen()
+        .args(["track-info", "--track", "paper", "--toml"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8(paper.stdout).unwrap();
+    let line = text.lines().position(|l| l.starts_with("kr = ")).unwrap() + 2;
+    let f = tmp("duplicate.toml");
+    std::fs::write(
+        &f,
+        text.replace("kr = 280000000.0", "kr = 280000000.0\nkr = 1.0"),
+    )
+    .unwrap();
+    let o = railgreen()
+        .args(["track-info", "--track"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    for want in [
+        f.display().to_string(),
+        format!("line {line}, column 1"),
+        "key `support.pad.kr`: duplicate key".into(),
+    ] {
+        assert!(err.contains(&want), "`{want}` not in {err}");
+    }
+    // Every scenario default is in the help of the commands that build tables.
+    for cmd in ["precompute", "compare"] {
+        let o = railgreen().args([cmd, "--help"]).output().unwrap();
+        assert!(o.status.success());
+        let help = String::from_utf8(o.stdout).unwrap();
+        for want in [
+            "[default: 1067",
+            "[default: 32",
+            "[default: 1e-3",
+            "[default: f32",
+            "[default: 64",
+            "[default: the fewest",
+            "[default: the shortest",
+        ] {
+            assert!(help.contains(want), "{cmd} --help lacks `{want}`:\n{help}");
+        }
+    }
+}

@@ -84,7 +84,10 @@ impl Scenario {
     pub fn from_toml_str(text: &str, bay_m: f64) -> Result<Self, ConfigError> {
         let s: Scenario = toml::from_str(text).map_err(|e| ConfigError {
             field: String::new(),
-            message: format!("malformed scenario file: {}", e.message()),
+            message: format!(
+                "malformed scenario file: {}",
+                crate::track::toml_error(text, &e)
+            ),
         })?;
         if let (Some(dt), Some(n)) = (s.dt, s.samples_per_period) {
             return Err(err(

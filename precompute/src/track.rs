@@ -304,7 +304,7 @@ impl Track {
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
         let t: Track = toml::from_str(text).map_err(|e| ConfigError {
             field: String::new(),
-            message: format!("malformed track file: {}", e.message()),
+            message: format!("malformed track file: {}", toml_error(text, &e)),
         })?;
         t.validate()?;
         Ok(t)
@@ -324,7 +324,10 @@ impl Track {
             ),
         })?;
         Self::from_toml_str(&text).map_err(|mut e| {
-            e.message = format!("{} (in {spec})", e.message);
+            e.message = match e.message.strip_prefix("malformed track file: ") {
+                Some(rest) => format!("malformed track file {spec}: {rest}"),
+                None => format!("{} (in {spec})", e.message),
+            };
             e
         })
     }
@@ -418,6 +421,42 @@ impl Track {
     }
 }
 
+/// A TOML error of `text` as `line L, column C, key `a.b`: message`: where
+/// the error's span starts, and the key of that line under the table header in
+/// effect there (or the header, on a header line).
+pub(crate) fn toml_error(text: &str, e: &toml::de::Error) -> String {
+    let msg = e.message();
+    let Some(span) = e.span() else {
+        return msg.to_string();
+    };
+    let mut start = span.start.min(text.len());
+    while !text.is_char_boundary(start) {
+        start -= 1;
+    }
+    let before = &text[..start];
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line = before.matches('\n').count() + 1;
+    let column = before[line_start..].chars().count() + 1;
+    let header = |l: &str| {
+        let l = l.trim();
+        l.starts_with('[')
+            .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_string())
+    };
+    let this_line = text[line_start..].lines().next().unwrap_or("");
+    let key = header(this_line).or_else(|| {
+        let table = before[..line_start].lines().rev().find_map(header);
+        let key = this_line.split_once('=')?.0.trim();
+        (!key.is_empty()).then(|| match table {
+            Some(t) if !t.is_empty() => format!("{t}.{key}"),
+            _ => key.to_string(),
+        })
+    });
+    match key {
+        Some(k) => format!("line {line}, column {column}, key `{k}`: {msg}"),
+        None => format!("line {line}, column {column}: {msg}"),
+    }
+}
+
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
         (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
@@ -495,6 +534,29 @@ mod tests {
         let text = Track::paper().to_toml().replace("m = 60.0", "mass = 60.0");
         let e = Track::from_toml_str(&text).unwrap_err();
         assert!(e.message.contains("mass"), "{e}");
+    }
+
+    #[test]
+    fn toml_errors_name_the_line_and_the_key() {
+        let text = Track::paper().to_toml();
+        let line = text.lines().position(|l| l.starts_with("kr = ")).unwrap() + 1;
+        let cases = [
+            (
+                "kr = 280000000.0",
+                "kr = 280000000.0\nkr = 1.0",
+                line + 1,
+                "duplicate key",
+            ),
+            ("kr = 280000000.0", "kr = \"abc\"", line, "invalid type"),
+            ("kr = 280000000.0", "krr = 2.0", line, "unknown field `krr`"),
+        ];
+        for (from, to, at, what) in cases {
+            let e = Track::from_toml_str(&text.replace(from, to)).unwrap_err();
+            let want = format!("line {at}, column ");
+            assert!(e.message.contains(&want), "{e}");
+            assert!(e.message.contains("key `support.pad.kr"), "{e}");
+            assert!(e.message.contains(what), "{e}");
+        }
     }
 
     #[test]

@@ -26,25 +26,27 @@ pub struct ScenarioArgs {
     /// Time step, s (default: 1 / (--samples-per-period x --frequency); not together with --samples-per-period).
     #[arg(long)]
     pub dt: Option<f64>,
-    /// Reference frequency, Hz (sets dt with --samples-per-period; accuracy is measured there).
+    /// Reference frequency, Hz (sets dt with --samples-per-period; accuracy is measured there)
+    /// [default: 1067, or the scenario file's `frequency_hz`, else the pinned-pinned frequency].
     #[arg(long)]
     pub frequency: Option<f64>,
-    /// Steps per period of --frequency.
+    /// Steps per period of --frequency [default: 32, or the scenario file's].
     #[arg(long)]
     pub samples_per_period: Option<f64>,
-    /// Accuracy target (relative) for the memory length and the phase count.
+    /// Accuracy target (relative) for the memory length and the phase count
+    /// [default: 1e-3, or the scenario file's].
     #[arg(long)]
     pub accuracy: Option<f64>,
-    /// Stored phases per bay (default: from --accuracy).
+    /// Stored phases per bay [default: the fewest (4, 8, .. 256) that reach --accuracy].
     #[arg(long)]
     pub phases: Option<usize>,
-    /// Memory length T, s (default: from --accuracy).
+    /// Memory length T, s [default: the shortest that reaches --accuracy, at most 1 s].
     #[arg(long)]
     pub memory: Option<f64>,
-    /// Storage precision: f32 or i16.
+    /// Storage precision: f32 or i16 [default: f32, or the scenario file's].
     #[arg(long)]
     pub storage: Option<String>,
-    /// Green's-function receiver points per bay.
+    /// Green's-function receiver points per bay [default: 64, or the scenario file's].
     #[arg(long)]
     pub points_per_bay: Option<usize>,
 }
@@ -217,7 +219,7 @@ pub fn build_with_progress(
     if let Ok(Some(b)) = bar.into_inner() {
         b.finish_and_clear();
     }
-    result.map_err(|e| CliError::input(e.to_string()))
+    Ok(result?)
 }
 
 /// Build and write.
