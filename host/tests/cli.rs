@@ -40,16 +40,19 @@ fn receptance_csv_has_the_documented_header_and_rows() {
     assert_eq!(lines.count(), 3 * 2);
 }
 
-#[test]
-fn negative_stiffness_exits_2_naming_the_field_and_writes_nothing() {
-    let toml = tmp("bad.toml");
-    let paper = railgreen()
+/// The `paper` preset in the track file schema (`track-info --toml`).
+fn paper_toml() -> String {
+    let o = railgreen()
         .args(["track-info", "--track", "paper", "--toml"])
         .output()
         .unwrap();
-    let text = String::from_utf8(paper.stdout)
-        .unwrap()
-        .replace("kr = 280000000.0", "kr = -3e8");
+    String::from_utf8(o.stdout).unwrap()
+}
+
+#[test]
+fn negative_stiffness_exits_2_naming_the_field_and_writes_nothing() {
+    let toml = tmp("bad.toml");
+    let text = paper_toml().replace("kr = 280000000.0", "kr = -3e8");
     std::fs::write(&toml, text).unwrap();
     let out = tmp("never.csv");
     let o = railgreen()
@@ -123,119 +126,83 @@ fn tiny_table(name: &str) -> PathBuf {
     out
 }
 
-/// Run `railgreen args`, expect exit code 2 and a stderr containing `needle`.
-fn fails_with(args: &[&std::ffi::OsStr], needle: &str) {
-    let o = railgreen().args(args).output().unwrap();
+/// Run `railgreen` with the space-separated `args` (the test paths have no spaces),
+/// expect exit code 2 and a stderr in the one error style containing `needle`.
+fn fails_with(args: &str, needle: &str) {
+    let args: Vec<&str> = args.split(' ').collect();
+    let o = railgreen().args(&args).output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
     assert!(err.starts_with("railgreen: error: "), "{err}");
     assert!(err.contains(needle), "{args:?}: `{needle}` not in {err}");
 }
 
-fn os(s: &str) -> &std::ffi::OsStr {
-    s.as_ref()
-}
-
 #[test]
 fn output_onto_one_of_the_inputs_is_refused_and_the_input_survives() {
     let track = tmp("own_input.toml");
-    let paper = railgreen()
-        .args(["track-info", "--track", "paper", "--toml"])
-        .output()
-        .unwrap();
-    std::fs::write(&track, &paper.stdout).unwrap();
-    let t = track.as_os_str();
+    let paper = paper_toml();
+    std::fs::write(&track, &paper).unwrap();
     fails_with(
-        &[
-            os("receptance"),
-            os("--track"),
-            t,
-            os("--df"),
-            os("100"),
-            os("--out"),
-            t,
-        ],
+        &format!(
+            "receptance --track {} --df 100 --out {}",
+            track.display(),
+            track.display()
+        ),
         "--out",
     );
     fails_with(
-        &[
-            os("receptance"),
-            os("--track"),
-            t,
-            os("--df"),
-            os("100"),
-            os("--out"),
-            os("x.csv"),
-            os("--plot"),
-            t,
-        ],
+        &format!(
+            "receptance --track {} --df 100 --out x.csv --plot {}",
+            track.display(),
+            track.display()
+        ),
         "same file as the input --track",
     );
-    assert_eq!(std::fs::read(&track).unwrap(), paper.stdout);
+    assert_eq!(std::fs::read_to_string(&track).unwrap(), paper);
 
     let scenario = tmp("own_input_scenario.toml");
     let text = "speed = 20.0\nloads = [0.0]\nfrequency_hz = 1067.0\nsamples_per_period = 16.0\nphases = 2\nmemory = 0.002\npoints_per_bay = 8\n";
     std::fs::write(&scenario, text).unwrap();
-    let s = scenario.as_os_str();
     fails_with(
-        &[
-            os("precompute"),
-            os("--scenario"),
-            s,
-            os("--quiet"),
-            os("--out"),
-            s,
-        ],
+        &format!(
+            "precompute --scenario {} --quiet --out {}",
+            scenario.display(),
+            scenario.display()
+        ),
         "same file as the input --scenario",
     );
     fails_with(
-        &[
-            os("precompute"),
-            os("--track"),
-            t,
-            os("--scenario"),
-            s,
-            os("--quiet"),
-            os("--out"),
-            t,
-        ],
+        &format!(
+            "precompute --track {} --scenario {} --quiet --out {}",
+            track.display(),
+            scenario.display(),
+            track.display()
+        ),
         "same file as the input --track",
     );
     assert_eq!(std::fs::read_to_string(&scenario).unwrap(), text);
-    assert_eq!(std::fs::read(&track).unwrap(), paper.stdout);
+    assert_eq!(std::fs::read_to_string(&track).unwrap(), paper);
 
     let table = tiny_table("own_input.rgt");
     let bytes = std::fs::read(&table).unwrap();
-    let tb = table.as_os_str();
     fails_with(
-        &[
-            os("simulate"),
-            os("--table"),
-            tb,
-            os("--load"),
-            os("constant:1"),
-            os("--duration"),
-            os("0.001"),
-            os("--out"),
-            tb,
-        ],
+        &format!(
+            "simulate --table {} --load constant:1 --duration 0.001 --out {}",
+            table.display(),
+            table.display()
+        ),
         "same file as the input --table",
     );
     let loads = tmp("own_input_loads.csv");
     std::fs::write(&loads, "time_s,load_n\n0,1\n1,1\n").unwrap();
     let spec = format!("csv:{}", loads.display());
     fails_with(
-        &[
-            os("simulate"),
-            os("--table"),
-            tb,
-            os("--load"),
-            os(&spec),
-            os("--duration"),
-            os("0.001"),
-            os("--out"),
-            loads.as_os_str(),
-        ],
+        &format!(
+            "simulate --table {} --load {} --duration 0.001 --out {}",
+            table.display(),
+            spec,
+            loads.display()
+        ),
         "same file as the input --load",
     );
     assert_eq!(std::fs::read(&table).unwrap(), bytes);
@@ -262,12 +229,15 @@ fn special_files_are_written_into_not_replaced() {
         let fifo = fifo.clone();
         std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
     };
-    let o = railgreen()
-        .args(["receptance", "--f-min", "10", "--f-max", "20", "--df", "10"])
-        .args(["--distances", "0", "--out"])
-        .arg(&fifo)
-        .output()
-        .unwrap();
+    let small_receptance = |out: &std::path::Path| {
+        railgreen()
+            .args(["receptance", "--f-min", "10", "--f-max", "20", "--df", "10"])
+            .args(["--distances", "0", "--out"])
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let o = small_receptance(&fifo);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let ft = std::fs::symlink_metadata(&fifo).unwrap().file_type();
     assert!(ft.is_fifo(), "the FIFO was replaced by {ft:?}");
@@ -281,12 +251,7 @@ fn special_files_are_written_into_not_replaced() {
     std::fs::write(&target, "old").unwrap();
     let _ = std::fs::remove_file(&link);
     std::os::unix::fs::symlink(&target, &link).unwrap();
-    let o = railgreen()
-        .args(["receptance", "--f-min", "10", "--f-max", "20", "--df", "10"])
-        .args(["--distances", "0", "--out"])
-        .arg(&link)
-        .output()
-        .unwrap();
+    let o = small_receptance(&link);
     assert!(o.status.success());
     assert!(
         std::fs::symlink_metadata(&link)
@@ -304,7 +269,7 @@ fn special_files_are_written_into_not_replaced() {
     let dir = tmp("out_dir.csv");
     std::fs::create_dir_all(&dir).unwrap();
     fails_with(
-        &[os("receptance"), os("--out"), dir.as_os_str()],
+        &format!("receptance --out {}", dir.display()),
         "is a directory",
     );
 }
@@ -387,33 +352,20 @@ fn csv_with_one_column_per_load_is_used_column_by_column() {
 #[test]
 fn reference_frequency_at_or_above_nyquist_is_rejected_naming_the_flags() {
     let out = tmp("nyquist.rgt");
-    let base = [
-        "precompute",
-        "--speed",
-        "20",
-        "--loads",
-        "0",
-        "--quiet",
-        "--out",
-    ];
-    let mut args: Vec<&std::ffi::OsStr> = base.iter().map(|s| os(s)).collect();
-    args.push(out.as_os_str());
-    let with = |extra: &[&'static str]| {
-        let mut a = args.clone();
-        a.extend(extra.iter().map(|s| os(s)));
-        a
+    let with = |extra: &str| {
+        format!(
+            "precompute --speed 20 --loads 0 --quiet --out {} {extra}",
+            out.display()
+        )
     };
-    fails_with(&with(&["--samples-per-period", "1"]), "Nyquist");
-    fails_with(
-        &with(&["--samples-per-period", "1"]),
-        "`--samples-per-period`",
-    );
-    fails_with(&with(&["--dt", "0.0074"]), "`--dt` = 7.4000e-3 s");
-    fails_with(&with(&["--dt", "0.0074"]), "--frequency");
+    fails_with(&with("--samples-per-period 1"), "Nyquist");
+    fails_with(&with("--samples-per-period 1"), "`--samples-per-period`");
+    fails_with(&with("--dt 0.0074"), "`--dt` = 7.4000e-3 s");
+    fails_with(&with("--dt 0.0074"), "--frequency");
     assert!(!out.exists());
     // Below 8 steps per period: built, with a warning.
     let o = railgreen()
-        .args(with(&["--samples-per-period", "4", "--phases", "2"]))
+        .args(with("--samples-per-period 4 --phases 2").split(' '))
         .args(["--memory", "0.002", "--points-per-bay", "8"])
         .output()
         .unwrap();
@@ -429,31 +381,11 @@ fn reference_frequency_at_or_above_nyquist_is_rejected_naming_the_flags() {
 fn dt_together_with_samples_per_period_is_a_conflict() {
     let out = tmp("conflict.rgt");
     fails_with(
-        &[
-            "precompute",
-            "--speed",
-            "20",
-            "--loads",
-            "0",
-            "--dt",
-            "1e-4",
-            "--frequency",
-            "1067",
-            "--samples-per-period",
-            "16",
-            "--phases",
-            "1",
-            "--memory",
-            "0.001",
-            "--points-per-bay",
-            "8",
-            "--quiet",
-            "--out",
-        ]
-        .map(os)
-        .into_iter()
-        .chain([out.as_os_str()])
-        .collect::<Vec<_>>(),
+        &format!(
+            "precompute --speed 20 --loads 0 --dt 1e-4 --frequency 1067 --samples-per-period 16 \
+             --phases 1 --memory 0.001 --points-per-bay 8 --quiet --out {}",
+            out.display()
+        ),
         "--dt 0.0001 and --samples-per-period 16 both set the time step",
     );
     assert!(!out.exists());
@@ -464,13 +396,11 @@ fn dt_together_with_samples_per_period_is_a_conflict() {
     )
     .unwrap();
     fails_with(
-        &[
-            os("precompute"),
-            os("--scenario"),
-            scenario.as_os_str(),
-            os("--out"),
-            out.as_os_str(),
-        ],
+        &format!(
+            "precompute --scenario {} --out {}",
+            scenario.display(),
+            out.display()
+        ),
         "dt: 0.0001 conflicts with `samples_per_period` = 16",
     );
     assert!(!out.exists());
@@ -492,28 +422,10 @@ fn compare_and_demo_whose_last_output_cannot_be_written_leave_nothing() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(dir.join("metrics.json")).unwrap();
     fails_with(
-        &[
-            os("compare"),
-            os("--speed"),
-            os("20"),
-            os("--loads"),
-            os("0"),
-            os("--samples-per-period"),
-            os("16"),
-            os("--phases"),
-            os("2"),
-            os("--memory"),
-            os("0.002"),
-            os("--points-per-bay"),
-            os("8"),
-            os("--method"),
-            os("direct"),
-            os("--duration"),
-            os("0.003"),
-            os("--quiet"),
-            os("--out"),
-            dir.as_os_str(),
-        ],
+        &format!(
+            "compare --speed 20 --loads 0 --samples-per-period 16 --phases 2 --memory 0.002 --points-per-bay 8 --method direct --duration 0.003 --quiet --out {}",
+            dir.display()
+        ),
         "metrics.json: is a directory",
     );
     assert_eq!(entries(&dir), vec!["metrics.json".to_string()]);
@@ -522,13 +434,7 @@ fn compare_and_demo_whose_last_output_cannot_be_written_leave_nothing() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(dir.join("summary.json")).unwrap();
     fails_with(
-        &[
-            os("demo"),
-            os("--quick"),
-            os("--quiet"),
-            os("--out"),
-            dir.as_os_str(),
-        ],
+        &format!("demo --quick --quiet --out {}", dir.display()),
         "summary.json: is a directory",
     );
     assert_eq!(entries(&dir), vec!["summary.json".to_string()]);
@@ -564,12 +470,7 @@ fn outputs_get_mode_0666_less_the_umask() {
 
 #[test]
 fn layer_loss_factors_are_read_and_printed_by_track_info() {
-    let paper = railgreen()
-        .args(["track-info", "--track", "paper", "--toml"])
-        .output()
-        .unwrap();
-    let text = String::from_utf8(paper.stdout)
-        .unwrap()
+    let text = paper_toml()
         .replace("[support.pad]\n", "[support.pad]\neta = 0.25\n")
         .replace("[support.ballast]\n", "[support.ballast]\neta = 1.0\n");
     let f = tmp("layer_eta.toml");
@@ -594,7 +495,7 @@ fn layer_loss_factors_are_read_and_printed_by_track_info() {
     let bad = text.replace("eta = 1.0", "eta = 3.0");
     std::fs::write(&f, bad).unwrap();
     fails_with(
-        &[os("track-info"), os("--track"), f.as_os_str()],
+        &format!("track-info --track {}", f.display()),
         "support.ballast.eta: must be in [0, 2]",
     );
 }
@@ -602,26 +503,10 @@ fn layer_loss_factors_are_read_and_printed_by_track_info() {
 #[test]
 fn usage_and_toml_errors_say_where_in_one_style() {
     // clap's usage errors: the same prefix and exit code as every other error.
-    fails_with(
-        &[os("receptance"), os("--bogus"), os("1")],
-        "unexpected argument '--bogus'",
-    );
-    fails_with(
-        &[
-            os("precompute"),
-            os("--speed"),
-            os("x"),
-            os("--out"),
-            os("a"),
-        ],
-        "--speed",
-    );
+    fails_with("receptance --bogus 1", "unexpected argument '--bogus'");
+    fails_with("precompute --speed x --out a", "--speed");
     // A TOML error names the file, the line and the key.
-    let paper = railgreen()
-        .args(["track-info", "--track", "paper", "--toml"])
-        .output()
-        .unwrap();
-    let text = String::from_utf8(paper.stdout).unwrap();
+    let text = paper_toml();
     let line = text.lines().position(|l| l.starts_with("kr = ")).unwrap() + 2;
     let f = tmp("duplicate.toml");
     std::fs::write(
