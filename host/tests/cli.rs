@@ -546,3 +546,41 @@ fn usage_and_toml_errors_say_where_in_one_style() {
         }
     }
 }
+
+#[test]
+fn compare_takes_negative_load_positions() {
+    let dir = tmp("compare_negative");
+    let o = railgreen()
+        .args([
+            "compare",
+            "--speed",
+            "20",
+            "--loads=-1.8,0",
+            "--samples-per-period",
+            "16",
+        ])
+        .args([
+            "--phases",
+            "4",
+            "--memory",
+            "0.005",
+            "--points-per-bay",
+            "16",
+        ])
+        .args([
+            "--fe-elements-per-bay",
+            "4",
+            "--duration",
+            "0.01",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        entries(&dir),
+        vec!["compare.csv".to_string(), "metrics.json".into()]
+    );
+}

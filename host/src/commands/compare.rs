@@ -154,7 +154,12 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         results.insert("direct", (run.w_m, run.elapsed_s));
     }
     if fe_on {
-        let span = scenario.loads.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        // Loads behind x = 0 are moved forward by whole bays (the same
+        // scenario on the periodic track) so that the FE track holds them.
+        let lowest = scenario.loads.iter().fold(0.0f64, |m, &x| m.min(x));
+        let ahead = (-lowest / d).ceil() * d;
+        let start: Vec<f64> = scenario.loads.iter().map(|x| x + ahead).collect();
+        let span = start.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         let run_m = v * duration + 2.0 * span;
         let cfg = FeConfig::new(
             FeConfig::bays_for_run(run_m, d),
@@ -165,7 +170,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         let model = FeModel::new(&track, &cfg).map_err(|e| CliError::input(format!("FE: {e}")))?;
         // Whole bays of offset keep the loads' phase in the bay.
         let offset = (cfg.margin_bays as f64 + (span / d).ceil()) * d;
-        let pos: Vec<f64> = scenario.loads.iter().map(|x| x + offset).collect();
+        let pos: Vec<f64> = start.iter().map(|x| x + offset).collect();
         let sub = a.fe_substeps;
         let fe = model
             .run_moving_loads(v, &pos, |k, t| loads[k].at(t), steps * sub)
