@@ -550,31 +550,10 @@ fn usage_and_toml_errors_say_where_in_one_style() {
 #[test]
 fn compare_takes_negative_load_positions() {
     let dir = tmp("compare_negative");
+    let args = "compare --speed 20 --loads=-1.8,0 --samples-per-period 16 --phases 4 --memory \
+                0.005 --points-per-bay 16 --fe-elements-per-bay 4 --duration 0.01 --quiet --out";
     let o = railgreen()
-        .args([
-            "compare",
-            "--speed",
-            "20",
-            "--loads=-1.8,0",
-            "--samples-per-period",
-            "16",
-        ])
-        .args([
-            "--phases",
-            "4",
-            "--memory",
-            "0.005",
-            "--points-per-bay",
-            "16",
-        ])
-        .args([
-            "--fe-elements-per-bay",
-            "4",
-            "--duration",
-            "0.01",
-            "--quiet",
-            "--out",
-        ])
+        .args(args.split_whitespace())
         .arg(&dir)
         .output()
         .unwrap();
