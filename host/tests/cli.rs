@@ -40,16 +40,19 @@ fn receptance_csv_has_the_documented_header_and_rows() {
     assert_eq!(lines.count(), 3 * 2);
 }
 
-#[test]
-fn negative_stiffness_exits_2_naming_the_field_and_writes_nothing() {
-    let toml = tmp("bad.toml");
-    let paper = railgreen()
+/// The `paper` preset in the track file schema (`track-info --toml`).
+fn paper_toml() -> String {
+    let o = railgreen()
         .args(["track-info", "--track", "paper", "--toml"])
         .output()
         .unwrap();
-    let text = String::from_utf8(paper.stdout)
-        .unwrap()
-        .replace("kr = 280000000.0", "kr = -3e8");
+    String::from_utf8(o.stdout).unwrap()
+}
+
+#[test]
+fn negative_stiffness_exits_2_naming_the_field_and_writes_nothing() {
+    let toml = tmp("bad.toml");
+    let text = paper_toml().replace("kr = 280000000.0", "kr = -3e8");
     std::fs::write(&toml, text).unwrap();
     let out = tmp("never.csv");
     let o = railgreen()
@@ -107,4 +110,456 @@ fn time_step_longer_than_a_bay_per_step_is_rejected() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8(o.stderr).unwrap().contains("dt"));
     assert!(!out.exists());
+}
+
+/// A small table (N = 2 at 0 and 1.8 m, 2 phases, 2 ms memory): built in well under a second.
+fn tiny_table(name: &str) -> PathBuf {
+    let out = tmp(name);
+    let o = railgreen()
+        .args(["precompute", "--speed", "20", "--loads", "0,1.8"])
+        .args(["--samples-per-period", "16", "--phases", "2", "--memory"])
+        .args(["0.002", "--points-per-bay", "8", "--quiet", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    out
+}
+
+/// Run `railgreen` with the space-separated `args` (the test paths have no spaces),
+/// expect exit code 2 and a stderr in the one error style containing `needle`.
+fn fails_with(args: &str, needle: &str) {
+    let args: Vec<&str> = args.split(' ').collect();
+    let o = railgreen().args(&args).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    assert!(err.starts_with("railgreen: error: "), "{err}");
+    assert!(err.contains(needle), "{args:?}: `{needle}` not in {err}");
+}
+
+#[test]
+fn output_onto_one_of_the_inputs_is_refused_and_the_input_survives() {
+    let track = tmp("own_input.toml");
+    let paper = paper_toml();
+    std::fs::write(&track, &paper).unwrap();
+    fails_with(
+        &format!(
+            "receptance --track {} --df 100 --out {}",
+            track.display(),
+            track.display()
+        ),
+        "--out",
+    );
+    fails_with(
+        &format!(
+            "receptance --track {} --df 100 --out x.csv --plot {}",
+            track.display(),
+            track.display()
+        ),
+        "same file as the input --track",
+    );
+    assert_eq!(std::fs::read_to_string(&track).unwrap(), paper);
+
+    let scenario = tmp("own_input_scenario.toml");
+    let text = "speed = 20.0\nloads = [0.0]\nfrequency_hz = 1067.0\nsamples_per_period = 16.0\nphases = 2\nmemory = 0.002\npoints_per_bay = 8\n";
+    std::fs::write(&scenario, text).unwrap();
+    fails_with(
+        &format!(
+            "precompute --scenario {} --quiet --out {}",
+            scenario.display(),
+            scenario.display()
+        ),
+        "same file as the input --scenario",
+    );
+    fails_with(
+        &format!(
+            "precompute --track {} --scenario {} --quiet --out {}",
+            track.display(),
+            scenario.display(),
+            track.display()
+        ),
+        "same file as the input --track",
+    );
+    assert_eq!(std::fs::read_to_string(&scenario).unwrap(), text);
+    assert_eq!(std::fs::read_to_string(&track).unwrap(), paper);
+
+    let table = tiny_table("own_input.rgt");
+    let bytes = std::fs::read(&table).unwrap();
+    fails_with(
+        &format!(
+            "simulate --table {} --load constant:1 --duration 0.001 --out {}",
+            table.display(),
+            table.display()
+        ),
+        "same file as the input --table",
+    );
+    let loads = tmp("own_input_loads.csv");
+    std::fs::write(&loads, "time_s,load_n\n0,1\n1,1\n").unwrap();
+    let spec = format!("csv:{}", loads.display());
+    fails_with(
+        &format!(
+            "simulate --table {} --load {} --duration 0.001 --out {}",
+            table.display(),
+            spec,
+            loads.display()
+        ),
+        "same file as the input --load",
+    );
+    assert_eq!(std::fs::read(&table).unwrap(), bytes);
+    assert_eq!(
+        std::fs::read_to_string(&loads).unwrap(),
+        "time_s,load_n\n0,1\n1,1\n"
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn special_files_are_written_into_not_replaced() {
+    use std::os::unix::fs::FileTypeExt;
+    let fifo = tmp("out.fifo");
+    let _ = std::fs::remove_file(&fifo);
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
+    };
+    let small_receptance = |out: &std::path::Path| {
+        railgreen()
+            .args(["receptance", "--f-min", "10", "--f-max", "20", "--df", "10"])
+            .args(["--distances", "0", "--out"])
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let o = small_receptance(&fifo);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let ft = std::fs::symlink_metadata(&fifo).unwrap().file_type();
+    assert!(ft.is_fifo(), "the FIFO was replaced by {ft:?}");
+    let text = reader.join().unwrap();
+    assert!(text.starts_with("frequency_hz,distance_m"), "{text}");
+    assert_eq!(text.lines().count(), 3);
+
+    // A symbolic link stays a link; the file it names gets the output.
+    let target = tmp("link_target.csv");
+    let link = tmp("link.csv");
+    std::fs::write(&target, "old").unwrap();
+    let _ = std::fs::remove_file(&link);
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let o = small_receptance(&link);
+    assert!(o.status.success());
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(
+        std::fs::read_to_string(&target)
+            .unwrap()
+            .starts_with("frequency_hz")
+    );
+
+    // A directory is refused before any work.
+    let dir = tmp("out_dir.csv");
+    std::fs::create_dir_all(&dir).unwrap();
+    fails_with(
+        &format!("receptance --out {}", dir.display()),
+        "is a directory",
+    );
+}
+
+/// `load_n` of each load index in a `simulate` CSV.
+fn loads_by_index(csv: &std::path::Path) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let mut by: Vec<Vec<f64>> = vec![Vec::new(); 2];
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        by[f[2].parse::<usize>().unwrap()].push(f[3].parse().unwrap());
+    }
+    by
+}
+
+#[test]
+fn csv_with_one_column_per_load_is_used_column_by_column() {
+    let table = tiny_table("two_col.rgt");
+    let out = tmp("two_col_out.csv");
+    let run = |csv: &str, name: &str| {
+        let f = tmp(name);
+        std::fs::write(&f, csv).unwrap();
+        railgreen()
+            .args(["simulate", "--table"])
+            .arg(&table)
+            .arg(format!("--load=csv:{}", f.display()))
+            .args(["--duration", "0.001", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    // Columns named per load, in either order.
+    for (csv, name) in [
+        (
+            "time_s,load_0_n,load_1_n\n0,10,-20\n1,10,-20\n",
+            "two_col.csv",
+        ),
+        (
+            "time_s,load_1_n,load_0_n\n0,-20,10\n1,-20,10\n",
+            "two_col_swapped.csv",
+        ),
+    ] {
+        let o = run(csv, name);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let by = loads_by_index(&out);
+        assert!(
+            by[0].iter().all(|&p| p == 10.0),
+            "{csv}: load 0 {:?}",
+            by[0]
+        );
+        assert!(
+            by[1].iter().all(|&p| p == -20.0),
+            "{csv}: load 1 {:?}",
+            by[1]
+        );
+    }
+    // One column: the same history for both.
+    let o = run("time_s,load_n\n0,7\n1,7\n", "one_col.csv");
+    assert!(o.status.success());
+    assert!(loads_by_index(&out).iter().flatten().all(|&p| p == 7.0));
+    // Three columns for two loads, or columns not named per load: errors naming what is wrong.
+    std::fs::remove_file(&out).unwrap();
+    let o = run(
+        "time_s,load_0_n,load_1_n,load_2_n\n0,1,2,3\n1,1,2,3\n",
+        "three_col.csv",
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("3 load columns") && err.contains("2 load(s)"),
+        "{err}"
+    );
+    let o = run("time_s,front,rear\n0,1,2\n1,1,2\n", "unnamed_cols.csv");
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no column `load_0_n`"), "{err}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn reference_frequency_at_or_above_nyquist_is_rejected_naming_the_flags() {
+    let out = tmp("nyquist.rgt");
+    let with = |extra: &str| {
+        format!(
+            "precompute --speed 20 --loads 0 --quiet --out {} {extra}",
+            out.display()
+        )
+    };
+    fails_with(&with("--samples-per-period 1"), "Nyquist");
+    fails_with(&with("--samples-per-period 1"), "`--samples-per-period`");
+    fails_with(&with("--dt 0.0074"), "`--dt` = 7.4000e-3 s");
+    fails_with(&with("--dt 0.0074"), "--frequency");
+    assert!(!out.exists());
+    // Below 8 steps per period: built, with a warning.
+    let o = railgreen()
+        .args(with("--samples-per-period 4 --phases 2").split(' '))
+        .args(["--memory", "0.002", "--points-per-bay", "8"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("railgreen: warning: ") && err.contains("4.000 steps per period"),
+        "{err}"
+    );
+}
+
+#[test]
+fn dt_together_with_samples_per_period_is_a_conflict() {
+    let out = tmp("conflict.rgt");
+    fails_with(
+        &format!(
+            "precompute --speed 20 --loads 0 --dt 1e-4 --frequency 1067 --samples-per-period 16 \
+             --phases 1 --memory 0.001 --points-per-bay 8 --quiet --out {}",
+            out.display()
+        ),
+        "--dt 0.0001 and --samples-per-period 16 both set the time step",
+    );
+    assert!(!out.exists());
+    let scenario = tmp("conflict_scenario.toml");
+    std::fs::write(
+        &scenario,
+        "speed = 20.0\nloads = [0.0]\ndt = 1e-4\nfrequency_hz = 1067.0\nsamples_per_period = 16.0\n",
+    )
+    .unwrap();
+    fails_with(
+        &format!(
+            "precompute --scenario {} --out {}",
+            scenario.display(),
+            out.display()
+        ),
+        "dt: 0.0001 conflicts with `samples_per_period` = 16",
+    );
+    assert!(!out.exists());
+}
+
+/// Entries of `dir`, sorted.
+fn entries(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn compare_and_demo_whose_last_output_cannot_be_written_leave_nothing() {
+    let dir = tmp("compare_partial");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("metrics.json")).unwrap();
+    fails_with(
+        &format!(
+            "compare --speed 20 --loads 0 --samples-per-period 16 --phases 2 --memory 0.002 --points-per-bay 8 --method direct --reference-memory 0.002 --duration 0.003 --quiet --out {}",
+            dir.display()
+        ),
+        "metrics.json: is a directory",
+    );
+    assert_eq!(entries(&dir), vec!["metrics.json".to_string()]);
+
+    let dir = tmp("demo_partial");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("summary.json")).unwrap();
+    fails_with(
+        &format!("demo --quick --quiet --out {}", dir.display()),
+        "summary.json: is a directory",
+    );
+    assert_eq!(entries(&dir), vec!["summary.json".to_string()]);
+}
+
+#[cfg(unix)]
+#[test]
+fn outputs_get_mode_0666_less_the_umask() {
+    use std::os::unix::fs::PermissionsExt;
+    let bin = env!("CARGO_BIN_EXE_railgreen");
+    for (umask, mode) in [("022", 0o644), ("027", 0o640), ("077", 0o600)] {
+        let csv = tmp(&format!("umask_{umask}.csv"));
+        let png = tmp(&format!("umask_{umask}.png"));
+        let table = tmp(&format!("umask_{umask}.rgt"));
+        let _ = (std::fs::remove_file(&csv), std::fs::remove_file(&png));
+        let script = format!(
+            "umask {umask} && \"$0\" receptance --df 1000 --distances 0 --out \"$1\" --plot \"$2\" && \
+             \"$0\" precompute --speed 20 --loads 0 --samples-per-period 16 --phases 1 \
+             --memory 0.001 --points-per-bay 8 --quiet --out \"$3\""
+        );
+        let o = Command::new("sh")
+            .args(["-c", &script, bin])
+            .args([&csv, &png, &table])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        for f in [&csv, &png, &table] {
+            let m = std::fs::metadata(f).unwrap().permissions().mode() & 0o777;
+            assert_eq!(m, mode, "umask {umask}: {} has mode {m:o}", f.display());
+        }
+    }
+}
+
+#[test]
+fn layer_loss_factors_are_read_and_printed_by_track_info() {
+    let text = paper_toml()
+        .replace("[support.pad]\n", "[support.pad]\neta = 0.25\n")
+        .replace("[support.ballast]\n", "[support.ballast]\neta = 1.0\n");
+    let f = tmp("layer_eta.toml");
+    std::fs::write(&f, &text).unwrap();
+    let o = railgreen()
+        .args(["track-info", "--toml", "--track"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let printed = String::from_utf8(o.stdout).unwrap();
+    let pad = printed.split("[support.pad]").nth(1).unwrap();
+    assert!(
+        pad.split('[').next().unwrap().contains("eta = 0.25"),
+        "{printed}"
+    );
+    let ballast = printed.split("[support.ballast]").nth(1).unwrap();
+    assert!(
+        ballast.split('[').next().unwrap().contains("eta = 1.0"),
+        "{printed}"
+    );
+    let bad = text.replace("eta = 1.0", "eta = 3.0");
+    std::fs::write(&f, bad).unwrap();
+    fails_with(
+        &format!("track-info --track {}", f.display()),
+        "support.ballast.eta: must be in [0, 2]",
+    );
+}
+
+#[test]
+fn usage_and_toml_errors_say_where_in_one_style() {
+    // clap's usage errors: the same prefix and exit code as every other error.
+    fails_with("receptance --bogus 1", "unexpected argument '--bogus'");
+    fails_with("precompute --speed x --out a", "--speed");
+    // A TOML error names the file, the line and the key.
+    let text = paper_toml();
+    let line = text.lines().position(|l| l.starts_with("kr = ")).unwrap() + 2;
+    let f = tmp("duplicate.toml");
+    std::fs::write(
+        &f,
+        text.replace("kr = 280000000.0", "kr = 280000000.0\nkr = 1.0"),
+    )
+    .unwrap();
+    let o = railgreen()
+        .args(["track-info", "--track"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    for want in [
+        f.display().to_string(),
+        format!("line {line}, column 1"),
+        "key `support.pad.kr`: duplicate key".into(),
+    ] {
+        assert!(err.contains(&want), "`{want}` not in {err}");
+    }
+    // Every scenario default is in the help of the commands that build tables.
+    for cmd in ["precompute", "compare"] {
+        let o = railgreen().args([cmd, "--help"]).output().unwrap();
+        assert!(o.status.success());
+        let help = String::from_utf8(o.stdout).unwrap();
+        for want in [
+            "[default: 1067",
+            "[default: 32",
+            "[default: 1e-3",
+            "[default: f32",
+            "[default: 64",
+            "[default: the fewest",
+            "[default: the shortest",
+        ] {
+            assert!(help.contains(want), "{cmd} --help lacks `{want}`:\n{help}");
+        }
+    }
+}
+
+#[test]
+fn compare_takes_negative_load_positions() {
+    let dir = tmp("compare_negative");
+    let args = "compare --speed 20 --loads=-1.8,0 --samples-per-period 16 --phases 4 --memory \
+                0.005 --reference-memory 0.005 --points-per-bay 16 --fe-elements-per-bay 4 --duration 0.01 --quiet --out";
+    let o = railgreen()
+        .args(args.split_whitespace())
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        entries(&dir),
+        vec!["compare.csv".to_string(), "metrics.json".into()]
+    );
 }

@@ -6,11 +6,11 @@
 //! `cargo bench -p railgreen-precompute --bench fe`
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use railgreen_core::{Kernel, State};
+use railgreen_core::{HeapState, Kernel};
 use railgreen_precompute::Track;
 use railgreen_precompute::build::build_table;
 use railgreen_precompute::fe::{FeConfig, FeModel};
-use railgreen_precompute::scenario::Scenario;
+use railgreen_precompute::scenario::{Scenario, TailKind};
 use railgreen_precompute::simulate::AlignedBytes;
 use std::f64::consts::PI;
 use std::hint::black_box;
@@ -27,13 +27,15 @@ fn steps() -> usize {
     (SIMULATED_S / dt()).round() as usize
 }
 
-fn kernel_run<const R: usize>(t: &railgreen_core::Table<'_>, n: usize) -> f32 {
+fn kernel_run(t: &railgreen_core::Table<'_>, n: usize) -> f32 {
     let k = Kernel::new(t);
-    let mut s: Box<State<2, R, 0>> = Box::new(State::new(&k).expect("shape"));
-    let mut acc = 0.0f32;
+    let mut state = HeapState::new(&k);
+    let mut view = state.view();
+    let (mut acc, mut w) = (0.0f32, [0.0f32; 2]);
     for j in 0..n {
         let p = (2.0 * PI * F * j as f64 * dt()).cos() as f32;
-        let w = s.step(&k, black_box([p, p])).expect("finite");
+        k.step(&mut view, black_box(&[p, p]), &mut w)
+            .expect("finite");
         acc += w[0];
     }
     acc
@@ -47,34 +49,35 @@ fn fe_vs_kernel(c: &mut Criterion) {
         .warm_up_time(Duration::from_millis(200))
         .measurement_time(Duration::from_secs(3));
 
-    // The kernel on a table of the shape the CLI builds with --accuracy 1e-2
-    // (L = 4204, T = 0.1231 s from the decay criterion; P = 64). P only sets
-    // which rows a step reads (2 rows of N²·L, the same for any P), so P = 4
-    // is built here to keep the setup short; the step cost is that of P = 64.
-    let mut s = Scenario::paper(20.0);
-    s.accuracy = 1e-2;
-    s.memory = Some(0.1231);
-    s.phases = Some(4);
-    let t0 = Instant::now();
-    let (bytes, report) = build_table(&track, &s, &|_, _, _| {}).expect("build");
-    eprintln!(
-        "table for the kernel ({:.2} s to build): {report}",
-        t0.elapsed().as_secs_f64()
-    );
-    let aligned = AlignedBytes::new(&bytes);
-    let table = aligned.table().expect("table");
-    let lags = table.n_lags();
-    g.bench_function(format!("kernel_n2_L{lags}_{n}_steps"), |b| {
-        b.iter(|| {
-            if 2 * lags <= 1 << 13 {
-                kernel_run::<{ 1 << 13 }>(&table, n)
-            } else if 2 * lags <= 1 << 15 {
-                kernel_run::<{ 1 << 15 }>(&table, n)
-            } else {
-                kernel_run::<{ 1 << 17 }>(&table, n)
-            }
-        })
-    });
+    // The kernel on tables of the shapes the CLI builds with --accuracy 1e-2:
+    // the whole memory at full rate (`--tail none`, L = 4204, T = 0.1231 s
+    // from the decay criterion; the table format v1's kernel) and the modal
+    // tail (H = 256 lags + 61 modes). P only sets which rows a step reads
+    // (two phase rows, the same for any P), so P = 4 is built here to keep
+    // the setup short; the step cost is that of P = 32.
+    for tail in [TailKind::None, TailKind::Modal] {
+        let mut s = Scenario::paper(20.0);
+        s.accuracy = 1e-2;
+        s.phases = Some(4);
+        s.tail = tail;
+        if tail == TailKind::None {
+            s.memory = Some(0.1231);
+        }
+        let t0 = Instant::now();
+        let (bytes, report) = build_table(&track, &s, &|_, _, _| {}).expect("build");
+        eprintln!(
+            "table for the kernel ({:.2} s to build): {report}",
+            t0.elapsed().as_secs_f64()
+        );
+        let aligned = AlignedBytes::new(&bytes);
+        let table = aligned.table().expect("table");
+        let name = format!(
+            "kernel_n2_H{}_M{}_{n}_steps",
+            table.n_lags(),
+            table.n_modes()
+        );
+        g.bench_function(name, |b| b.iter(|| kernel_run(&table, n)));
+    }
 
     // FE: 110 bays (30 m margins), 20 el/bay (what the moving-load tests use
     // at 1067 Hz) and 40 el/bay (needed, with 256 steps per period, for < 1 %

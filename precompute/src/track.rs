@@ -5,9 +5,10 @@
 //! the doc comment of each field gives the unit. Optional layers may be left
 //! out of a file: no `[support.ballast]` mass means a massless ballast node,
 //! no `[support.subgrade]` means rigid ground under the ballast, no
-//! `[support.ballast]` at all means the sleeper rests on rigid ground, and no
-//! `[support.sleeper]` means the pad sits on rigid ground (the one-layer
-//! track of the literature).
+//! `[support.ballast]` at all means the sleeper rests on rigid ground (the
+//! ground holds it fixed, so the support is the pad on rigid ground and the
+//! sleeper's parameters have no effect), and no `[support.sleeper]` means the
+//! pad sits on rigid ground (the one-layer track of the literature).
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -59,6 +60,9 @@ pub struct Pad {
     /// Rotational damping `c_alpha`, N m s/rad.
     #[serde(default)]
     pub c_alpha: f64,
+    /// Hysteretic loss factor of the pad's springs (default `support.eta`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eta: Option<f64>,
 }
 
 /// Half sleeper (per rail).
@@ -98,6 +102,9 @@ pub struct Ballast {
     /// Rotational damping `c_beta`, N m s/rad.
     #[serde(default)]
     pub c_beta: f64,
+    /// Hysteretic loss factor of the ballast's springs `kb`, `kl`, `k_beta` (default `support.eta`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eta: Option<f64>,
 }
 
 /// Subgrade: Kelvin–Voigt `ks, cs` in parallel with a Maxwell element `ks1` + `cs1` in series.
@@ -112,6 +119,9 @@ pub struct Subgrade {
     pub ks1: f64,
     /// Maxwell dashpot `cs1`, N s/m.
     pub cs1: f64,
+    /// Hysteretic loss factor of the subgrade's springs `ks`, `ks1` (default `support.eta`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eta: Option<f64>,
 }
 
 /// One support (at every sleeper, per rail).
@@ -120,7 +130,7 @@ pub struct Subgrade {
 pub struct Support {
     /// Sleeper spacing `d` (the sleeper bay), m.
     pub d: f64,
-    /// Hysteretic loss factor applied to every support spring (`k (1 + i eta)`).
+    /// Hysteretic loss factor of every support spring (`k (1 + i eta)`), unless its layer gives its own `eta`.
     #[serde(default)]
     pub eta: f64,
     /// Rail pad.
@@ -128,12 +138,42 @@ pub struct Support {
     /// Half sleeper; absent = pad on rigid ground.
     #[serde(default)]
     pub sleeper: Option<Sleeper>,
-    /// Ballast; absent = sleeper on rigid ground.
+    /// Ballast; absent = sleeper on rigid ground (held fixed: the support is then the pad on rigid ground).
     #[serde(default)]
     pub ballast: Option<Ballast>,
     /// Subgrade; absent = ballast on rigid ground.
     #[serde(default)]
     pub subgrade: Option<Subgrade>,
+}
+
+impl Support {
+    /// Loss factor of the pad's springs: `pad.eta`, else `eta`.
+    pub fn pad_eta(&self) -> f64 {
+        self.pad.eta.unwrap_or(self.eta)
+    }
+
+    /// Loss factor of the ballast's springs: `ballast.eta`, else `eta`.
+    pub fn ballast_eta(&self) -> f64 {
+        self.ballast
+            .as_ref()
+            .and_then(|b| b.eta)
+            .unwrap_or(self.eta)
+    }
+
+    /// Loss factor of the subgrade's springs: `subgrade.eta`, else `eta`.
+    pub fn subgrade_eta(&self) -> f64 {
+        self.subgrade
+            .as_ref()
+            .and_then(|g| g.eta)
+            .unwrap_or(self.eta)
+    }
+
+    /// Whether any support spring has a hysteretic loss factor.
+    pub fn has_hysteretic_loss(&self) -> bool {
+        [self.pad_eta(), self.ballast_eta(), self.subgrade_eta()]
+            .iter()
+            .any(|&e| e != 0.0)
+    }
 }
 
 /// The whole track: rail and the support repeated every `support.d`.
@@ -199,6 +239,7 @@ impl Track {
                     cr: 30e3,
                     k_alpha: 597e3,
                     c_alpha: 64.0,
+                    eta: None,
                 },
                 sleeper: Some(Sleeper {
                     ms: 145.0,
@@ -213,12 +254,14 @@ impl Track {
                     cl: 52e3,
                     k_beta: 0.0,
                     c_beta: 0.0,
+                    eta: None,
                 }),
                 subgrade: Some(Subgrade {
                     ks: 60e6,
                     cs: 150e3,
                     ks1: 100e6,
                     cs1: 600e3,
+                    eta: None,
                 }),
             },
         }
@@ -261,7 +304,7 @@ impl Track {
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
         let t: Track = toml::from_str(text).map_err(|e| ConfigError {
             field: String::new(),
-            message: format!("malformed track file: {}", e.message()),
+            message: format!("malformed track file: {}", toml_error(text, &e)),
         })?;
         t.validate()?;
         Ok(t)
@@ -281,7 +324,10 @@ impl Track {
             ),
         })?;
         Self::from_toml_str(&text).map_err(|mut e| {
-            e.message = format!("{} (in {spec})", e.message);
+            e.message = match e.message.strip_prefix("malformed track file: ") {
+                Some(rest) => format!("malformed track file {spec}: {rest}"),
+                None => format!("{} (in {spec})", e.message),
+            };
             e
         })
     }
@@ -318,6 +364,7 @@ impl Track {
         non_negative("support.pad.cr", p.cr)?;
         non_negative("support.pad.k_alpha", p.k_alpha)?;
         non_negative("support.pad.c_alpha", p.c_alpha)?;
+        layer_loss("support.pad.eta", p.eta)?;
         if let Some(sl) = &s.sleeper {
             positive("support.sleeper.Ms", sl.ms)?;
             positive("support.sleeper.Js", sl.js)?;
@@ -336,6 +383,7 @@ impl Track {
             non_negative("support.ballast.cl", b.cl)?;
             non_negative("support.ballast.k_beta", b.k_beta)?;
             non_negative("support.ballast.c_beta", b.c_beta)?;
+            layer_loss("support.ballast.eta", b.eta)?;
         } else if s.subgrade.is_some() {
             return Err(ConfigError {
                 field: "support.ballast".into(),
@@ -347,6 +395,7 @@ impl Track {
             non_negative("support.subgrade.cs", g.cs)?;
             non_negative("support.subgrade.ks1", g.ks1)?;
             non_negative("support.subgrade.cs1", g.cs1)?;
+            layer_loss("support.subgrade.eta", g.eta)?;
             if g.ks1 > 0.0 && g.cs1 == 0.0 {
                 return Err(ConfigError {
                     field: "support.subgrade.cs1".into(),
@@ -355,8 +404,9 @@ impl Track {
                 });
             }
         }
-        if s.sleeper.is_some() {
-            // The sleeper's longitudinal/rotational pair must be held statically.
+        if s.sleeper.is_some() && s.ballast.is_some() {
+            // The sleeper's longitudinal/rotational pair must be held statically
+            // (on rigid ground, without a ballast, the ground holds it).
             let k = crate::support::SupportModel::new(self).static_internal_determinant();
             if k.is_none_or(|det| det <= 0.0) {
                 return Err(ConfigError {
@@ -368,6 +418,42 @@ impl Track {
             }
         }
         Ok(())
+    }
+}
+
+/// A TOML error of `text` as `line L, column C, key `a.b`: message`: where
+/// the error's span starts, and the key of that line under the table header in
+/// effect there (or the header, on a header line).
+pub(crate) fn toml_error(text: &str, e: &toml::de::Error) -> String {
+    let msg = e.message();
+    let Some(span) = e.span() else {
+        return msg.to_string();
+    };
+    let mut start = span.start.min(text.len());
+    while !text.is_char_boundary(start) {
+        start -= 1;
+    }
+    let before = &text[..start];
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line = before.matches('\n').count() + 1;
+    let column = before[line_start..].chars().count() + 1;
+    let header = |l: &str| {
+        let l = l.trim();
+        l.starts_with('[')
+            .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_string())
+    };
+    let this_line = text[line_start..].lines().next().unwrap_or("");
+    let key = header(this_line).or_else(|| {
+        let table = before[..line_start].lines().rev().find_map(header);
+        let key = this_line.split_once('=')?.0.trim();
+        (!key.is_empty()).then(|| match table {
+            Some(t) if !t.is_empty() => format!("{t}.{key}"),
+            _ => key.to_string(),
+        })
+    });
+    match key {
+        Some(k) => format!("line {line}, column {column}, key `{k}`: {msg}"),
+        None => format!("line {line}, column {column}: {msg}"),
     }
 }
 
@@ -410,6 +496,13 @@ fn loss(field: &str, v: f64) -> Result<(), ConfigError> {
     check(field, v, (0.0..1.0).contains(&v), "in [0, 1)")
 }
 
+/// A layer's own loss factor, when given: `>= 0` (ballast loss factors reach 1).
+fn layer_loss(field: &str, v: Option<f64>) -> Result<(), ConfigError> {
+    v.map_or(Ok(()), |v| {
+        check(field, v, (0.0..=2.0).contains(&v), "in [0, 2]")
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -444,6 +537,29 @@ mod tests {
     }
 
     #[test]
+    fn toml_errors_name_the_line_and_the_key() {
+        let text = Track::paper().to_toml();
+        let line = text.lines().position(|l| l.starts_with("kr = ")).unwrap() + 1;
+        let cases = [
+            (
+                "kr = 280000000.0",
+                "kr = 280000000.0\nkr = 1.0",
+                line + 1,
+                "duplicate key",
+            ),
+            ("kr = 280000000.0", "kr = \"abc\"", line, "invalid type"),
+            ("kr = 280000000.0", "krr = 2.0", line, "unknown field `krr`"),
+        ];
+        for (from, to, at, what) in cases {
+            let e = Track::from_toml_str(&text.replace(from, to)).unwrap_err();
+            let want = format!("line {at}, column ");
+            assert!(e.message.contains(&want), "{e}");
+            assert!(e.message.contains("key `support.pad.kr"), "{e}");
+            assert!(e.message.contains(what), "{e}");
+        }
+    }
+
+    #[test]
     fn subgrade_without_ballast_is_inconsistent() {
         let mut t = Track::paper();
         t.support.ballast = None;
@@ -456,6 +572,28 @@ mod tests {
         t.support.pad.k_alpha = 0.0;
         t.support.ballast.as_mut().unwrap().kl = 0.0;
         assert_eq!(t.validate().unwrap_err().field, "support");
+    }
+
+    #[test]
+    fn layer_loss_factors_round_trip_and_are_checked() {
+        let mut t = Track::paper();
+        t.support.pad.eta = Some(0.25);
+        t.support.ballast.as_mut().unwrap().eta = Some(1.0);
+        let text = t.to_toml();
+        assert!(
+            text.contains("[support.pad]") && text.contains("eta = 0.25"),
+            "{text}"
+        );
+        assert!(text.contains("eta = 1.0"), "{text}");
+        assert_eq!(Track::from_toml_str(&text).unwrap(), t);
+        assert_eq!(t.support.pad_eta(), 0.25);
+        assert_eq!(t.support.ballast_eta(), 1.0);
+        assert_eq!(t.support.subgrade_eta(), t.support.eta);
+        // Without layer etas the TOML (and so the track hash) is as before.
+        assert!(!Track::paper().to_toml().contains("eta = 0.25"));
+        let bad = text.replace("eta = 1.0", "eta = -0.5");
+        let e = Track::from_toml_str(&bad).unwrap_err();
+        assert_eq!(e.field, "support.ballast.eta", "{e}");
     }
 
     #[test]

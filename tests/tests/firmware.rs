@@ -16,7 +16,10 @@
 //! float on the M7, SSE2 on the host) and `libm::cos` are likewise
 //! deterministic. Any difference is therefore a bug, not rounding.
 //!
-//! QEMU is required: without `qemu-system-arm` on PATH the test fails.
+//! The two QEMU tests need `qemu-system-arm` and the `thumbv7em-none-eabihf`
+//! target, so `cargo test --workspace` lists them as ignored; run them with
+//! `cargo test -p railgreen-tests --test firmware -- --ignored` (`.ci/run`
+//! does). Run so without QEMU or the target, they fail saying what to install.
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -255,6 +258,7 @@ fn parse_steps(out: &str, expected_steps: u64) -> (usize, Vec<StepLine>) {
 }
 
 #[test]
+#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test -p railgreen-tests --test firmware -- --ignored`"]
 fn firmware_under_qemu_matches_host_kernel_bit_for_bit() {
     let elf = build_firmware();
     let out = run_qemu(&elf, &[]);
@@ -313,52 +317,63 @@ fn firmware_under_qemu_matches_host_kernel_bit_for_bit() {
     );
 }
 
-/// The real paper table (V = 20 m/s, two loads 1.8 m apart, 32 steps per
-/// period of 1067 Hz, `--accuracy 1e-2`, modal tail) built by precompute,
-/// embedded in the firmware: bit-exact with the host kernel on it.
+/// The real paper tables (V = 20 and 80 m/s, two loads 1.8 m apart, 32 steps
+/// per period of 1067 Hz, `--accuracy 1e-2`, modal tail) built by precompute,
+/// embedded in the firmware: ≤ 256 KiB, bit-exact with the host kernel, and
+/// a step within the ≈ 14,000 cycles that dt = 29.3 µs leaves at 480 MHz
+/// (counted as instructions; measured 11,525 for both speeds).
 #[test]
-fn firmware_runs_the_paper_table_bit_for_bit() {
+#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test -p railgreen-tests --test firmware -- --ignored`"]
+fn firmware_runs_the_paper_tables_bit_for_bit_within_the_m7_budget() {
     use railgreen_precompute::build::build_table;
     use railgreen_precompute::scenario::Scenario;
-    let mut scenario = Scenario::paper(20.0);
-    scenario.accuracy = 1e-2;
-    let (bytes, report) = build_table(
-        &railgreen_precompute::Track::paper(),
-        &scenario,
-        &|_, _, _| {},
-    )
-    .expect("paper table");
-    assert!(report.modes > 0 && bytes.len() <= 262_144, "{report}");
-    let dir = tempfile::tempdir().expect("temp dir");
-    let path = dir.path().join("paper_v20.rgt");
-    std::fs::write(&path, &bytes).expect("write table");
-    let steps = 200;
-    let out = run_qemu(&build_firmware_with(Some(&path), steps), &[]);
-    let (_, lines) = parse_steps(&out, steps);
-    let aligned = railgreen_precompute::simulate::AlignedBytes::new(&bytes);
-    let table = aligned.table().expect("valid table");
-    let kernel = Kernel::new(&table);
-    let mut state = railgreen_core::HeapState::new(&kernel);
-    let mut view = state.view();
-    kernel
-        .prefill(&mut view, &[scenario::STATIC_N; N])
-        .expect("prefill");
-    for (n, line) in (0..steps).zip(&lines) {
-        let p = scenario::loads::<N>(n, table.dt_s());
-        assert_eq!(p.map(f32::to_bits), line.p.map(f32::to_bits), "step {n}");
-        let mut w = [0.0f32; N];
-        kernel.step(&mut view, &p, &mut w).expect("host step");
-        assert_eq!(
-            w.map(f32::to_bits),
-            line.w.map(f32::to_bits),
-            "step {n}: host {w:?}, firmware {:?}",
-            line.w
+    for speed in [20.0, 80.0] {
+        let mut scenario = Scenario::paper(speed);
+        scenario.accuracy = 1e-2;
+        let (bytes, report) = build_table(
+            &railgreen_precompute::Track::paper(),
+            &scenario,
+            &|_, _, _| {},
+        )
+        .expect("paper table");
+        assert!(report.modes > 0 && bytes.len() <= 262_144, "{report}");
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("paper.rgt");
+        std::fs::write(&path, &bytes).expect("write table");
+        let steps = 200;
+        let elf = build_firmware_with(Some(&path), steps);
+        let (_, lines) = parse_steps(&run_qemu(&elf, &[]), steps);
+        let aligned = railgreen_precompute::simulate::AlignedBytes::new(&bytes);
+        let table = aligned.table().expect("valid table");
+        let kernel = Kernel::new(&table);
+        let mut state = railgreen_core::HeapState::new(&kernel);
+        let mut view = state.view();
+        kernel
+            .prefill(&mut view, &[scenario::STATIC_N; N])
+            .expect("prefill");
+        for (n, line) in (0..steps).zip(&lines) {
+            let p = scenario::loads::<N>(n, table.dt_s());
+            assert_eq!(p.map(f32::to_bits), line.p.map(f32::to_bits), "step {n}");
+            let mut w = [0.0f32; N];
+            kernel.step(&mut view, &p, &mut w).expect("host step");
+            assert_eq!(
+                w.map(f32::to_bits),
+                line.w.map(f32::to_bits),
+                "V = {speed}, step {n}: host {w:?}, firmware {:?}",
+                line.w
+            );
+        }
+        let count = instructions_per_step(&elf, steps);
+        eprintln!(
+            "firmware: paper table V = {speed} ({} B; {report}) bit-identical to host over \
+             {steps} steps; {count} instructions per step",
+            bytes.len()
+        );
+        assert!(
+            count <= 14_000,
+            "V = {speed}: {count} instructions per step"
         );
     }
-    eprintln!(
-        "firmware: paper table ({} B, {report}) bit-identical to host over {steps} steps",
-        bytes.len()
-    );
 }
 
 /// Address (Thumb bit cleared) and size of a function symbol in an ELF32
@@ -392,10 +407,17 @@ fn elf32_symbol(elf: &[u8], name: &str) -> Option<(u32, u32)> {
 /// out-of-line `railgreen_step` (one instruction per translation block, no
 /// chaining); the log is split at the function's entry address.
 #[test]
+#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test -p railgreen-tests --test firmware -- --ignored`"]
 fn firmware_step_has_a_fixed_instruction_count() {
-    let elf = build_firmware();
+    let first = instructions_per_step(&build_firmware(), STEPS);
+    eprintln!("firmware: {first} instructions per State::<2, 256, 0>::step (N = 2, L = 128)");
+}
+
+/// Runs `elf` under QEMU logging every executed instruction of
+/// `railgreen_step`; asserts `steps` entries with the same count, returns it.
+fn instructions_per_step(elf: &Path, steps: u64) -> u64 {
     let (addr, size) =
-        elf32_symbol(&std::fs::read(&elf).expect("read ELF"), "railgreen_step").expect("symbol");
+        elf32_symbol(&std::fs::read(elf).expect("read ELF"), "railgreen_step").expect("symbol");
     assert!(size > 0);
     let log = elf.with_file_name("exec.log");
     let _ = std::fs::remove_file(&log);
@@ -407,7 +429,7 @@ fn firmware_step_has_a_fixed_instruction_count() {
     let new = [&["-accel", "tcg,one-insn-per-tb=on"][..], &trace].concat();
     let old = [&["-singlestep"][..], &trace].concat();
     let supports_new = qemu_version().is_some_and(|v| v >= (8, 1));
-    run_qemu(&elf, if supports_new { &new } else { &old });
+    run_qemu(elf, if supports_new { &new } else { &old });
     let text = std::fs::read_to_string(&log).expect("read exec log");
     let entry = format!("/{addr:08x}/");
     let mut counts = Vec::new();
@@ -418,7 +440,7 @@ fn firmware_step_has_a_fixed_instruction_count() {
         *counts.last_mut().expect("log starts at the entry") += 1;
     }
     let _ = std::fs::remove_file(&log);
-    assert_eq!(counts.len() as u64, STEPS, "one entry per step");
+    assert_eq!(counts.len() as u64, steps, "one entry per step");
     let first = counts[0];
     assert!(
         counts.iter().all(|&c| c == first),
@@ -426,7 +448,7 @@ fn firmware_step_has_a_fixed_instruction_count() {
         counts.iter().min().unwrap(),
         counts.iter().max().unwrap()
     );
-    eprintln!("firmware: {first} instructions per State::<2, 256, 0>::step (N = 2, L = 128)");
+    first
 }
 
 /// (major, minor) of `qemu-system-arm --version`.

@@ -4,7 +4,7 @@ use super::load_track;
 use super::precompute::{ScenarioArgs, build_with_progress};
 use super::simulate::{LoadSpec, parse_loads, steps_for};
 use crate::CliError;
-use crate::output::{Csv, write_json};
+use crate::output::{Csv, Staged, check_outputs, write_json};
 use railgreen_precompute::build::MAX_MEMORY_S;
 use railgreen_precompute::convolution::{commensurate_dt, direct_convolution, direct_options};
 use railgreen_precompute::fe::{FeConfig, FeModel};
@@ -101,6 +101,16 @@ fn reference_memory(
 }
 
 pub fn run(a: &Args) -> Result<(), CliError> {
+    let (csv_name, json_name) = ("compare.csv", "metrics.json");
+    let mut inputs = a.scenario.inputs(&a.track);
+    inputs.extend(super::load_files(&a.load));
+    check_outputs(
+        &[
+            ("--out", &a.out.join(csv_name)),
+            ("--out", &a.out.join(json_name)),
+        ],
+        &inputs,
+    )?;
     let track = load_track(&a.track)?;
     let mut scenario = a.scenario.scenario(&track)?;
     // A whole number of steps per bay: the direct solver then needs the Green's
@@ -177,7 +187,12 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         results.insert("direct", (run.w_m, run.elapsed_s));
     }
     if fe_on {
-        let span = scenario.loads.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        // Loads behind x = 0 are moved forward by whole bays (the same
+        // scenario on the periodic track) so that the FE track holds them.
+        let lowest = scenario.loads.iter().fold(0.0f64, |m, &x| m.min(x));
+        let ahead = (-lowest / d).ceil() * d;
+        let start: Vec<f64> = scenario.loads.iter().map(|x| x + ahead).collect();
+        let span = start.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         let run_m = v * duration + 2.0 * span;
         let cfg = FeConfig::new(
             FeConfig::bays_for_run(run_m, d),
@@ -188,7 +203,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         let model = FeModel::new(&track, &cfg).map_err(|e| CliError::input(format!("FE: {e}")))?;
         // Whole bays of offset keep the loads' phase in the bay.
         let offset = (cfg.margin_bays as f64 + (span / d).ceil()) * d;
-        let pos: Vec<f64> = scenario.loads.iter().map(|x| x + offset).collect();
+        let pos: Vec<f64> = start.iter().map(|x| x + offset).collect();
         let sub = a.fe_substeps;
         let fe = model
             .run_moving_loads(v, &pos, |k, t| loads[k].at(t), steps * sub)
@@ -224,7 +239,9 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             csv.row(row)?;
         }
     }
-    csv.save(&a.out.join("compare.csv"))?;
+    // Both files are written into a temporary folder and moved in together.
+    let staged = Staged::new(&a.out, &[csv_name.into(), json_name.into()])?;
+    csv.save(&staged.path(csv_name))?;
     let times: BTreeMap<&str, f64> = results.iter().map(|(k, (_, t))| (*k, *t)).collect();
     #[derive(Serialize)]
     struct Out<'a> {
@@ -243,7 +260,8 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         run_time_s: &times,
         metrics: &metrics,
     };
-    write_json(&a.out.join("metrics.json"), &out)?;
+    write_json(&staged.path(json_name), &out)?;
+    staged.commit()?;
     println!("table: {report}");
     if direct_on {
         println!("direct convolution (reference) memory: {reference_memory_s:.4} s");

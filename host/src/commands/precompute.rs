@@ -1,14 +1,14 @@
 //! `railgreen precompute`: build the Green's-matrix table of a scenario and write it atomically.
 
-use super::{load_track, parse_list};
+use super::{load_track, parse_list, track_file};
 use crate::CliError;
-use crate::output::write_atomic;
+use crate::output::{check_outputs, write_atomic};
 use indicatif::{ProgressBar, ProgressStyle};
 use railgreen_precompute::Track;
 use railgreen_precompute::build::{BuildReport, build_table};
 use railgreen_precompute::scenario::{Precision, Scenario, TailKind};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 /// Scenario flags shared by the commands that build tables.
@@ -23,28 +23,30 @@ pub struct ScenarioArgs {
     /// Initial load positions a_i, m, comma separated.
     #[arg(long)]
     pub loads: Option<String>,
-    /// Time step, s (default: --samples-per-period of --frequency).
+    /// Time step, s (default: 1 / (--samples-per-period x --frequency); not together with --samples-per-period).
     #[arg(long)]
     pub dt: Option<f64>,
-    /// Reference frequency, Hz (sets dt with --samples-per-period; accuracy is measured there).
+    /// Reference frequency, Hz (sets dt with --samples-per-period; accuracy is measured there)
+    /// [default: 1067, or the scenario file's `frequency_hz`, else the pinned-pinned frequency].
     #[arg(long)]
     pub frequency: Option<f64>,
-    /// Steps per period of --frequency.
+    /// Steps per period of --frequency [default: 32, or the scenario file's].
     #[arg(long)]
     pub samples_per_period: Option<f64>,
-    /// Accuracy target (relative) for the memory length and the phase count.
+    /// Accuracy target (relative) for the memory length and the phase count
+    /// [default: 1e-3, or the scenario file's].
     #[arg(long)]
     pub accuracy: Option<f64>,
-    /// Stored phases per bay (default: from --accuracy).
+    /// Stored phases per bay [default: the fewest (4, 8, .. 256) that reach --accuracy].
     #[arg(long)]
     pub phases: Option<usize>,
-    /// Memory length T, s (default: from --accuracy).
+    /// Memory length T, s [default: the shortest that reaches --accuracy, at most 1 s].
     #[arg(long)]
     pub memory: Option<f64>,
-    /// Storage precision: f32 or i16.
+    /// Storage precision: f32 or i16 [default: f32, or the scenario file's].
     #[arg(long)]
     pub storage: Option<String>,
-    /// Green's-function receiver points per bay.
+    /// Green's-function receiver points per bay [default: 64, or the scenario file's].
     #[arg(long)]
     pub points_per_bay: Option<usize>,
     /// Memory beyond the full-rate head: `modal` (recursive tail, default) or `none` (all lags at full rate).
@@ -53,9 +55,22 @@ pub struct ScenarioArgs {
 }
 
 impl ScenarioArgs {
+    /// The files the scenario is read from (with the `--track` spec): `(flag, path)`.
+    pub fn inputs<'a>(&'a self, track: &'a str) -> Vec<(&'static str, &'a Path)> {
+        let mut v: Vec<_> = track_file(track).into_iter().collect();
+        v.extend(self.scenario.as_deref().map(|p| ("--scenario", p)));
+        v
+    }
+
     /// The scenario from the file or the flags; flags override file values where both are given.
     pub fn scenario(&self, track: &Track) -> Result<Scenario, CliError> {
         let d = track.support.d;
+        if let (Some(dt), Some(n)) = (self.dt, self.samples_per_period) {
+            return Err(CliError::input(format!(
+                "--dt {dt} and --samples-per-period {n} both set the time step \
+                 (dt = 1 / (samples per period x frequency)): give one of them"
+            )));
+        }
         let mut s = match &self.scenario {
             Some(path) => {
                 let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
@@ -122,8 +137,55 @@ impl ScenarioArgs {
                 }
             };
         }
-        s.validate(d)?;
+        let from_file = self.scenario.as_deref();
+        let warnings = s.validate_for(track).map_err(|e| match from_file {
+            Some(path) => CliError::input(format!("{}: {e}", path.display())),
+            None => CliError::input(flag_names(&e)),
+        })?;
+        for w in warnings {
+            let w = match from_file {
+                Some(_) => w,
+                None => flag_names_in(&w),
+            };
+            eprintln!("railgreen: warning: {w}");
+        }
         Ok(s)
+    }
+}
+
+/// Scenario keys and the flags that set them.
+const FLAGS: [(&str, &str); 10] = [
+    ("speed", "--speed"),
+    ("loads", "--loads"),
+    ("dt", "--dt"),
+    ("samples_per_period", "--samples-per-period"),
+    ("frequency_hz", "--frequency"),
+    ("accuracy", "--accuracy"),
+    ("phases", "--phases"),
+    ("memory", "--memory"),
+    ("storage", "--storage"),
+    ("points_per_bay", "--points-per-bay"),
+];
+
+/// `text` with every scenario key quoted in backticks (`` `dt` ``) named as its flag.
+fn flag_names_in(text: &str) -> String {
+    FLAGS.iter().fold(text.to_string(), |t, (key, flag)| {
+        t.replace(&format!("`{key}`"), &format!("`{flag}`"))
+    })
+}
+
+/// A scenario error when the scenario came from the flags: named by the flag.
+fn flag_names(e: &railgreen_precompute::ConfigError) -> String {
+    let field = e.field.split('[').next().unwrap_or_default();
+    let flag = FLAGS
+        .iter()
+        .find(|(key, _)| *key == field)
+        .map_or(e.field.as_str(), |(_, flag)| flag);
+    let message = flag_names_in(&e.message);
+    if flag.is_empty() {
+        message
+    } else {
+        format!("{flag}: {message}")
     }
 }
 
@@ -171,11 +233,12 @@ pub fn build_with_progress(
     if let Ok(Some(b)) = bar.into_inner() {
         b.finish_and_clear();
     }
-    result.map_err(|e| CliError::input(e.to_string()))
+    Ok(result?)
 }
 
 /// Build and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
+    check_outputs(&[("--out", &a.out)], &a.scenario.inputs(&a.track))?;
     let track = load_track(&a.track)?;
     let scenario = a.scenario.scenario(&track)?;
     let (bytes, report) = build_with_progress(&track, &scenario, a.quiet)?;
