@@ -1,0 +1,67 @@
+//! The estimated error stored in a table bounds the error the table's own
+//! memory choices make (issue 10, item 2: a given `--memory` used to report
+//! a memory term of 0): property test over random scenarios.
+//!
+//! Each case builds a table with a random speed, one or two loads at random
+//! (also negative) positions, a random given memory 2–40 ms and a random
+//! tail kind (modal or none), and the same scenario at full rate with a
+//! 0.15 s memory and the same phases as the reference. Both tables share dt,
+//! phases and receiver grid, so their difference is what the short table's
+//! memory (and tail) leaves out; the relative RMS of that difference over a
+//! run with unit harmonic loads at 120 Hz, and with seeded white random
+//! loads, must not exceed the short table's estimated error.
+
+use proptest::prelude::*;
+use railgreen_precompute::Track;
+use railgreen_precompute::scenario::{Scenario, TailKind};
+use railgreen_tests::{build, harmonic, kernel, rel_rms};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn scenario(speed: f64, loads: &[f64], memory_s: f64, tail: TailKind) -> Scenario {
+    let mut s = Scenario::paper(speed);
+    s.loads = loads.to_vec();
+    s.samples_per_period = Some(16.0);
+    s.phases = Some(8);
+    s.points_per_bay = 32;
+    s.memory = Some(memory_s);
+    s.tail = tail;
+    s
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 6, max_shrink_iters: 0, ..ProptestConfig::default() })]
+    #[test]
+    fn estimate_bounds_the_error_against_a_long_memory(
+        speed in 10.0f64..90.0,
+        a0 in -2.0f64..2.0,
+        gap in prop::option::of(0.5f64..3.0),
+        memory_s in 0.002f64..0.04,
+        modal in any::<bool>(),
+        seed in any::<u64>(),
+    ) {
+        let t = Track::paper();
+        let loads: Vec<f64> = std::iter::once(a0).chain(gap.map(|g| a0 + g)).collect();
+        let tail = if modal { TailKind::Modal } else { TailKind::None };
+        let short = build(&t, &scenario(speed, &loads, memory_s, tail));
+        let long = build(&t, &scenario(speed, &loads, 0.15, TailKind::None));
+        let est = short.report.estimated_error;
+        let dt = short.report.dt_s;
+        let steps = long.report.lags + (0.6 / speed / dt) as usize;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let white: Vec<Vec<f64>> = (0..loads.len())
+            .map(|_| (0..steps).map(|_| rng.random_range(-1.0..1.0)).collect())
+            .collect();
+        let white_load = |k: usize, j: usize| white[k][j];
+        let h120 = harmonic(120.0, dt);
+        for (name, load) in [("120 Hz", &h120 as &dyn Fn(usize, usize) -> f64), ("white", &white_load)] {
+            let (a, _) = kernel(&short, steps, None, load);
+            let (b, _) = kernel(&long, steps, None, load);
+            for k in 0..loads.len() {
+                let e = rel_rms(&a.w_m, &b.w_m, k, 0..steps);
+                eprintln!("V={speed:.1} loads={loads:.2?} T={memory_s:.4} {tail:?} {name} load {k}: {e:.3e} vs estimate {est:.3e} (memory term {:.3e})", short.report.memory_error);
+                prop_assert!(e <= est, "{name} load {k}: measured {e} > estimated {est}: {}", short.report);
+            }
+        }
+    }
+}
