@@ -306,13 +306,26 @@ impl<'t> Kernel<'t> {
         }
     }
 
+    /// The tail recursions `(Re s, Im s)` of load `i` (M each) in a state's
+    /// mode storage with `capacity` modes per load.
+    fn tail_mut<'a>(
+        &self,
+        modes: &'a mut [f32],
+        i: usize,
+        capacity: usize,
+    ) -> (&'a mut [f32], &'a mut [f32]) {
+        let m = self.modes.len();
+        let start = i * 2 * capacity;
+        let tail = modes.get_mut(start..start + 2 * m).unwrap_or(&mut []);
+        tail.split_at_mut(m.min(tail.len()))
+    }
+
     /// Writes `loads` at lag 0, moves the oldest head sample (lag H − 1)
     /// into the tail recursion, advances the phase. Loads are checked.
     fn push_into(&self, s: &mut StateView<'_>, loads: &[f32]) {
         let c = &mut *s.cursor;
         c.pos = if c.pos == 0 { self.lags - 1 } else { c.pos - 1 };
         let (a, b) = (c.pos, c.pos + self.lags);
-        let m = self.modes.len();
         for (i, &x) in loads.iter().enumerate() {
             let ring = s
                 .ring
@@ -325,9 +338,7 @@ impl<'t> Kernel<'t> {
                 *v = x;
             }
             let oldest = ring.get(a + self.lags - 1).copied().unwrap_or(0.0);
-            let start = i * 2 * s.mode_capacity;
-            let tail = s.modes.get_mut(start..start + 2 * m).unwrap_or(&mut []);
-            let (re, im) = tail.split_at_mut(m.min(tail.len()));
+            let (re, im) = self.tail_mut(s.modes, i, s.mode_capacity);
             let poles = self.modes.poles_re.iter().zip(self.modes.poles_im);
             for ((re, im), (&zr, &zi)) in re.iter_mut().zip(im.iter_mut()).zip(poles) {
                 let (sr, si) = (*re, *im);
@@ -414,7 +425,6 @@ impl<'t> Kernel<'t> {
         self.shape(state.loads, state.ring_len, state.mode_capacity)?;
         self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
         Self::check(loads)?;
-        let m = self.modes.len();
         for (i, &x) in loads.iter().enumerate() {
             if let Some(ring) = state
                 .ring
@@ -422,9 +432,7 @@ impl<'t> Kernel<'t> {
             {
                 ring.fill(x);
             }
-            let start = i * 2 * state.mode_capacity;
-            let tail = state.modes.get_mut(start..start + 2 * m).unwrap_or(&mut []);
-            let (re, im) = tail.split_at_mut(m.min(tail.len()));
+            let (re, im) = self.tail_mut(state.modes, i, state.mode_capacity);
             let poles = self.modes.poles_re.iter().zip(self.modes.poles_im);
             for ((re, im), (&zr, &zi)) in re.iter_mut().zip(im.iter_mut()).zip(poles) {
                 // x / (1 − z) = x (1 − z̄) / |1 − z|²
@@ -997,6 +1005,30 @@ mod tests {
         }
     }
 
+    /// Prefilled with constant loads, every step equals the expanded
+    /// convolution with those loads acting forever (`lags` expanded lags).
+    fn check_prefill<const R: usize, const M: usize>(
+        bytes: &[u8],
+        lags: usize,
+        steps: usize,
+    ) -> Run<'_, 2, R, M> {
+        let t = Table::from_bytes(bytes).unwrap();
+        let reference = Reference::expanded(&t, lags);
+        let mut k = Run::<2, R, M>::new(&t).unwrap();
+        let q = [7.5e4f32, 8.0e4];
+        k.prefill(q).unwrap();
+        let mut hist = Vec::new();
+        for n in 0..steps {
+            hist.push(q.to_vec());
+            let w = k.step(q).unwrap();
+            for (j, wj) in w.iter().enumerate() {
+                let (want, tsum, _) = reference.at(n, &hist, &q, j);
+                assert!((f64::from(*wj) - want).abs() <= 1e-5 * tsum, "step {n}");
+            }
+        }
+        k
+    }
+
     #[test]
     fn prefill_gives_the_steady_state_of_constant_loads() {
         let spec = Spec {
@@ -1006,20 +1038,7 @@ mod tests {
             ..Spec::default()
         };
         let b = AlignedBuf::new(&random_table(&spec, 21));
-        let t = Table::from_bytes(b.as_slice()).unwrap();
-        let reference = Reference::new(&t);
-        let mut k = Run::<2, 128>::new(&t).unwrap();
-        let q = [7.5e4f32, 8.0e4];
-        k.prefill(q).unwrap();
-        let mut hist = Vec::new();
-        for n in 0..300 {
-            hist.push(q.to_vec());
-            let w = k.step(q).unwrap();
-            for (j, wj) in w.iter().enumerate() {
-                let (want, tsum, _) = reference.at(n, &hist, &q, j);
-                assert!((f64::from(*wj) - want).abs() <= 1e-5 * tsum, "step {n}");
-            }
-        }
+        check_prefill::<128, 0>(b.as_slice(), 64, 300);
     }
 
     /// A version-2 table: random head (H = 6) and a tail of three modes
@@ -1080,20 +1099,7 @@ mod tests {
     #[test]
     fn modal_prefill_is_the_steady_state_and_reset_clears_it() {
         let b = AlignedBuf::new(&modal_table(5, Storage::F32));
-        let t = Table::from_bytes(b.as_slice()).unwrap();
-        let reference = Reference::expanded(&t, 406);
-        let mut k = Run::<2, 16, 4>::new(&t).unwrap();
-        let q = [7.5e4f32, 8.0e4];
-        k.prefill(q).unwrap();
-        let mut hist = Vec::new();
-        for n in 0..50 {
-            hist.push(q.to_vec());
-            let w = k.step(q).unwrap();
-            for (j, wj) in w.iter().enumerate() {
-                let (want, tsum, _) = reference.at(n, &hist, &q, j);
-                assert!((f64::from(*wj) - want).abs() <= 1e-5 * tsum, "step {n}");
-            }
-        }
+        let mut k = check_prefill::<16, 4>(b.as_slice(), 406, 50);
         k.reset();
         assert_eq!(k.history(), [0.0; 2]);
     }
