@@ -5,7 +5,7 @@
 //! any number of states run on it independently — e.g. the cosine and sine
 //! runs of an envelope measurement. A state is either a [`State<N, R, M>`]
 //! (const-generic arrays, for firmware) or any caller storage seen through a
-//! size-erased [`StateView`] (the host allocates one [`HeapState`] of the
+//! size-erased [`StateView`] (the host allocates one `HeapState` (feature `std`) of the
 //! table's exact size, no dispatch over shapes).
 //!
 //! At step n the displacement under load k is

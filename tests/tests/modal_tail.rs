@@ -9,7 +9,7 @@
 //! loads at 1067 Hz (pinned-pinned) and 120 Hz (near the track resonance),
 //! and a seeded white random (broadband) load.
 //!
-//! CI size: N = 2, V = 80 m/s, 16 steps per period of 1067 Hz, 16 phases,
+//! CI size: N = 1 and 4 at V = 20 m/s, N = 2 at 80 m/s, 16 steps per period of 1067 Hz, 16 phases,
 //! `--accuracy 1e-2` (memory and modes chosen by the build), steps = the
 //! table's memory plus two bays of travel; the reference is the same
 //! scenario at full rate (`--tail none`) with a 0.25 s memory (the direct
@@ -124,6 +124,16 @@ fn modal_vs_long_reference(
             );
         }
     }
+}
+
+#[test]
+fn n1_v20_spp16_p16_accuracy_1e2_vs_250ms() {
+    modal_vs_long_reference(1, 20.0, 16.0, Some(16), Reference::FullRate(0.25));
+}
+
+#[test]
+fn n4_v20_spp16_p16_accuracy_1e2_vs_250ms() {
+    modal_vs_long_reference(4, 20.0, 16.0, Some(16), Reference::FullRate(0.25));
 }
 
 #[test]
