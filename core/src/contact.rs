@@ -157,8 +157,8 @@ impl<'t, const N: usize, const R: usize, const M: usize> Coupling<'t, N, R, M> {
         let mut state = State::new(&kernel)?;
         state.prefill(&kernel, static_load.into())?;
         let dt_s = kernel.dt_s() as f32;
-        let a_mat = SMatrix::<f32, N, N>::from(state.instant(&kernel)).transpose();
-        let w0 = SVector::<f32, N>::from(state.history(&kernel)) + a_mat * static_load;
+        let a_mat = SMatrix::<f32, N, N>::from(state.instant(&kernel)?).transpose();
+        let w0 = SVector::<f32, N>::from(state.history(&kernel)?) + a_mat * static_load;
         let delta0 = SVector::<f32, N>::from(wheels.map(|w| w.static_compression_m()));
         let hertz = SVector::<f32, N>::from(wheels.map(|w| w.hertz_n_per_m1_5));
         // t_0 is the equilibrium instant with P = Q: record it, so that the
@@ -219,8 +219,8 @@ impl<'t, const N: usize, const R: usize, const M: usize> Coupling<'t, N, R, M> {
             return Err(ContactError::NonFiniteRoughness { wheel });
         }
         let dt = self.dt_s;
-        let history = SVector::<f32, N>::from(self.state.history(&self.kernel));
-        let a_mat = SMatrix::<f32, N, N>::from(self.state.instant(&self.kernel)).transpose();
+        let history = SVector::<f32, N>::from(self.state.history(&self.kernel)?);
+        let a_mat = SMatrix::<f32, N, N>::from(self.state.instant(&self.kernel)?).transpose();
         let m_mat = a_mat + SMatrix::from_diagonal(&self.beta);
         let z_pred = self.z
             + self.v * dt

@@ -581,22 +581,22 @@ impl<const N: usize, const R: usize, const M: usize> State<N, R, M> {
     }
 
     /// Displacement under each load due to past loads only (m); see
-    /// [`Kernel::history`]. A kernel whose table does not fit gives zeros.
-    pub fn history(&self, kernel: &Kernel<'_>) -> [f32; N] {
+    /// [`Kernel::history`]. Errors: [`KernelError::ShapeMismatch`] if
+    /// `kernel`'s table does not fit this state.
+    pub fn history(&self, kernel: &Kernel<'_>) -> Result<[f32; N], KernelError> {
+        kernel.shape(N, R, M)?;
         let mut out = [0.0; N];
-        if kernel.shape(N, R, M).is_ok() {
-            kernel.history_into(&self.parts(), &mut out);
-        }
-        out
+        kernel.history_into(&self.parts(), &mut out);
+        Ok(out)
     }
 
-    /// Lag-0 weights `A[k][i]` at the current phase (m/N); see [`Kernel::instant`].
-    pub fn instant(&self, kernel: &Kernel<'_>) -> [[f32; N]; N] {
+    /// Lag-0 weights `A[k][i]` at the current phase (m/N); see
+    /// [`Kernel::instant`]. Errors: as [`history`](Self::history).
+    pub fn instant(&self, kernel: &Kernel<'_>) -> Result<[[f32; N]; N], KernelError> {
+        kernel.shape(N, R, M)?;
         let mut a = [[0.0; N]; N];
-        if kernel.shape(N, R, M).is_ok() {
-            kernel.instant_into(&self.cursor, a.as_flattened_mut());
-        }
-        a
+        kernel.instant_into(&self.cursor, a.as_flattened_mut());
+        Ok(a)
     }
 
     /// Appends the current loads (N); see [`Kernel::push`].
@@ -701,10 +701,10 @@ mod tests {
             self.s.prefill(&self.k, p)
         }
         fn history(&self) -> [f32; N] {
-            self.s.history(&self.k)
+            self.s.history(&self.k).unwrap()
         }
         fn instant(&self) -> [[f32; N]; N] {
-            self.s.instant(&self.k)
+            self.s.instant(&self.k).unwrap()
         }
         fn steps(&self) -> u64 {
             self.s.steps()

@@ -328,9 +328,12 @@ fn head_of(m: &GreenMatrices, head: usize) -> GreenMatrices {
         })
         .collect();
     GreenMatrices {
+        positions_m: m.positions_m.clone(),
+        speed_m_per_s: m.speed_m_per_s,
+        dt_s: m.dt_s,
+        bay_m: m.bay_m,
         lags: head,
         phases,
-        ..m.clone()
     }
 }
 

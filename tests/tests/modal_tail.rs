@@ -17,7 +17,7 @@
 //! 4.7e-3 / 8.6e-3 at 1067 Hz, 3.4e-4 / 4.0e-4 at 120 Hz, 3.8e-3 / 4.2e-3
 //! white, estimate 1.42e-2), so CI isolates the tail: head, fit and what
 //! the fitted memory cuts off. Full size (`#[ignore]`): N = 1, 2, 4 at
-//! V = 20 and 80 m/s, 32 steps per period, phases chosen by the build,
+//! V = 20 and 80 m/s, 32 steps per period, phases chosen by the build (one test each),
 //! against the direct solver with a 0.3 s memory.
 
 use railgreen_precompute::Track;
@@ -141,12 +141,26 @@ fn n2_v80_spp16_p16_accuracy_1e2_vs_250ms() {
     modal_vs_long_reference(2, 80.0, 16.0, Some(16), Reference::FullRate(0.25));
 }
 
-#[test]
-#[ignore = "full size: N = 1, 2, 4 at 20 and 80 m/s, 32 steps per period; tens of minutes"]
-fn n1_n2_n4_v20_v80_spp32_full_size() {
-    for speed in [20.0, 80.0] {
-        for n in [1, 2, 4] {
-            modal_vs_long_reference(n, speed, 32.0, None, Reference::Direct(0.3));
+/// Full size (the paper's dt, phases chosen by the build) against the
+/// direct solver with a 0.3 s memory; one test per case so that one can be
+/// run alone (`cargo test --release -p railgreen-tests --test modal_tail --
+/// --ignored full_size_n2_v80`). The direct solver needs d/(V·dt) phases:
+/// 256 at 80 m/s, 1024 at 20 m/s (hours).
+macro_rules! full_size {
+    ($($name:ident: $n:expr, $v:expr;)*) => {$(
+        #[test]
+        #[ignore = "full size against the direct solver with a 0.3 s memory: tens of minutes (V = 80) to hours (V = 20)"]
+        fn $name() {
+            modal_vs_long_reference($n, $v, 32.0, None, Reference::Direct(0.3));
         }
-    }
+    )*};
+}
+
+full_size! {
+    full_size_n1_v80: 1, 80.0;
+    full_size_n2_v80: 2, 80.0;
+    full_size_n4_v80: 4, 80.0;
+    full_size_n1_v20: 1, 20.0;
+    full_size_n2_v20: 2, 20.0;
+    full_size_n4_v20: 4, 20.0;
 }
