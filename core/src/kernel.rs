@@ -930,8 +930,24 @@ mod tests {
         ));
         // a state of the wrong shape is refused by every operation, not misread
         let k = Kernel::new(&t);
-        let mut other = State::<3, 16, 0>::new(&Kernel::new(&t));
-        assert!(other.is_err());
+        assert!(State::<3, 16, 0>::new(&k).is_err());
+        assert!(State::<2, 16, 0>::new(&k).unwrap().history(&k).is_ok());
+        // a state made for a shorter table is refused by this one's kernel
+        let shorter = Spec {
+            l: 4,
+            ..spec.clone()
+        };
+        let b4 = AlignedBuf::new(&random_table(&shorter, 2));
+        let t4 = Table::from_bytes(b4.as_slice()).unwrap();
+        let s4 = State::<2, 8, 0>::new(&Kernel::new(&t4)).unwrap();
+        assert!(matches!(
+            s4.history(&k),
+            Err(KernelError::ShapeMismatch { .. })
+        ));
+        assert!(matches!(
+            s4.instant(&k),
+            Err(KernelError::ShapeMismatch { .. })
+        ));
         let mut small = State::<2, 16, 0>::new(&k).unwrap();
         let (mut ring, mut modes, mut cursor) = ([0.0f32; 2 * 8], [0.0f32; 0], Cursor::default());
         let mut short = StateView::new(&mut ring, &mut modes, &mut cursor, 2, 8, 0).unwrap();
@@ -944,8 +960,6 @@ mod tests {
             k.step(&mut small.view(), &[1.0, 2.0], &mut out),
             Err(KernelError::ShapeMismatch { .. })
         ));
-        other = Err(KernelError::NonFiniteLoad { load: 0 });
-        assert!(other.is_err());
     }
 
     /// Rows whose weights are p-dependent and known, N = 1, L = 3.
