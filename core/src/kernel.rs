@@ -120,6 +120,26 @@ impl Cursor {
 
 /// The read-only configuration of the convolution: a validated table and
 /// the constants derived from it. `Copy`, shared by any number of states.
+///
+/// ```
+/// use railgreen_core::{Kernel, State, Table};
+/// #[repr(C, align(4))]
+/// struct Aligned<B: ?Sized>(B);
+/// static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+///     env!("CARGO_MANIFEST_DIR"),
+///     "/tests/data/tiny_i16.rgt" // N = 3, H = 5, no tail
+/// )));
+/// let table = Table::from_bytes(&TABLE.0)?;
+/// let kernel = Kernel::new(&table);
+/// assert_eq!((kernel.n_loads(), kernel.n_lags(), kernel.n_modes()), (3, 5, 0));
+/// // two independent states on one configuration: a cosine and a sine run
+/// let (mut cos, mut sin) = (State::<3, 10, 0>::new(&kernel)?, State::<3, 10, 0>::new(&kernel)?);
+/// let w_cos = cos.step(&kernel, [1.0, 0.0, 0.0])?;
+/// let w_sin = sin.step(&kernel, [0.0; 3])?;
+/// assert!(w_cos.iter().all(|x| x.is_finite()) && w_sin == [0.0; 3]);
+/// assert_eq!((cos.steps(), sin.steps()), (1, 1));
+/// # Ok::<(), Box<dyn core::error::Error>>(())
+/// ```
 #[derive(Clone, Copy, Debug)]
 pub struct Kernel<'t> {
     table: Table<'t>,
@@ -617,7 +637,23 @@ impl<const N: usize, const R: usize, const M: usize> State<N, R, M> {
     }
 }
 
-/// A kernel state on the heap, sized exactly for one table (host use).
+/// A kernel state on the heap, sized exactly for one table (host use):
+/// any N, H and M without const generics.
+///
+/// ```
+/// # #[repr(C, align(4))]
+/// # struct Aligned<B: ?Sized>(B);
+/// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+/// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+/// use railgreen_core::{HeapState, Kernel, Table};
+/// let table = Table::from_bytes(&TABLE.0)?;
+/// let kernel = Kernel::new(&table);
+/// let mut state = HeapState::new(&kernel);
+/// let mut w = vec![0.0f32; kernel.n_loads()];
+/// kernel.step(&mut state.view(), &[1.0, 2.0, 3.0], &mut w)?;
+/// assert!(w.iter().all(|x| x.is_finite()));
+/// # Ok::<(), Box<dyn core::error::Error>>(())
+/// ```
 #[cfg(feature = "std")]
 #[derive(Clone, Debug)]
 pub struct HeapState {
