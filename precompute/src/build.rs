@@ -3,8 +3,8 @@
 use crate::green::FieldSolver;
 use crate::matrix::{
     GreenMatrices, MatrixOptions, PhaseError, choose_memory, green_matrices_with,
-    harmonic_difference, matrix_spectrum, phase_interpolation_error, quantization_error,
-    tail_beyond_memory,
+    harmonic_difference, load_distances, matrix_spectrum, phase_interpolation_error,
+    quantization_error, tail_beyond_memory,
 };
 use crate::receptance::{PeriodicTrack, SolveError};
 use crate::scenario::{Precision, Scenario, TailKind};
@@ -159,12 +159,7 @@ pub fn build_table(
     let modal = scenario.tail == TailKind::Modal;
     let memory_budget = if modal { 0.5 * budget } else { budget };
     progress("memory", 0, 1);
-    let mut distances: Vec<f64> = Vec::new();
-    for a in &scenario.loads {
-        for b in &scenario.loads {
-            distances.push((a - b).abs());
-        }
-    }
+    let distances = load_distances(&scenario.loads);
     // A given memory still reports what it cuts off.
     let memory = match scenario.memory {
         Some(t) => tail_beyond_memory(&periodic, &distances, dt, t, MAX_MEMORY_S)?,

@@ -263,6 +263,15 @@ pub struct MemoryChoice {
     pub tail_error: f64,
 }
 
+/// The distances `|a_k − a_i|` (m) of every ordered pair of load positions,
+/// self-pairs included: where the memory probes listen.
+pub fn load_distances(positions_m: &[f64]) -> Vec<f64> {
+    positions_m
+        .iter()
+        .flat_map(|a| positions_m.iter().map(move |b| (a - b).abs()))
+        .collect()
+}
+
 /// Shortest `T` such that the part of the response beyond `T` carries at most `tolerance²` of its energy.
 ///
 /// Probed on the fixed source/receiver pairs of the scenario (sources at

@@ -242,11 +242,13 @@ pub fn fit_tail(
         let (mut fit_error, mut beyond_memory) = (0.0f64, 0.0f64);
         let mut harm_num = vec![0.0; n];
         let mut harm_den = vec![0.0; n];
-        for (pk, block) in (0..rows.len()).collect::<Vec<_>>().chunks(n).enumerate() {
+        // rows (p, k, ·) are consecutive: one block of n sources per (p, k)
+        for (pk, first) in (0..rows.len()).step_by(n).enumerate() {
             let k = pk % n;
+            let block = first..first + n;
             let (mut res, mut total, mut beyond) = (0.0, 0.0, 0.0);
             let (mut h_err, mut h_full) = (Complex64::new(0.0, 0.0), Complex64::new(0.0, 0.0));
-            for &r in block {
+            for r in block {
                 let resid: Vec<f64> = (0..t).map(|j| y[(r, j)] - fitted[(j, r)]).collect();
                 res += resid.iter().map(|v| v * v).sum::<f64>();
                 total += row_energy[r];

@@ -8,7 +8,7 @@ use crate::output::{Csv, Staged, check_outputs, write_json};
 use railgreen_precompute::build::MAX_MEMORY_S;
 use railgreen_precompute::convolution::{commensurate_dt, direct_convolution, direct_options};
 use railgreen_precompute::fe::{FeConfig, FeModel};
-use railgreen_precompute::matrix::choose_memory;
+use railgreen_precompute::matrix::{choose_memory, load_distances};
 use railgreen_precompute::receptance::PeriodicTrack;
 use railgreen_precompute::simulate::{AlignedBytes, run_kernel};
 use serde::Serialize;
@@ -90,13 +90,15 @@ fn reference_memory(
     loads_m: &[f64],
     dt_s: f64,
 ) -> Result<f64, CliError> {
-    let distances: Vec<f64> = loads_m
-        .iter()
-        .flat_map(|a| loads_m.iter().map(move |b| (a - b).abs()))
-        .collect();
     let periodic = PeriodicTrack::new(track);
-    let m = choose_memory(&periodic, &distances, dt_s, 1e-3, MAX_MEMORY_S)
-        .map_err(|e| CliError::internal(format!("reference memory: {e}")))?;
+    let m = choose_memory(
+        &periodic,
+        &load_distances(loads_m),
+        dt_s,
+        1e-3,
+        MAX_MEMORY_S,
+    )
+    .map_err(|e| CliError::internal(format!("reference memory: {e}")))?;
     Ok(m.memory_s)
 }
 
