@@ -253,6 +253,8 @@ pub struct FieldSolver {
     points_per_bay: usize,
     bay_m: f64,
     bins: Vec<Bin>,
+    /// For every bin of the `q` times shorter transform, the bins folded onto it.
+    fold: Vec<Vec<Alias>>,
     c2r: Arc<dyn ComplexToReal<f64>>,
 }
 
@@ -280,12 +282,13 @@ impl FieldSolver {
                 })
             })
             .collect::<Result<Vec<_>, SolveError>>()?;
-        let c2r = RealFftPlanner::<f64>::new()
-            .plan_fft_inverse(spectrum.fft_len() / spectrum.oversampling.max(1));
+        let short_len = spectrum.fft_len() / spectrum.oversampling.max(1);
+        let c2r = RealFftPlanner::<f64>::new().plan_fft_inverse(short_len);
         Ok(FieldSolver {
             spectrum: *spectrum,
             points_per_bay,
             bay_m: d,
+            fold: fold_map(bins.len(), spectrum.oversampling, short_len / 2 + 1),
             bins,
             c2r,
         })
@@ -408,25 +411,50 @@ impl FieldSolver {
         out: &mut [f64],
         par: Parallelism,
     ) -> Result<(), SolveError> {
-        let n_bins = self.bins.len();
-        // Block-major spectra: block b holds, receiver by receiver, its
-        // BLOCK_BINS weighted receptances. Every entry read below is written
-        // first, so the buffer is only grown, never cleared.
-        let len = rows * n_bins.next_multiple_of(BLOCK_BINS);
+        // Block-major spectra of the folded (q times shorter) transform:
+        // block b holds, receiver by receiver, its BLOCK_BINS folded bins.
+        // Every entry read below is written first, so the buffer is only
+        // grown, never cleared.
+        let n_folded = self.fold.len();
+        let len = rows * n_folded.next_multiple_of(BLOCK_BINS);
         if spectra.len() < len {
             spectra.resize(len, Complex64::new(0.0, 0.0));
         }
         let blocks = &mut spectra[..len];
         let block_len = rows * BLOCK_BINS;
+        let last_bin = self.bins.len() - 1;
+        // Folding here rather than per row afterwards: the spectra of one
+        // tile are q times smaller and are read once.
         let fill_block =
             |(column, own): &mut (Vec<Complex64>, Vec<[Complex64; 4]>),
-             (block, (bins, amps)): (&mut [Complex64], (&[Bin], &[Amplitudes]))| {
-                for (f, (bin, amp)) in bins.iter().zip(amps).enumerate() {
-                    column.clear();
-                    let offsets = bin.offsets(source, self.points_per_bay, own);
-                    receptance_on_grid(&bin.fl, offsets, source.index, amp, ranges, column)?;
-                    for (run, g) in block.chunks_exact_mut(BLOCK_BINS).zip(column.iter()) {
-                        run[f] = g * bin.weight;
+             (block, folded): (&mut [Complex64], &[Vec<Alias>])| {
+                for (f, aliases) in folded.iter().enumerate() {
+                    for (a, alias) in aliases.iter().enumerate() {
+                        let (bin, amp) = match (self.bins.get(alias.bin), amplitudes.get(alias.bin))
+                        {
+                            (Some(b), Some(a)) => (b, a),
+                            _ => {
+                                return Err(SolveError::at(
+                                    0.0,
+                                    "internal: alias outside the band",
+                                ));
+                            }
+                        };
+                        column.clear();
+                        let offsets = bin.offsets(source, self.points_per_bay, own);
+                        receptance_on_grid(&bin.fl, offsets, source.index, amp, ranges, column)?;
+                        // DC and Nyquist bins of a real signal are real.
+                        let real = alias.bin == 0 || alias.bin == last_bin;
+                        for (run, g) in block.chunks_exact_mut(BLOCK_BINS).zip(column.iter()) {
+                            let g = if real {
+                                Complex64::new(g.re, 0.0)
+                            } else if alias.conjugate {
+                                g.conj()
+                            } else {
+                                *g
+                            } * bin.weight;
+                            run[f] = if a == 0 { g } else { run[f] + g };
+                        }
                     }
                 }
                 Ok::<(), SolveError>(())
@@ -435,58 +463,40 @@ impl FieldSolver {
         match par {
             Parallelism::Rayon => blocks
                 .par_chunks_mut(block_len)
-                .zip(
-                    self.bins
-                        .par_chunks(BLOCK_BINS)
-                        .zip(amplitudes.par_chunks(BLOCK_BINS)),
-                )
+                .zip(self.fold.par_chunks(BLOCK_BINS))
                 .try_for_each_init(block_state, fill_block)?,
             Parallelism::Sequential => {
                 let mut state = block_state();
                 blocks
                     .chunks_mut(block_len)
-                    .zip(
-                        self.bins
-                            .chunks(BLOCK_BINS)
-                            .zip(amplitudes.chunks(BLOCK_BINS)),
-                    )
+                    .zip(self.fold.chunks(BLOCK_BINS))
                     .try_for_each(|job| fill_block(&mut state, job))?
             }
         }
         let blocks = &*blocks;
         let row_state = || {
             (
-                vec![Complex64::new(0.0, 0.0); n_bins],
                 self.c2r.make_input_vec(),
                 self.c2r.make_output_vec(),
                 self.c2r.make_scratch_vec(),
             )
         };
-        let transform_row = |(full, input, output, scratch): &mut (
-            Vec<Complex64>,
-            Vec<Complex64>,
-            Vec<f64>,
-            Vec<Complex64>,
-        ),
-                             (row, out): (usize, &mut [f64])| {
-            let runs = blocks
-                .chunks_exact(block_len)
-                .map(|b| &b[row * BLOCK_BINS..(row + 1) * BLOCK_BINS]);
-            for (dst, run) in full.chunks_mut(BLOCK_BINS).zip(runs) {
-                dst.copy_from_slice(&run[..dst.len()]);
-            }
-            // DC and Nyquist bins of a real signal are real.
-            real_ends(full);
-            // Only every q-th sample is kept: fold the band onto the q times
-            // shorter transform instead of computing the rest.
-            fold_spectrum(full, self.spectrum.oversampling, input);
-            real_ends(input);
-            // Lengths come from the plan itself: process cannot fail.
-            let _ = self.c2r.process_with_scratch(input, output, scratch);
-            for (o, v) in out.iter_mut().zip(output.iter()) {
-                *o = *v;
-            }
-        };
+        let transform_row =
+            |(input, output, scratch): &mut (Vec<Complex64>, Vec<f64>, Vec<Complex64>),
+             (row, out): (usize, &mut [f64])| {
+                let runs = blocks
+                    .chunks_exact(block_len)
+                    .map(|b| &b[row * BLOCK_BINS..(row + 1) * BLOCK_BINS]);
+                for (dst, run) in input.chunks_mut(BLOCK_BINS).zip(runs) {
+                    dst.copy_from_slice(&run[..dst.len()]);
+                }
+                real_ends(input);
+                // Lengths come from the plan itself: process cannot fail.
+                let _ = self.c2r.process_with_scratch(input, output, scratch);
+                for (o, v) in out.iter_mut().zip(output.iter()) {
+                    *o = *v;
+                }
+            };
         match par {
             Parallelism::Rayon => out
                 .par_chunks_mut(samples.max(1))
@@ -544,26 +554,43 @@ pub fn hat_fields(
     requests.iter().map(|r| solver.field(r)).collect()
 }
 
-/// Half spectrum of every `q`-th sample of a real signal from the half
-/// spectrum `full` of the signal (`full.len() = N/2 + 1`, N even, `N = q n`,
-/// `out.len() = n/2 + 1`), for unnormalised inverse transforms:
+/// One bin of the full half spectrum that lands on a bin of the folded one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Alias {
+    /// Bin of the full half spectrum.
+    bin: usize,
+    /// It lands as its complex conjugate (it stands for a bin above `N/2`).
+    conjugate: bool,
+}
+
+/// Which bins of the half spectrum of a real signal (`full_len = N/2 + 1`,
+/// N even, `N = q n`) sum to each bin of the half spectrum of its every
+/// `q`-th sample (`out_len = n/2 + 1`), for unnormalised inverse transforms:
 /// `Y[k] = sum_r X[k + r n]`, with `X[N - k] = conj(X[k])` above `N/2`.
-fn fold_spectrum(full: &[Complex64], q: usize, out: &mut [Complex64]) {
-    let big = 2 * (full.len() - 1);
+fn fold_map(full_len: usize, q: usize, out_len: usize) -> Vec<Vec<Alias>> {
+    let big = 2 * (full_len - 1);
     let n = big / q.max(1);
-    for (k, y) in out.iter_mut().enumerate() {
-        *y = (0..q.max(1))
-            .map(|r| k + r * n)
-            .filter(|&idx| idx < big)
-            .map(|idx| {
-                if idx < full.len() {
-                    full[idx]
-                } else {
-                    full[big - idx].conj()
-                }
-            })
-            .sum();
-    }
+    (0..out_len)
+        .map(|k| {
+            (0..q.max(1))
+                .map(|r| k + r * n)
+                .filter(|&idx| idx < big)
+                .map(|idx| {
+                    if idx < full_len {
+                        Alias {
+                            bin: idx,
+                            conjugate: false,
+                        }
+                    } else {
+                        Alias {
+                            bin: big - idx,
+                            conjugate: true,
+                        }
+                    }
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// Where a source sits on the receiver grid: `xi = j0 d / M + e`, `0 <= e < d / M`.
@@ -684,7 +711,19 @@ mod tests {
             let last = x.len() - 1;
             x[last].im = 0.0;
             let mut y = small.make_input_vec();
-            fold_spectrum(&x, q, &mut y);
+            let map = fold_map(x.len(), q, y.len());
+            for (y, aliases) in y.iter_mut().zip(&map) {
+                *y = aliases
+                    .iter()
+                    .map(|a| {
+                        if a.conjugate {
+                            x[a.bin].conj()
+                        } else {
+                            x[a.bin]
+                        }
+                    })
+                    .sum();
+            }
             y[0].im = 0.0;
             if n % 2 == 0 {
                 let last = y.len() - 1;
