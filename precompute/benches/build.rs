@@ -8,7 +8,9 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use railgreen_precompute::Track;
 use railgreen_precompute::build::build_table;
-use railgreen_precompute::green::{FieldRequest, FieldScratch, FieldSolver, Parallelism};
+use railgreen_precompute::green::{
+    FieldRequest, FieldScratch, FieldSolver, Parallelism, ReceiverPath,
+};
 use railgreen_precompute::matrix::{MatrixOptions, green_matrices, matrix_spectrum};
 use railgreen_precompute::receptance::PeriodicTrack;
 use railgreen_precompute::scenario::Scenario;
@@ -76,6 +78,13 @@ fn stages(c: &mut Criterion) {
         )
         .collect(),
         samples: lags,
+        // Read along the three relative paths of two loads 1.8 m apart.
+        paths: [-1.8, 0.0, 1.8]
+            .map(|start_m| ReceiverPath {
+                start_m,
+                step_m: 20.0 * dt,
+            })
+            .to_vec(),
     };
     let rows: usize = request
         .receivers

@@ -50,6 +50,9 @@ pub struct BuildReport {
     pub reference_frequency_hz: f64,
     /// Truncation at `T`: relative RMS of the response tail beyond it.
     pub memory_error: f64,
+    /// The response one transform period later, aliased onto the computed
+    /// lags (relative RMS bound, see [`crate::matrix::PERIOD_MEMORIES`]).
+    pub periodization_error: f64,
     /// Modal tail: fit residual over lags H..L (broadband, relative L2, worst phase and load).
     pub tail_fit_error: f64,
     /// Modal tail: the fit residual's harmonic response at the reference frequency.
@@ -65,7 +68,7 @@ pub struct BuildReport {
     pub grid_error: f64,
     /// 16-bit storage (relative L2), 0 for f32.
     pub quantization_error: f64,
-    /// Sum of memory, tail (fit and beyond), phases, grid and storage: the
+    /// Sum of memory, periodization, tail (fit and beyond), phases, grid and storage: the
     /// estimated relative error of the kernel's output.
     pub estimated_error: f64,
     /// Storage precision.
@@ -80,7 +83,7 @@ impl fmt::Display for BuildReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "N={} L={} H={} modes={} phases={} T={:.4} s bytes={} est. error={:.2e} (memory {:.1e}, tail fit {:.1e} / {:.1e} at {} Hz, tail beyond T {:.1e}, phases {:.1e} RMS at {} Hz / {:.1e} worst local / {:.1e} broadband, grid {:.1e}, storage {:.1e}) in {:.2} s",
+            "N={} L={} H={} modes={} phases={} T={:.4} s bytes={} est. error={:.2e} (memory {:.1e}, periodization {:.1e}, tail fit {:.1e} / {:.1e} at {} Hz, tail beyond T {:.1e}, phases {:.1e} RMS at {} Hz / {:.1e} worst local / {:.1e} broadband, grid {:.1e}, storage {:.1e}) in {:.2} s",
             self.n_loads,
             self.lags,
             self.head_lags,
@@ -90,6 +93,7 @@ impl fmt::Display for BuildReport {
             self.bytes,
             self.estimated_error,
             self.memory_error,
+            self.periodization_error,
             self.tail_fit_error,
             self.tail_harmonic_error,
             self.reference_frequency_hz,
@@ -270,8 +274,14 @@ pub fn build_table(
         Precision::I16 => (Storage::I16, quantization_error(&stored)),
     };
     let memory_error = memory.tail_error;
-    let estimated_error =
-        memory_error + tail_fit.0 + tail_fit.2 + phase_error.harmonic + grid_error + q_err;
+    let periodization_error = memory.periodization_error;
+    let estimated_error = memory_error
+        + periodization_error
+        + tail_fit.0
+        + tail_fit.2
+        + phase_error.harmonic
+        + grid_error
+        + q_err;
     let spec = TableSpec {
         n_loads: scenario.loads.len(),
         n_phases: p,
@@ -298,6 +308,7 @@ pub fn build_table(
         speed_m_per_s: scenario.speed,
         reference_frequency_hz: f_ref,
         memory_error,
+        periodization_error,
         tail_fit_error: tail_fit.0,
         tail_harmonic_error: tail_fit.1,
         tail_beyond_memory: tail_fit.2,

@@ -90,6 +90,65 @@ pub struct FieldRequest {
     pub receivers: Vec<Range<i64>>,
     /// Number of time samples `t_m = m dt` wanted, `m = 0 .. samples`.
     pub samples: usize,
+    /// Moving receivers the field will be read along: a grid receiver keeps
+    /// only the samples at which one of them is within the interpolation
+    /// stencil of it. Empty: every sample of every receiver is kept.
+    pub paths: Vec<ReceiverPath>,
+}
+
+/// A receiver moving over the grid: at sample `m` it is `start_m - step_m m` (m) from the source.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReceiverPath {
+    /// Offset from the source at sample 0, m.
+    pub start_m: f64,
+    /// Distance it moves back per sample, m (`V dt`).
+    pub step_m: f64,
+}
+
+/// Grid steps either side of a path within which a receiver's samples are
+/// kept ([`HatField::interpolate`] reaches 3).
+const PATH_MARGIN_STEPS: f64 = 4.0;
+
+/// Samples of one receiver row kept in a [`HatField`].
+#[derive(Debug, Clone, PartialEq)]
+struct Span {
+    /// Sample indices `m`.
+    samples: Range<usize>,
+    /// Where the first of them is in the field's values.
+    offset: usize,
+}
+
+/// The sample ranges receiver `j` (grid step `dy_m`) keeps for `request`, sorted and disjoint.
+fn kept_samples(request: &FieldRequest, j: i64, dy_m: f64) -> Vec<Range<usize>> {
+    let n = request.samples;
+    if request.paths.is_empty() {
+        return std::iter::once(0..n).collect();
+    }
+    let y = j as f64 * dy_m;
+    let reach = PATH_MARGIN_STEPS * dy_m;
+    let mut windows: Vec<Range<usize>> = request
+        .paths
+        .iter()
+        .filter_map(|p| {
+            if p.step_m <= 0.0 || p.step_m.is_nan() {
+                // A standing receiver: all samples or none.
+                return ((p.start_m - y).abs() <= reach).then_some(0..n);
+            }
+            let lo = ((p.start_m - y - reach) / p.step_m).floor().max(0.0);
+            let hi = ((p.start_m - y + reach) / p.step_m).ceil() + 1.0;
+            let (lo, hi) = (lo.min(n as f64) as usize, hi.clamp(0.0, n as f64) as usize);
+            (lo < hi).then_some(lo..hi)
+        })
+        .collect();
+    windows.sort_by_key(|w| w.start);
+    let mut merged: Vec<Range<usize>> = Vec::with_capacity(windows.len());
+    for w in windows {
+        match merged.last_mut() {
+            Some(last) if w.start <= last.end => last.end = last.end.max(w.end),
+            _ => merged.push(w),
+        }
+    }
+    merged
 }
 
 /// `h(xi + y_j, xi, t_m)` on a receiver grid for one source.
@@ -103,25 +162,34 @@ pub struct HatField {
     pub bay_m: f64,
     /// Time step, s.
     pub dt_s: f64,
-    /// Values, m/N: row per receiver (in the order of the ranges), `samples` per row.
+    /// Values, m/N: the kept samples of each receiver (in the order of the ranges).
     values: Vec<f64>,
-    /// Start offset in `values` rows of each range.
+    /// Kept samples of every row, row by row.
+    spans: Vec<Span>,
+    /// Row `r`'s spans are `spans[row_spans[r]..row_spans[r + 1]]`.
+    row_spans: Vec<usize>,
+    /// First row of each range.
     range_rows: Vec<usize>,
 }
 
 impl HatField {
-    /// `h` at grid receiver `j` and sample `m`, or `None` off the grid.
+    /// `h` at grid receiver `j` and sample `m`, or `None` off the grid (or
+    /// off the samples the request's paths keep).
     pub fn at(&self, j: i64, m: usize) -> Option<f64> {
-        let n = self.request.samples;
-        if m >= n {
-            return None;
-        }
-        self.request
+        let row = self
+            .request
             .receivers
             .iter()
             .zip(&self.range_rows)
             .find(|(r, _)| r.contains(&j))
-            .map(|(r, &row0)| self.values[(row0 + (j - r.start) as usize) * n + m])
+            .map(|(r, &row0)| row0 + (j - r.start) as usize)?;
+        let spans = self
+            .spans
+            .get(*self.row_spans.get(row)?..*self.row_spans.get(row + 1)?)?;
+        let span = spans.iter().find(|s| s.samples.contains(&m))?;
+        self.values
+            .get(span.offset + m - span.samples.start)
+            .copied()
     }
 
     /// `h` at receiver offset `y_m` from the source and sample `m`, by 4-point
@@ -171,6 +239,13 @@ impl HatField {
 /// source is computed by one task and stays in L2; the FFT inputs gather
 /// contiguous runs of this length from each block.
 const BLOCK_BINS: usize = 32;
+
+/// Receivers whose spectra are gathered and transformed together.
+const ROW_GROUP: usize = 8;
+
+/// Largest band oversampling `q` a [`FieldSolver`] takes (each folded bin
+/// sums at most `q` bins, held on the stack).
+pub const MAX_OVERSAMPLING: usize = 4;
 
 /// Receivers per tile of one source: the tile's spectra (rows × bins × 16 B,
 /// 44 MB at 10,801 bins) are what a thread holds, instead of all its rows.
@@ -265,6 +340,12 @@ impl FieldSolver {
         spectrum: &Spectrum,
         points_per_bay: usize,
     ) -> Result<Self, SolveError> {
+        if !(1..=MAX_OVERSAMPLING).contains(&spectrum.oversampling) {
+            return Err(SolveError::at(
+                0.0,
+                "internal: band oversampling outside 1 ..= MAX_OVERSAMPLING",
+            ));
+        }
         let d = track.bay_m();
         let dy = d / points_per_bay as f64;
         let df = 1.0 / spectrum.effective_period_s();
@@ -356,22 +437,46 @@ impl FieldSolver {
                 .collect::<Result<_, _>>(),
             Parallelism::Sequential => self.bins.iter().map(amplitude).collect::<Result<_, _>>(),
         }?;
-        let samples = request.samples;
+        // The samples every row keeps, and where they go.
+        let dy = self.bay_m / self.points_per_bay as f64;
+        let mut spans = Vec::new();
+        let mut row_spans = vec![0];
+        let mut kept = 0;
+        for j in request.receivers.iter().flat_map(|r| r.clone()) {
+            for samples in kept_samples(request, j, dy) {
+                let len = samples.len();
+                spans.push(Span {
+                    samples,
+                    offset: kept,
+                });
+                kept += len;
+            }
+            row_spans.push(spans.len());
+        }
         // Every value is written by its tile: a recycled buffer needs no clearing.
         let mut values = std::mem::take(&mut scratch.values);
-        values.resize(rows * samples, 0.0);
+        values.resize(kept, 0.0);
         let mut first = 0;
         for tile in row_tiles(&request.receivers, TILE_ROWS) {
             let tile_rows = receiver_count(&tile);
-            let out = &mut values[first * samples..(first + tile_rows) * samples];
+            let rows = &row_spans[first..=first + tile_rows];
+            let (start, end) = (spans[rows[0]..].first(), spans[..rows[tile_rows]].last());
+            let values_range = match (start, end) {
+                (Some(s), Some(e)) if rows[0] < rows[tile_rows] => {
+                    s.offset..e.offset + e.samples.len()
+                }
+                _ => 0..0,
+            };
             self.tile(
                 &source,
                 &amplitudes,
                 &tile,
-                tile_rows,
-                samples,
+                TileRows {
+                    spans: &spans,
+                    row_spans: rows,
+                },
                 &mut scratch.spectra,
-                out,
+                &mut values[values_range],
                 par,
             )?;
             first += tile_rows;
@@ -387,30 +492,53 @@ impl FieldSolver {
             .collect();
         Ok(HatField {
             request: request.clone(),
-            spacing_m: self.bay_m / self.points_per_bay as f64,
+            spacing_m: dy,
             bay_m: self.bay_m,
             dt_s: dt,
             values,
+            spans,
+            row_spans,
             range_rows,
         })
     }
 }
 
+/// The rows of one tile: row `r` keeps `spans[row_spans[r]..row_spans[r + 1]]`.
+#[derive(Clone, Copy)]
+struct TileRows<'a> {
+    spans: &'a [Span],
+    row_spans: &'a [usize],
+}
+
+impl TileRows<'_> {
+    fn count(&self) -> usize {
+        self.row_spans.len().saturating_sub(1)
+    }
+
+    /// The spans of row `r` of the tile.
+    fn of(&self, r: usize) -> &[Span] {
+        match (self.row_spans.get(r), self.row_spans.get(r + 1)) {
+            (Some(&a), Some(&b)) => self.spans.get(a..b).unwrap_or(&[]),
+            _ => &[],
+        }
+    }
+}
+
 impl FieldSolver {
-    /// Hat responses of the receivers `ranges` (`rows` of them) of one source
-    /// into `out` (`rows * samples`), through the block-major `spectra`.
+    /// Hat responses of the receivers `ranges` of one source, the samples
+    /// `kept` of each, into `out` (row by row), through the block-major `spectra`.
     #[allow(clippy::too_many_arguments)]
     fn tile(
         &self,
         source: &GridSource,
         amplitudes: &[Amplitudes],
         ranges: &[Range<i64>],
-        rows: usize,
-        samples: usize,
+        kept: TileRows<'_>,
         spectra: &mut Vec<Complex64>,
         out: &mut [f64],
         par: Parallelism,
     ) -> Result<(), SolveError> {
+        let rows = kept.count();
         // Block-major spectra of the folded (q times shorter) transform:
         // block b holds, receiver by receiver, its BLOCK_BINS folded bins.
         // Every entry read below is written first, so the buffer is only
@@ -423,43 +551,57 @@ impl FieldSolver {
         let blocks = &mut spectra[..len];
         let block_len = rows * BLOCK_BINS;
         let last_bin = self.bins.len() - 1;
+        let runs = grid_runs(source.index, self.points_per_bay as i64, ranges);
         // Folding here rather than per row afterwards: the spectra of one
-        // tile are q times smaller and are read once.
+        // tile are q times smaller, and each entry is written once.
         let fill_block =
-            |(column, own): &mut (Vec<Complex64>, Vec<[Complex64; 4]>),
+            |own: &mut Vec<Vec<[Complex64; 4]>>,
              (block, folded): (&mut [Complex64], &[Vec<Alias>])| {
+                own.resize_with(MAX_OVERSAMPLING, Vec::new);
                 for (f, aliases) in folded.iter().enumerate() {
-                    for (a, alias) in aliases.iter().enumerate() {
-                        let (bin, amp) = match (self.bins.get(alias.bin), amplitudes.get(alias.bin))
-                        {
-                            (Some(b), Some(a)) => (b, a),
-                            _ => {
-                                return Err(SolveError::at(
-                                    0.0,
-                                    "internal: alias outside the band",
-                                ));
-                            }
+                    // Each alias's bin and offset table (its own for an off-grid source).
+                    let mut tables = heapless::Vec::<_, MAX_OVERSAMPLING>::new();
+                    for (alias, own) in aliases.iter().zip(own.iter_mut()) {
+                        let (Some(bin), Some(amp)) =
+                            (self.bins.get(alias.bin), amplitudes.get(alias.bin))
+                        else {
+                            return Err(SolveError::at(0.0, "internal: alias outside the band"));
                         };
-                        column.clear();
-                        let offsets = bin.offsets(source, self.points_per_bay, own);
-                        receptance_on_grid(&bin.fl, offsets, source.index, amp, ranges, column)?;
                         // DC and Nyquist bins of a real signal are real.
                         let real = alias.bin == 0 || alias.bin == last_bin;
-                        for (run, g) in block.chunks_exact_mut(BLOCK_BINS).zip(column.iter()) {
-                            let g = if real {
-                                Complex64::new(g.re, 0.0)
-                            } else if alias.conjugate {
-                                g.conj()
-                            } else {
-                                *g
-                            } * bin.weight;
-                            run[f] = if a == 0 { g } else { run[f] + g };
+                        let table = bin.offsets(source, self.points_per_bay, own);
+                        let _ = tables.push((bin, amp, table, (alias.conjugate, real)));
+                    }
+                    let mut slots = block.chunks_exact_mut(BLOCK_BINS);
+                    for run in &runs {
+                        let mut terms = heapless::Vec::<_, MAX_OVERSAMPLING>::new();
+                        for &(bin, amp, table, mode) in &tables {
+                            let term = RunTerm::new(&bin.fl, table, amp, run, bin.weight, mode)?;
+                            let _ = terms.push(term);
+                        }
+                        // Two aliases (q = 2) are the common case: no inner loop.
+                        match terms.as_slice() {
+                            [a, b] if a.is_plain() && b.is_conjugate() => {
+                                let rows = a.table.iter().zip(b.table).zip(slots.by_ref());
+                                for ((ta, tb), slot) in rows {
+                                    let x = ta[a.lane] * a.c0 + ta[a.lane + 1] * a.c1;
+                                    let y = tb[b.lane].conj() * b.c0 + tb[b.lane + 1].conj() * b.c1;
+                                    slot[f] = x + y;
+                                }
+                            }
+                            terms => {
+                                for (i, slot) in (0..run.len).zip(slots.by_ref()) {
+                                    slot[f] = terms
+                                        .iter()
+                                        .fold(Complex64::new(0.0, 0.0), |acc, t| acc + t.at(i));
+                                }
+                            }
                         }
                     }
                 }
                 Ok::<(), SolveError>(())
             };
-        let block_state = || (Vec::with_capacity(rows), Vec::new());
+        let block_state = Vec::new;
         match par {
             Parallelism::Rayon => blocks
                 .par_chunks_mut(block_len)
@@ -474,39 +616,63 @@ impl FieldSolver {
             }
         }
         let blocks = &*blocks;
+        // Rows are transformed ROW_GROUP at a time: their runs lie side by
+        // side in every block, so the gather reads contiguous memory.
         let row_state = || {
             (
-                self.c2r.make_input_vec(),
+                vec![self.c2r.make_input_vec(); ROW_GROUP],
                 self.c2r.make_output_vec(),
                 self.c2r.make_scratch_vec(),
             )
         };
-        let transform_row =
-            |(input, output, scratch): &mut (Vec<Complex64>, Vec<f64>, Vec<Complex64>),
-             (row, out): (usize, &mut [f64])| {
-                let runs = blocks
-                    .chunks_exact(block_len)
-                    .map(|b| &b[row * BLOCK_BINS..(row + 1) * BLOCK_BINS]);
-                for (dst, run) in input.chunks_mut(BLOCK_BINS).zip(runs) {
-                    dst.copy_from_slice(&run[..dst.len()]);
+        // Each row's share of `out`: its kept samples, one span after another.
+        let mut row_outs: Vec<(usize, &mut [f64])> = Vec::with_capacity(rows);
+        let mut rest = out;
+        for r in 0..rows {
+            let len: usize = kept.of(r).iter().map(|s| s.samples.len()).sum();
+            let len = len.min(rest.len());
+            let (mine, tail) = std::mem::take(&mut rest).split_at_mut(len);
+            row_outs.push((r, mine));
+            rest = tail;
+        }
+        let transform_rows =
+            |(inputs, output, scratch): &mut (Vec<Vec<Complex64>>, Vec<f64>, Vec<Complex64>),
+             group: &mut [(usize, &mut [f64])]| {
+                let Some(&(first, _)) = group.first() else {
+                    return;
+                };
+                for (b, block) in blocks.chunks_exact(block_len).enumerate() {
+                    let runs = block[first * BLOCK_BINS..(first + group.len()) * BLOCK_BINS]
+                        .chunks_exact(BLOCK_BINS);
+                    for (input, run) in inputs.iter_mut().zip(runs) {
+                        if let Some(dst) = input.chunks_mut(BLOCK_BINS).nth(b) {
+                            dst.copy_from_slice(&run[..dst.len()]);
+                        }
+                    }
                 }
-                real_ends(input);
-                // Lengths come from the plan itself: process cannot fail.
-                let _ = self.c2r.process_with_scratch(input, output, scratch);
-                for (o, v) in out.iter_mut().zip(output.iter()) {
-                    *o = *v;
+                for (input, (r, out)) in inputs.iter_mut().zip(group.iter_mut()) {
+                    real_ends(input);
+                    // Lengths come from the plan itself: process cannot fail.
+                    let _ = self.c2r.process_with_scratch(input, output, scratch);
+                    let mut out = out.iter_mut();
+                    for span in kept.of(*r) {
+                        let wanted = output.get(span.samples.clone()).unwrap_or(&[]);
+                        // `wanted` first: zip must not take an extra slot from `out`.
+                        for (v, o) in wanted.iter().zip(out.by_ref()) {
+                            *o = *v;
+                        }
+                    }
                 }
             };
         match par {
-            Parallelism::Rayon => out
-                .par_chunks_mut(samples.max(1))
-                .enumerate()
-                .for_each_init(row_state, transform_row),
+            Parallelism::Rayon => row_outs
+                .par_chunks_mut(ROW_GROUP)
+                .for_each_init(row_state, transform_rows),
             Parallelism::Sequential => {
                 let mut state = row_state();
-                out.chunks_mut(samples.max(1))
-                    .enumerate()
-                    .for_each(|job| transform_row(&mut state, job))
+                row_outs
+                    .chunks_mut(ROW_GROUP)
+                    .for_each(|group| transform_rows(&mut state, group))
             }
         }
         Ok(())
@@ -641,51 +807,148 @@ fn offset_table(
         .collect()
 }
 
+/// Receivers of one bay on one side of a source: they share the waves'
+/// amplitudes there (right waves for `j >= 0`, left ones below).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct GridRun {
+    /// Bay of the receivers, counted from the reference bay.
+    bay: i32,
+    /// In-bay grid offset of the first receiver.
+    offset: usize,
+    /// Number of receivers.
+    len: usize,
+    /// Right of the source (or at it).
+    right: bool,
+}
+
+/// The receivers `ranges` of a source at grid index `j0` (`per` points per
+/// bay) as [`GridRun`]s, in receiver order.
+fn grid_runs(j0: i64, per: i64, ranges: &[Range<i64>]) -> Vec<GridRun> {
+    let mut runs = Vec::new();
+    for range in ranges {
+        let mut j = range.start;
+        while j < range.end {
+            let g = j0 + j;
+            let m = g.rem_euclid(per);
+            let mut stop = (j + per - m).min(range.end);
+            if j < 0 {
+                stop = stop.min(0);
+            }
+            runs.push(GridRun {
+                bay: g.div_euclid(per) as i32,
+                offset: m as usize,
+                len: (stop - j) as usize,
+                right: j >= 0,
+            });
+            j = stop;
+        }
+    }
+    runs
+}
+
+/// One bin's share of a folded spectrum on one [`GridRun`]: the receptance
+/// at in-bay offset `m` is `t[m][lane] c0 + t[m][lane + 1] c1`, conjugated
+/// and/or reduced to its real part as the fold asks, times the bin weight.
+struct RunTerm<'a> {
+    table: &'a [[Complex64; 4]],
+    lane: usize,
+    c0: Complex64,
+    c1: Complex64,
+    conjugate: bool,
+    real: bool,
+}
+
+impl<'a> RunTerm<'a> {
+    /// The term of `bin` (wave amplitudes `amp`, offset table `table`) on `run`, weighted by `weight`.
+    fn new(
+        fl: &Floquet,
+        table: &'a [[Complex64; 4]],
+        amp: &Amplitudes,
+        run: &GridRun,
+        weight: f64,
+        alias: (bool, bool),
+    ) -> Result<Self, SolveError> {
+        let (conjugate, real) = alias;
+        let (alpha, beta) = amp;
+        let (_, mu_r, _, mu_l) = fl.waves();
+        let (c0, c1, lane) = if run.right {
+            (
+                mu_r[0].powi(run.bay) * alpha[0],
+                mu_r[1].powi(run.bay) * alpha[1],
+                0,
+            )
+        } else {
+            (
+                mu_l[0].powi(run.bay) * beta[0],
+                mu_l[1].powi(run.bay) * beta[1],
+                2,
+            )
+        };
+        let table = table
+            .get(run.offset..run.offset + run.len)
+            .ok_or_else(|| SolveError::at(fl.omega(), "internal: receiver run outside the bay"))?;
+        // conj(t c) = conj(t) conj(c): the amplitudes are conjugated once here.
+        let (c0, c1) = if conjugate && !real {
+            (c0.conj(), c1.conj())
+        } else {
+            (c0, c1)
+        };
+        Ok(RunTerm {
+            table,
+            lane,
+            c0: c0 * weight,
+            c1: c1 * weight,
+            conjugate: conjugate && !real,
+            real,
+        })
+    }
+
+    /// Neither conjugated nor reduced to its real part.
+    fn is_plain(&self) -> bool {
+        !self.conjugate && !self.real
+    }
+
+    /// Conjugated (and not reduced to its real part).
+    fn is_conjugate(&self) -> bool {
+        self.conjugate
+    }
+
+    /// The term at the `i`-th receiver of its run.
+    #[inline(always)]
+    fn at(&self, i: usize) -> Complex64 {
+        let t = &self.table[i];
+        let (a, b) = (t[self.lane], t[self.lane + 1]);
+        let (a, b) = if self.conjugate {
+            (a.conj(), b.conj())
+        } else {
+            (a, b)
+        };
+        let g = a * self.c0 + b * self.c1;
+        if self.real {
+            Complex64::new(g.re, 0.0)
+        } else {
+            g
+        }
+    }
+}
+
 /// `G(xi + j dy, xi, omega)` at the grid receivers `ranges` of a source at
 /// grid index `j0` with wave amplitudes `amp` (`offsets` from [`offset_table`]
-/// for its in-grid fraction), appended to `out`.
+/// for its in-grid fraction), in receiver order.
+#[cfg(test)]
 fn receptance_on_grid(
     fl: &Floquet,
     offsets: &[[Complex64; 4]],
     j0: i64,
     amp: &Amplitudes,
     ranges: &[Range<i64>],
-    out: &mut Vec<Complex64>,
-) -> Result<(), SolveError> {
-    let (alpha, beta) = amp;
-    let (_, mu_r, _, mu_l) = fl.waves();
-    let per = offsets.len() as i64;
-    for range in ranges {
-        let mut j = range.start;
-        // Runs of receivers in one bay on one side of the source share the
-        // waves' amplitudes there: right waves for j >= 0, left ones below.
-        while j < range.end {
-            let g = j0 + j;
-            let bay = g.div_euclid(per) as i32;
-            let m = g.rem_euclid(per);
-            let mut stop = (j + per - m).min(range.end);
-            if j < 0 {
-                stop = stop.min(0);
-            }
-            let (c0, c1, lane) = if j >= 0 {
-                (
-                    mu_r[0].powi(bay) * alpha[0],
-                    mu_r[1].powi(bay) * alpha[1],
-                    0,
-                )
-            } else {
-                (mu_l[0].powi(bay) * beta[0], mu_l[1].powi(bay) * beta[1], 2)
-            };
-            let run = offsets
-                .get(m as usize..(m + stop - j) as usize)
-                .ok_or_else(|| {
-                    SolveError::at(fl.omega(), "internal: receiver run outside the bay")
-                })?;
-            out.extend(run.iter().map(|t| t[lane] * c0 + t[lane + 1] * c1));
-            j = stop;
-        }
+) -> Result<Vec<Complex64>, SolveError> {
+    let mut out = Vec::new();
+    for run in grid_runs(j0, offsets.len() as i64, ranges) {
+        let term = RunTerm::new(fl, offsets, amp, &run, 1.0, (false, false))?;
+        out.extend((0..run.len).map(|i| term.at(i)));
     }
-    Ok(())
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -758,6 +1021,7 @@ mod tests {
             source_m: 0.17,
             receivers: vec![-150..-140, -5..7, 200..203],
             samples: 1,
+            paths: Vec::new(),
         };
         // Off the grid (0.17 m: its own offset table) and on it (shared table).
         for xi in [0.17, 10.0 * 0.6 / 64.0, 0.0] {
@@ -781,8 +1045,9 @@ mod tests {
                 let mut out = Vec::new();
                 let amp = bin.fl.source(xi, 1.0, 0.0).unwrap().amplitudes();
                 let ranges = &req.receivers;
-                receptance_on_grid(&bin.fl, offsets, grid_source.index, &amp, ranges, &mut out)
-                    .unwrap();
+                out.extend(
+                    receptance_on_grid(&bin.fl, offsets, grid_source.index, &amp, ranges).unwrap(),
+                );
                 let js: Vec<i64> = req.receivers.iter().flat_map(|r| r.clone()).collect();
                 assert_eq!(js.len(), out.len());
                 let src = bin.fl.source(xi, 1.0, 0.0).unwrap();
@@ -811,6 +1076,7 @@ mod tests {
             source_m: 0.3,
             receivers: vec![0..1, 96..97],
             samples: 9000,
+            paths: Vec::new(),
         };
         let f = hat_fields(&p, &spec, 64, &[req]).unwrap();
         for (j, x) in [(0, 0.3), (96, 0.3 + 0.9)] {
@@ -821,5 +1087,65 @@ mod tests {
                 "j={j}: {sum:e} vs {g0:e}"
             );
         }
+    }
+
+    #[test]
+    fn fields_kept_along_paths_equal_the_full_field_there() {
+        // More rows than a tile (TILE_ROWS) in two ranges, so that tile and
+        // row-group edges fall inside rows that keep several sample spans.
+        let t = Track::paper();
+        let p = PeriodicTrack::new(&t);
+        let spec = Spectrum {
+            dt_s: 1e-4,
+            period_s: 0.2,
+            oversampling: 2,
+        };
+        let solver = FieldSolver::new(&p, &spec, 16).unwrap();
+        let paths = vec![
+            ReceiverPath {
+                start_m: 0.0,
+                step_m: 0.004,
+            },
+            ReceiverPath {
+                start_m: 0.9,
+                step_m: 0.004,
+            },
+        ];
+        let full = FieldRequest {
+            source_m: 0.15,
+            receivers: vec![-300..-20, -10..30],
+            samples: 700,
+            paths: Vec::new(),
+        };
+        let kept = FieldRequest {
+            paths: paths.clone(),
+            ..full.clone()
+        };
+        let a = solver.field(&full).unwrap();
+        let b = solver.field(&kept).unwrap();
+        assert!(
+            b.values.len() * 10 < a.values.len(),
+            "{} of {}",
+            b.values.len(),
+            a.values.len()
+        );
+        let mut checked = 0;
+        for path in &paths {
+            for m in 0..700 {
+                let y = path.start_m - path.step_m * m as f64;
+                match (a.interpolate(y, m), b.interpolate(y, m)) {
+                    (Some(x), Some(z)) => {
+                        assert_eq!(x, z, "y={y} m={m}");
+                        checked += 1;
+                    }
+                    (None, None) => {}
+                    other => panic!("y={y} m={m}: {other:?}"),
+                }
+            }
+        }
+        assert!(checked > 1000, "{checked}");
+        // Off the paths the kept field has nothing.
+        assert_eq!(b.at(-300, 0), None);
+        assert!(a.at(-300, 0).is_some());
     }
 }

@@ -8,7 +8,9 @@
 //! load) — reduced to the reference bay by periodicity — with receivers on
 //! the segments `y = a_i - a_k - V l dt` of its grid.
 
-use crate::green::{FieldRequest, FieldScratch, FieldSolver, Parallelism, Spectrum, hat_fields};
+use crate::green::{
+    FieldRequest, FieldScratch, FieldSolver, Parallelism, ReceiverPath, Spectrum, hat_fields,
+};
 use crate::receptance::{PeriodicTrack, SolveError};
 use num_complex::Complex64;
 use rayon::prelude::*;
@@ -79,11 +81,16 @@ impl Default for MatrixOptions {
     }
 }
 
-/// The transform used for a memory of `lags` steps of `dt_s`: period 2.5 memories (at least 64 steps).
+/// Period of the Green's-matrix transforms in memories: the sampled rows
+/// carry the response `PERIOD_MEMORIES` memories later as an alias (its
+/// size is [`MemoryChoice::periodization_error`]).
+pub const PERIOD_MEMORIES: f64 = 2.0;
+
+/// The transform used for a memory of `lags` steps of `dt_s`: period [`PERIOD_MEMORIES`] memories (at least 64 steps).
 pub fn matrix_spectrum(dt_s: f64, lags: usize, oversampling: usize) -> Spectrum {
     Spectrum {
         dt_s,
-        period_s: (2.5 * lags as f64 * dt_s).max(64.0 * dt_s),
+        period_s: (PERIOD_MEMORIES * lags as f64 * dt_s).max(64.0 * dt_s),
         oversampling,
     }
 }
@@ -135,24 +142,34 @@ pub fn green_matrices_with(
     // request's source (k 1e-12 m) keys back to the same source.
     let per_bay = (d * 1e12).round() as i64;
     let key = |x: f64| ((x.rem_euclid(d) * 1e12).round() as i64).rem_euclid(per_bay);
-    let mut sources: BTreeMap<i64, Vec<Range<i64>>> = BTreeMap::new();
-    let travel = speed_m_per_s * dt_s * (lags.saturating_sub(1)) as f64;
+    let mut sources: BTreeMap<i64, (Vec<Range<i64>>, Vec<ReceiverPath>)> = BTreeMap::new();
+    let step_m = speed_m_per_s * dt_s;
+    let travel = step_m * (lags.saturating_sub(1)) as f64;
     for &phi in phases_m {
         for &ak in positions_m {
-            let ranges = sources.entry(key(phi + ak)).or_default();
+            let (ranges, paths) = sources.entry(key(phi + ak)).or_default();
             for &ai in positions_m {
                 let hi = ai - ak;
                 let lo = hi - travel;
                 ranges.push(((lo / dy).floor() as i64 - 3)..((hi / dy).ceil() as i64 + 4));
+                // The field is read only along the moving receivers.
+                let path = ReceiverPath {
+                    start_m: hi,
+                    step_m,
+                };
+                if !paths.contains(&path) {
+                    paths.push(path);
+                }
             }
         }
     }
     let requests: Vec<FieldRequest> = sources
         .iter()
-        .map(|(&k, ranges)| FieldRequest {
+        .map(|(&k, (ranges, paths))| FieldRequest {
             source_m: k as f64 * 1e-12,
             receivers: merge(ranges.clone()),
             samples: lags,
+            paths: paths.clone(),
         })
         .collect();
     // Each source's field fills every (phase, receiver load) row it serves
@@ -261,6 +278,11 @@ pub struct MemoryChoice {
     pub memory_s: f64,
     /// Relative RMS of the response beyond `T` (worst source/receiver pair): the truncation error.
     pub tail_error: f64,
+    /// Relative RMS of the response beyond [`PERIOD_MEMORIES`] `T` (worst
+    /// pair): a bound of the alias the periodic transform adds to the
+    /// sampled rows (the response one period later); `tail_error` where the
+    /// probes do not reach that far.
+    pub periodization_error: f64,
 }
 
 /// The distances `|a_k − a_i|` (m) of every ordered pair of load positions,
@@ -351,39 +373,67 @@ fn memory_tail(
             source_m: s,
             receivers: merge(js.iter().map(|&j| j..j + 1).collect()),
             samples,
+            paths: Vec::new(),
         })
         .collect();
     let fields = hat_fields(track, &spectrum, points, &requests)?;
-    let mut memory_s: f64 = probe_dt;
-    let mut worst_tail: f64 = 0.0;
-    for f in &fields {
-        for &j in &js {
-            let h: Vec<f64> = (0..samples).map(|m| f.at(j, m).unwrap_or(0.0)).collect();
-            let total: f64 = h.iter().map(|v| v * v).sum();
-            if total == 0.0 {
-                continue;
-            }
-            // Tail energy from the end backwards.
-            let mut tail = 0.0;
-            let mut cut = samples;
-            for (m, v) in h.iter().enumerate().rev() {
-                let keep = match memory {
-                    Memory::Tolerance(tolerance) => ((tail + v * v) / total).sqrt() > tolerance,
-                    Memory::Given(t) => (m as f64) * probe_dt < t,
-                };
-                if keep {
-                    break;
-                }
-                tail += v * v;
-                cut = m;
-            }
-            memory_s = memory_s.max(cut as f64 * probe_dt);
-            worst_tail = worst_tail.max((tail / total).sqrt());
+    let responses: Vec<Vec<f64>> = fields
+        .iter()
+        .flat_map(|f| {
+            js.iter()
+                .map(move |&j| (0..samples).map(|m| f.at(j, m).unwrap_or(0.0)).collect())
+        })
+        .collect();
+    // Relative RMS of `h` from sample `from` on.
+    let beyond = |h: &[f64], from: usize| {
+        let total: f64 = h.iter().map(|v| v * v).sum();
+        let tail: f64 = h.iter().skip(from).map(|v| v * v).sum();
+        if total > 0.0 {
+            (tail / total).sqrt()
+        } else {
+            0.0
         }
+    };
+    let mut memory_s: f64 = probe_dt;
+    for h in &responses {
+        let total: f64 = h.iter().map(|v| v * v).sum();
+        if total == 0.0 {
+            continue;
+        }
+        // Tail energy from the end backwards.
+        let mut tail = 0.0;
+        let mut cut = samples;
+        for (m, v) in h.iter().enumerate().rev() {
+            let keep = match memory {
+                Memory::Tolerance(tolerance) => ((tail + v * v) / total).sqrt() > tolerance,
+                Memory::Given(t) => (m as f64) * probe_dt < t,
+            };
+            if keep {
+                break;
+            }
+            tail += v * v;
+            cut = m;
+        }
+        memory_s = memory_s.max(cut as f64 * probe_dt);
     }
+    let cut = (memory_s / probe_dt).round() as usize;
+    let worst = |from: usize| {
+        responses
+            .iter()
+            .map(|h| beyond(h, from))
+            .fold(0.0, f64::max)
+    };
+    let tail_error = worst(cut);
+    let alias_from = (PERIOD_MEMORIES * memory_s / probe_dt).round() as usize;
+    let periodization_error = if alias_from < samples {
+        worst(alias_from)
+    } else {
+        tail_error
+    };
     Ok(MemoryChoice {
         memory_s,
-        tail_error: worst_tail,
+        tail_error,
+        periodization_error,
     })
 }
 
