@@ -2,6 +2,7 @@
 #![forbid(unsafe_code)]
 
 mod commands;
+mod limits;
 mod output;
 mod plot;
 mod table_file;
@@ -68,8 +69,15 @@ impl From<railgreen_precompute::build::BuildError> for CliError {
         match e {
             BuildError::Config(e) => e.into(),
             BuildError::Solve(e) => e.into(),
+            BuildError::TooLarge(e) => e.into(),
             BuildError::Encode(_) | BuildError::Tail(_) => CliError::Internal(e.to_string()),
         }
+    }
+}
+
+impl From<railgreen_precompute::cost::TooLarge> for CliError {
+    fn from(e: railgreen_precompute::cost::TooLarge) -> Self {
+        CliError::Input(e.to_string())
     }
 }
 
@@ -82,6 +90,12 @@ impl From<railgreen_precompute::build::BuildError> for CliError {
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Most memory a command may use (estimated before it starts), e.g. `8G`, `512M` or bytes [default: half the machine's memory, at most 16G]
+    #[arg(long, global = true, value_parser = limits::parse_bytes)]
+    max_memory: Option<f64>,
+    /// Longest a command may run (estimated before it starts), s [default: 600]
+    #[arg(long, global = true, value_parser = limits::parse_seconds)]
+    max_time: Option<f64>,
 }
 
 #[derive(Subcommand)]
@@ -123,6 +137,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    limits::set(cli.max_memory, cli.max_time);
     let result = match cli.command {
         Command::Receptance(a) => commands::receptance::run(&a),
         Command::TrackInfo(a) => commands::track_info::run(&a),

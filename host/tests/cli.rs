@@ -563,3 +563,68 @@ fn compare_takes_negative_load_positions() {
         vec!["compare.csv".to_string(), "metrics.json".into()]
     );
 }
+
+#[test]
+fn requests_beyond_the_memory_or_time_limits_are_refused_up_front() {
+    let r = tmp("huge.csv");
+    let r = r.to_str().unwrap();
+    let x = tmp("huge.rgt");
+    let x = x.to_str().unwrap();
+    let start = std::time::Instant::now();
+    for (args, needle) in [
+        (format!("receptance --df 1e-9 --out {r}"), "raise --df"),
+        (
+            format!("receptance --method direct --bays 100000 --out {r}"),
+            "--bays",
+        ),
+        (
+            format!("precompute --speed 20 --loads 0 --memory 1e6 --out {x}"),
+            "memory probes",
+        ),
+        (
+            format!("precompute --speed 20 --loads 0 --frequency 1e9 --out {x}"),
+            "Green's matrices",
+        ),
+        (
+            format!("precompute --speed 20 --loads 0 --dt 1e-7 --out {x}"),
+            "--max-memory",
+        ),
+        (
+            format!("decay-rate --lines-per-band 1000000 --out {r}"),
+            "--lines-per-band",
+        ),
+        (
+            format!("compare --speed 20 --loads 0 --fe-elements-per-bay 100000 --out {r}.d"),
+            "FE run",
+        ),
+        (
+            format!("compare --speed 20 --loads 0 --phases 4096 --duration 0 --out {r}.d"),
+            "--duration",
+        ),
+        // A limit the user sets is the one applied.
+        (
+            format!("--max-memory 1k receptance --out {r}"),
+            "limits 1.0 kB",
+        ),
+    ] {
+        fails_with(&args, needle);
+    }
+    // Refused before any expensive work.
+    assert!(
+        start.elapsed().as_secs_f64() < 30.0,
+        "{:?}",
+        start.elapsed()
+    );
+    assert!(!std::path::Path::new(x).exists() && !std::path::Path::new(r).exists());
+}
+
+#[test]
+fn a_bay_too_long_for_the_waves_is_refused_not_iterated_forever() {
+    let toml = paper_toml().replace("d = 0.6", "d = 10000.0");
+    let path = tmp("long_bay.toml");
+    std::fs::write(&path, toml).unwrap();
+    let p = path.to_str().unwrap();
+    let start = std::time::Instant::now();
+    fails_with(&format!("track-info --track {p}"), "support.d");
+    assert!(start.elapsed().as_secs_f64() < 30.0);
+}

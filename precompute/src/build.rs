@@ -1,5 +1,6 @@
 //! The table build: memory length, phase count, Green's matrices, compaction report, table bytes.
 
+use crate::cost::{self, Limits, TooLarge};
 use crate::green::FieldSolver;
 use crate::matrix::{
     GreenMatrices, MatrixOptions, PhaseError, choose_memory, green_matrices_with,
@@ -120,6 +121,8 @@ pub enum BuildError {
     Encode(TableWriteError),
     /// The modal tail could not be fitted.
     Tail(TailFitError),
+    /// The build would exceed its memory or time limits.
+    TooLarge(TooLarge),
 }
 
 impl fmt::Display for BuildError {
@@ -129,6 +132,7 @@ impl fmt::Display for BuildError {
             BuildError::Solve(e) => write!(f, "solver failed {e}"),
             BuildError::Encode(e) => write!(f, "table encoding failed: {e}"),
             BuildError::Tail(e) => write!(f, "{e}"),
+            BuildError::TooLarge(e) => write!(f, "{e}"),
         }
     }
 }
@@ -147,6 +151,17 @@ pub fn build_table(
     scenario: &Scenario,
     progress: &(dyn Fn(&str, usize, usize) + Sync),
 ) -> Result<(Vec<u8>, BuildReport), BuildError> {
+    build_table_within(track, scenario, &Limits::NONE, progress)
+}
+
+/// [`build_table`], refused with [`BuildError::TooLarge`] before each
+/// expensive stage whose estimate ([`crate::cost`]) exceeds `limits`.
+pub fn build_table_within(
+    track: &Track,
+    scenario: &Scenario,
+    limits: &Limits,
+    progress: &(dyn Fn(&str, usize, usize) + Sync),
+) -> Result<(Vec<u8>, BuildReport), BuildError> {
     let start = Instant::now();
     track.validate().map_err(BuildError::Config)?;
     let d = track.support.d;
@@ -162,15 +177,52 @@ pub fn build_table(
     let budget = 0.5 * scenario.accuracy;
     let modal = scenario.tail == TailKind::Modal;
     let memory_budget = if modal { 0.5 * budget } else { budget };
-    progress("memory", 0, 1);
     let distances = load_distances(&scenario.loads);
+    let too_large = BuildError::TooLarge;
+    let observe_s = MAX_MEMORY_S.max(2.0 * scenario.memory.unwrap_or(0.0));
+    let probes = cost::memory_probes(observe_s, dt, 2.0 * distances.len() as f64);
+    limits
+        .check(
+            "the memory probes of this table",
+            probes,
+            "shorten --memory",
+        )
+        .map_err(too_large)?;
+    progress("memory", 0, 1);
     // A given memory still reports what it cuts off.
     let memory = match scenario.memory {
         Some(t) => tail_beyond_memory(&periodic, &distances, dt, t, MAX_MEMORY_S)?,
         None => choose_memory(&periodic, &distances, dt, memory_budget, MAX_MEMORY_S)?,
     };
     progress("memory", 1, 1);
-    let lags = ((memory.memory_s / dt).ceil() as usize).max(2);
+    let lags_f = (memory.memory_s / dt).ceil().max(2.0);
+    let span_m = scenario
+        .loads
+        .iter()
+        .fold(f64::NEG_INFINITY, |a, &b| a.max(b))
+        - scenario.loads.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+    // The phase count: as given, else a typical automatic choice.
+    let phases_estimate = scenario.phases.unwrap_or(32) as f64;
+    let matrices = cost::green_matrices(
+        scenario.loads.len(),
+        span_m,
+        scenario.speed,
+        dt,
+        lags_f,
+        phases_estimate,
+        d,
+        scenario.points_per_bay,
+    );
+    limits
+        .check(
+            &format!(
+                "the Green's matrices of this table ({lags_f:.0} lags of {dt:.3e} s, {phases_estimate} phases)"
+            ),
+            matrices,
+            "shorten --memory, raise --dt (or lower --frequency / --samples-per-period), or give fewer --phases",
+        )
+        .map_err(too_large)?;
+    let lags = lags_f as usize;
     let head_lags = ((HEAD_S / dt).round() as usize).max(2);
     // A tail shorter than the head is not worth a model.
     let modal = modal && lags > 2 * head_lags;

@@ -8,6 +8,7 @@
 pub mod beam;
 pub mod build;
 pub mod convolution;
+pub mod cost;
 pub mod envelope;
 pub mod fe;
 pub mod green;

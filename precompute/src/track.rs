@@ -417,6 +417,46 @@ impl Track {
                 });
             }
         }
+        self.validate_magnitudes()
+    }
+
+    /// Values of the right sign but outside what a railway track can have,
+    /// where the model's arithmetic breaks down (a bay whose waves overflow,
+    /// a stiffness that cancels the others out of the static system).
+    fn validate_magnitudes(&self) -> Result<(), ConfigError> {
+        let r = &self.rail;
+        let s = &self.support;
+        within("rail.kappa", r.kappa, 0.0, 1.0, "(a shear coefficient)")?;
+        within("rail.h", r.h, 0.0, 1.0, "m")?;
+        within(
+            "support.d",
+            s.d,
+            0.0,
+            MAX_BAY_M,
+            "m (a sleeper bay; over longer bays the rail's evanescent waves overflow)",
+        )?;
+        let p = &s.pad;
+        let mut stiffnesses = vec![
+            ("support.pad.kr", p.kr),
+            ("support.pad.kx", p.kx),
+            ("support.pad.k_alpha", p.k_alpha),
+        ];
+        if let Some(b) = &s.ballast {
+            stiffnesses.extend([
+                ("support.ballast.kb", b.kb),
+                ("support.ballast.kl", b.kl),
+                ("support.ballast.k_beta", b.k_beta),
+            ]);
+        }
+        if let Some(g) = &s.subgrade {
+            stiffnesses.extend([
+                ("support.subgrade.ks", g.ks),
+                ("support.subgrade.ks1", g.ks1),
+            ]);
+        }
+        for (field, k) in stiffnesses {
+            within(field, k, 0.0, MAX_STIFFNESS, "N/m (or N m/rad)")?;
+        }
         Ok(())
     }
 }
@@ -482,6 +522,22 @@ fn check(field: &str, value: f64, ok: bool, rule: &str) -> Result<(), ConfigErro
         });
     }
     Ok(())
+}
+
+/// Longest sleeper bay accepted, m.
+pub const MAX_BAY_M: f64 = 5.0;
+/// Largest support stiffness accepted, N/m or N m/rad (rail pads are 1e7..1e10 N/m).
+pub const MAX_STIFFNESS: f64 = 1e12;
+
+/// `v` in `[lo, hi]` (`unit` names its unit in the message).
+fn within(field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), ConfigError> {
+    if (lo..=hi).contains(&v) {
+        return Ok(());
+    }
+    Err(ConfigError {
+        field: field.into(),
+        message: format!("{v:e} is outside the physically meaningful range [{lo}, {hi:e}] {unit}"),
+    })
 }
 
 fn positive(field: &str, v: f64) -> Result<(), ConfigError> {

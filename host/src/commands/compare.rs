@@ -7,6 +7,7 @@ use crate::CliError;
 use crate::output::{Csv, Staged, check_outputs, write_json};
 use railgreen_precompute::build::MAX_MEMORY_S;
 use railgreen_precompute::convolution::{commensurate_dt, direct_convolution, direct_options};
+use railgreen_precompute::cost;
 use railgreen_precompute::fe::{FeConfig, FeModel};
 use railgreen_precompute::matrix::{choose_memory, load_distances};
 use railgreen_precompute::receptance::PeriodicTrack;
@@ -120,10 +121,6 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     let dt0 = scenario.dt_s()?;
     let (dt_c, per_bay) = commensurate_dt(scenario.speed, dt0, track.support.d);
     scenario.dt = Some(dt_c);
-    eprintln!(
-        "compare: dt {dt0:.6e} s -> {dt_c:.6e} s ({per_bay} steps per bay, relative change {:.1e})",
-        (dt_c - dt0).abs() / dt0
-    );
     let (direct_on, fe_on) = match a.method.as_str() {
         "direct" => (true, false),
         "fe" => (false, true),
@@ -142,6 +139,30 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             format!("--reference-memory must be in (0, {MAX_MEMORY_S}] s, got {t}")
         })?;
     }
+    // Everything that can be checked before the table is built.
+    let n = scenario.loads.len();
+    let d = track.support.d;
+    let v = scenario.speed;
+    if let Some(t) = a.duration {
+        steps_for(t, dt_c, n)?;
+    }
+    if fe_on {
+        // The run the FE will need (the memory is not known yet: 0.2 s).
+        let t = a.duration.unwrap_or(0.2 + 3.0 * d / v);
+        let span = scenario.loads.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let bays = FeConfig::bays_for_run(v * t + 2.0 * span, d) as f64;
+        let elements = bays * a.fe_elements_per_bay as f64;
+        let substeps = (t / dt_c).ceil() * a.fe_substeps as f64;
+        crate::limits::get().check(
+            &format!("the FE run ({elements:.3e} elements, {substeps:.3e} steps)"),
+            cost::fe_run(elements, substeps),
+            "give fewer --fe-elements-per-bay or --fe-substeps, or a shorter --duration",
+        )?;
+    }
+    eprintln!(
+        "compare: dt {dt0:.6e} s -> {dt_c:.6e} s ({per_bay} steps per bay, relative change {:.1e})",
+        (dt_c - dt0).abs() / dt0
+    );
     let (bytes, report) = build_with_progress(&track, &scenario, a.quiet)?;
     let reference_memory_s = match a.reference_memory {
         Some(t) => t,
@@ -150,11 +171,21 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     let aligned = AlignedBytes::new(&bytes);
     let table = aligned.table().map_err(CliError::internal)?;
     let dt = table.dt_s();
-    let d = track.support.d;
-    let v = scenario.speed;
     let duration = a.duration.unwrap_or(report.memory_s + 3.0 * d / v);
-    let steps = steps_for(duration, dt)?;
-    let n = scenario.loads.len();
+    let steps = steps_for(duration, dt, n)?;
+    if direct_on {
+        let span = scenario
+            .loads
+            .iter()
+            .fold(f64::NEG_INFINITY, |m, &x| m.max(x))
+            - scenario.loads.iter().fold(f64::INFINITY, |m, &x| m.min(x));
+        let lags = (reference_memory_s / dt).ceil();
+        crate::limits::get().check(
+            &format!("the direct convolution ({lags:.0} lags, {per_bay} phases, {steps} steps)"),
+            cost::direct_convolution(n, span, v, dt, lags, per_bay as f64, d, steps as f64),
+            "give a shorter --reference-memory or --duration, or raise --max-time",
+        )?;
+    }
     let specs = if a.load.is_empty() {
         // A sine starts at zero, so every solver starts from the unloaded track at rest
         // (the FE starts in static equilibrium with the loads at t = 0).

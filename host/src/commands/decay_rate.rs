@@ -4,7 +4,10 @@ use super::{load_track, track_file};
 use crate::CliError;
 use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
-use railgreen_precompute::track_info::decay_rates;
+use railgreen_precompute::cost;
+use railgreen_precompute::track_info::{
+    DECAY_POSITIONS_BAYS, THIRD_OCTAVE_CENTRES_HZ, decay_rates,
+};
 use std::path::PathBuf;
 
 /// Arguments of `decay-rate`.
@@ -34,6 +37,12 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     super::require(a.lines_per_band > 0, || {
         "--lines-per-band: must be > 0".to_string()
     })?;
+    let lines = (THIRD_OCTAVE_CENTRES_HZ.len() * a.lines_per_band) as f64;
+    crate::limits::get().check(
+        &format!("decay rates from {lines:.3e} frequencies"),
+        cost::receptance_sweep(lines, DECAY_POSITIONS_BAYS.len(), None),
+        "give fewer --lines-per-band",
+    )?;
     let bands = decay_rates(&track, a.lines_per_band)?;
     let mut csv = Csv::new(&["band_centre_hz", "decay_rate_db_per_m"])?;
     for b in &bands {

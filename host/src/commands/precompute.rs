@@ -5,7 +5,7 @@ use crate::CliError;
 use crate::output::{check_outputs, write_atomic};
 use indicatif::{ProgressBar, ProgressStyle};
 use railgreen_precompute::Track;
-use railgreen_precompute::build::{BuildReport, build_table};
+use railgreen_precompute::build::{BuildReport, build_table_within};
 use railgreen_precompute::scenario::{Precision, Scenario, TailKind};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -229,7 +229,7 @@ pub fn build_with_progress(
             }
         }
     };
-    let result = build_table(track, scenario, &progress);
+    let result = build_table_within(track, scenario, &crate::limits::get(), &progress);
     if let Ok(Some(b)) = bar.into_inner() {
         b.finish_and_clear();
     }

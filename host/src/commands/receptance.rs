@@ -5,6 +5,7 @@ use crate::CliError;
 use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
 use railgreen_precompute::Track;
+use railgreen_precompute::cost;
 use railgreen_precompute::receptance::{Method, frequency_grid, solver, sweep};
 use std::path::{Path, PathBuf};
 
@@ -88,10 +89,21 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             )));
         }
     };
+    // Sized before anything is allocated.
+    let n_freqs = ((a.f_max - a.f_min) / a.df).floor() + 1.0;
+    let bays = match method {
+        Method::Direct { bays } => Some(bays),
+        Method::Periodic => None,
+    };
+    crate::limits::get().check(
+        &format!(
+            "a sweep of {n_freqs:.3e} frequencies at {} distances",
+            distances.len()
+        ),
+        cost::receptance_sweep(n_freqs, distances.len(), bays),
+        "raise --df, narrow --f-min..--f-max, or give fewer --bays",
+    )?;
     let freqs = frequency_grid(a.f_min, a.f_max, a.df);
-    require(freqs.len() <= 10_000_000, || {
-        "--df: too many frequencies".into()
-    })?;
     let title = format!(
         "Receptance of track `{}`, unit force at {xi} m from a sleeper",
         track.name

@@ -262,19 +262,20 @@ impl LoadCsv {
 }
 
 /// Steps that fit in `duration` with step `dt`, or an error naming the duration.
-pub fn steps_for(duration: f64, dt: f64) -> Result<usize, CliError> {
+pub fn steps_for(duration: f64, dt: f64, rows_per_step: usize) -> Result<usize, CliError> {
     if !(duration.is_finite() && duration >= dt) {
         return Err(CliError::input(format!(
             "--duration: must be at least one time step ({dt:e} s), got {duration}"
         )));
     }
-    let steps = (duration / dt).floor() as usize + 1;
-    if steps > 50_000_000 {
-        return Err(CliError::input(format!(
-            "--duration: {steps} steps is too many"
-        )));
-    }
-    Ok(steps)
+    let steps = (duration / dt).floor() + 1.0;
+    // The kernel's step and one CSV row per load, all held until written.
+    crate::limits::get().check(
+        &format!("a run of {steps:.3e} steps"),
+        railgreen_precompute::cost::time_run(steps, rows_per_step as f64, 2e-6),
+        "shorten --duration",
+    )?;
+    Ok(steps as usize)
 }
 
 /// Run and write.
@@ -287,7 +288,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     let file = TableFile::read(&a.table)?;
     let table = file.table(&a.table)?;
     let dt = table.dt_s();
-    let steps = steps_for(a.duration, dt)?;
+    let steps = steps_for(a.duration, dt, table.n_loads())?;
     let loads = parse_loads(&a.load, table.n_loads(), a.duration)?;
     let run = run_kernel(&table, steps, None, &|k, n| loads[k].at(n as f64 * dt))
         .map_err(|e| CliError::input(e.to_string()))?;

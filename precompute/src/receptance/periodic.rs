@@ -13,7 +13,7 @@ use super::{ReceptanceSolver, SolveError};
 use crate::beam::Beam;
 use crate::support::SupportModel;
 use crate::track::Track;
-use nalgebra::{Matrix2, Matrix4, Matrix4x2, Vector2, Vector4};
+use nalgebra::{Matrix2, Matrix4, Matrix4x2, SVD, Vector2, Vector4};
 use num_complex::Complex64;
 
 /// The infinite periodic track, ready to be solved at any frequency.
@@ -266,7 +266,12 @@ fn null_vector(
         let d = if i == j { mu } else { Complex64::from(0.0) };
         (t[(i, j)] - d) * (units[j] / units[i])
     });
-    let svd = a.svd(false, true);
+    // A non-finite transfer matrix (a bay so long that its waves overflow)
+    // has no null vector, and an unconverged SVD would iterate forever.
+    if !a.iter().all(|z| z.is_finite()) {
+        return None;
+    }
+    let svd = SVD::try_new(a, false, true, f64::EPSILON, 10_000)?;
     let v_t = svd.v_t?;
     let k = svd.singular_values.imin();
     let v = Vector4::from_fn(|i, _| v_t[(k, i)].conj() * units[i]);
