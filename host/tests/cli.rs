@@ -628,3 +628,85 @@ fn a_bay_too_long_for_the_waves_is_refused_not_iterated_forever() {
     fails_with(&format!("track-info --track {p}"), "support.d");
     assert!(start.elapsed().as_secs_f64() < 30.0);
 }
+
+/// stderr of a run that must succeed.
+fn warnings_of(args: &[&str]) -> String {
+    let o = railgreen().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{args:?}: {err}");
+    err
+}
+
+#[test]
+fn physics_sanity_warnings_and_refusals() {
+    let x = tmp("sanity.rgt");
+    let x = x.to_str().unwrap();
+    let quick = [
+        "--memory",
+        "0.01",
+        "--phases",
+        "2",
+        "--points-per-bay",
+        "8",
+        "--quiet",
+    ];
+    // Faster than shear waves in the rail: refused.
+    fails_with(
+        &format!("precompute --speed 4000 --loads 0 --out {x}"),
+        "--speed: 4000 m/s is at or above the rail's shear-wave speed",
+    );
+    // Half the critical speed or more, and two loads in one place: warned.
+    let mut args = vec!["precompute", "--speed", "400", "--loads", "0,0", "--out", x];
+    args.extend(quick);
+    let err = warnings_of(&args);
+    assert!(err.contains("critical speed"), "{err}");
+    assert!(err.contains("stand at the same position"), "{err}");
+    // An accuracy the given memory and phases cannot reach: warned, stored as it is.
+    let mut args = vec!["precompute", "--speed", "20", "--loads", "0", "--accuracy"];
+    args.extend(["1e-4", "--out", x]);
+    args.extend(quick);
+    let err = warnings_of(&args);
+    assert!(err.contains("is above the accuracy asked for"), "{err}");
+    // The direct method on too few bays: says how far it is from converged.
+    let r = tmp("direct4.csv");
+    let err = warnings_of(&[
+        "receptance",
+        "--method",
+        "direct",
+        "--bays",
+        "4",
+        "--df",
+        "100",
+        "--out",
+        r.to_str().unwrap(),
+    ]);
+    assert!(err.contains("not converged in --bays"), "{err}");
+    // Absurd loads are refused, not run to infinity.
+    let t = tiny_table("sanity_tiny.rgt");
+    let out = tmp("sanity.csv");
+    fails_with(
+        &format!(
+            "simulate --table {} --load constant:1e39 --duration 0.001 --out {}",
+            t.display(),
+            out.display()
+        ),
+        "outside what a linear track model means",
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn absurd_track_magnitudes_are_refused_naming_the_field() {
+    let toml = paper_toml();
+    for (from, to, field) in [
+        ("kappa = ", "kappa = 5.0 #", "rail.kappa"),
+        ("h = ", "h = 100.0 #", "rail.h"),
+        ("kr = ", "kr = 1e30 #", "support.pad.kr"),
+    ] {
+        let line = toml.lines().find(|l| l.starts_with(from)).unwrap();
+        let bad = toml.replace(line, &line.replacen(from, to, 1));
+        let path = tmp(&format!("absurd_{field}.toml"));
+        std::fs::write(&path, bad).unwrap();
+        fails_with(&format!("track-info --track {}", path.display()), field);
+    }
+}

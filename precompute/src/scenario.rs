@@ -157,7 +157,42 @@ impl Scenario {
                 "{f:.1} Hz (the rail's pinned-pinned frequency, as `frequency_hz` is not given)"
             )
         };
-        sampling(&what, f, self.dt_s()?)
+        let mut warnings = sampling(&what, f, self.dt_s()?)?;
+        let shear = crate::track_info::shear_wave_speed_m_per_s(track);
+        if self.speed >= shear {
+            return Err(err(
+                "speed",
+                &format!(
+                    "{} m/s is at or above the rail's shear-wave speed {shear:.0} m/s: no rail \
+                     vehicle moves that fast and the Timoshenko rail model does not hold there",
+                    self.speed
+                ),
+            ));
+        }
+        if let Ok(critical) = crate::track_info::critical_speed_m_per_s(track) {
+            if self.speed >= 0.5 * critical {
+                warnings.push(format!(
+                    "`speed` = {} m/s is {:.0} % of the track's critical speed (about {critical:.0} \
+                     m/s): the response grows and rings long there; check the memory and the \
+                     estimated error",
+                    self.speed,
+                    100.0 * self.speed / critical
+                ));
+            }
+        }
+        for (i, a) in self.loads.iter().enumerate() {
+            if let Some(j) = self.loads[i + 1..]
+                .iter()
+                .position(|b| (a - b).abs() < 1e-9)
+            {
+                warnings.push(format!(
+                    "`loads[{i}]` and `loads[{}]` stand at the same position {a} m: they act as \
+                     one load of their summed force (give it once)",
+                    i + 1 + j
+                ));
+            }
+        }
+        Ok(warnings)
     }
 
     /// Check every value.

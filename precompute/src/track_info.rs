@@ -44,6 +44,10 @@ pub struct TrackInfo {
     pub cut_off_hz: f64,
     /// Sleeper spacing `d`, m.
     pub sleeper_bay_m: f64,
+    /// Critical speed (beam on the equivalent uniform foundation), m/s: see [`critical_speed_m_per_s`].
+    pub critical_speed_m_per_s: f64,
+    /// Shear-wave speed of the rail, m/s: see [`shear_wave_speed_m_per_s`].
+    pub shear_wave_speed_m_per_s: f64,
 }
 
 /// Sweep, locate and refine peaks of `|f|` on `[f_lo, f_hi]` (Hz) at step `df`.
@@ -75,6 +79,24 @@ fn peaks(
         }
     }
     Ok(out)
+}
+
+/// Phase speed of shear waves in the rail, `sqrt(kappa mu / rho)`, m/s.
+pub fn shear_wave_speed_m_per_s(track: &Track) -> f64 {
+    let r = &track.rail;
+    (r.kappa * r.mu / r.rho).sqrt()
+}
+
+/// Critical speed of the track, m/s: the lowest bending-wave phase speed
+/// `2 beta sqrt(EI / m)` of an Euler beam on the uniform elastic foundation
+/// with the same static mid-span point stiffness `K = 8 EI beta^3`
+/// (the textbook estimate; a load near it excites a growing, ringing response).
+pub fn critical_speed_m_per_s(track: &Track) -> Result<f64, SolveError> {
+    let p = PeriodicTrack::new(track);
+    let k = 1.0 / p.point(0.0, track.support.d / 2.0)?.re;
+    let ei = track.rail.e * track.rail.i;
+    let beta = (k / (8.0 * ei)).cbrt();
+    Ok(2.0 * beta * (ei / track.rail.m).sqrt())
 }
 
 impl TrackInfo {
@@ -116,6 +138,8 @@ impl TrackInfo {
                 sleeper: k_sl,
             },
             pinned_pinned_hz,
+            critical_speed_m_per_s: critical_speed_m_per_s(track)?,
+            shear_wave_speed_m_per_s: shear_wave_speed_m_per_s(track),
             pinned_pinned_span_hz: span_hz,
             resonances_hz: resonances.iter().map(|r| r.frequency_hz).collect(),
             resonances,

@@ -89,7 +89,8 @@ fn fig_3_1(track: &Track, a: &Args, out: &Staged) -> Result<(), CliError> {
             &out.path("fig3_1_receptance.png"),
             "Fig. 3.1: receptance of the paper track, unit force at mid-span",
         )),
-    )
+    )?;
+    Ok(())
 }
 
 fn envelope_outputs(

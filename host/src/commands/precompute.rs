@@ -233,7 +233,21 @@ pub fn build_with_progress(
     if let Ok(Some(b)) = bar.into_inner() {
         b.finish_and_clear();
     }
-    Ok(result?)
+    let (bytes, report) = result?;
+    if report.estimated_error > scenario.accuracy {
+        eprintln!(
+            "railgreen: warning: the table's estimated error {:.2e} is above the accuracy asked \
+             for, {:.2e} ({}): it is stored and reported as it is",
+            report.estimated_error,
+            scenario.accuracy,
+            match (scenario.memory, scenario.phases) {
+                (Some(_), _) | (_, Some(_)) =>
+                    "a given --memory or --phases sets it; leave them out to choose them from --accuracy",
+                _ => "the phase count or the memory reached its cap (256 phases, 1 s)",
+            }
+        );
+    }
+    Ok((bytes, report))
 }
 
 /// Build and write.

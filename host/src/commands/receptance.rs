@@ -4,6 +4,7 @@ use super::{load_track, parse_list, require, track_file};
 use crate::CliError;
 use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
+use num_complex::Complex64;
 use railgreen_precompute::Track;
 use railgreen_precompute::cost;
 use railgreen_precompute::receptance::{Method, frequency_grid, solver, sweep};
@@ -109,11 +110,33 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         track.name
     );
     let plot = a.plot.as_deref().map(|p| (p, title.as_str()));
-    write_sweep(&track, method, xi, &distances, &freqs, &a.out, plot)
+    let g = write_sweep(&track, method, xi, &distances, &freqs, &a.out, plot)?;
+    if let Method::Direct { bays } = method {
+        // How far the finite track is from the infinite one, on the same points.
+        let xs: Vec<f64> = distances.iter().map(|r| xi + r).collect();
+        let periodic = sweep(solver(&track, Method::Periodic).as_ref(), &freqs, xi, &xs)?;
+        let (mut num, mut den) = (0.0, 0.0);
+        for (rd, rp) in g.iter().zip(&periodic) {
+            for (gd, gp) in rd.iter().zip(rp) {
+                num += (gd[0] - gp[0]).norm_sqr();
+                den += gp[0].norm_sqr();
+            }
+        }
+        let off = (num / den).sqrt();
+        if off > 1e-2 {
+            eprintln!(
+                "railgreen: warning: --method direct with --bays {bays} differs from the \
+                 periodic (infinite-track) receptance by {off:.1e} relative RMS over the sweep: \
+                 not converged in --bays"
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Receptances at `distances` (m) from a unit force at `xi` (m from a sleeper) for `freqs` (Hz):
-/// the CSV of `railgreen receptance` at `out` and optionally a plot `(path, title)`.
+/// the CSV of `railgreen receptance` at `out` and optionally a plot `(path, title)`;
+/// returns the responses `[frequency][distance]` (`[w, theta]` each).
 pub fn write_sweep(
     track: &Track,
     method: Method,
@@ -122,7 +145,7 @@ pub fn write_sweep(
     freqs: &[f64],
     out: &Path,
     plot: Option<(&Path, &str)>,
-) -> Result<(), CliError> {
+) -> Result<Vec<Vec<[Complex64; 2]>>, CliError> {
     let xs: Vec<f64> = distances.iter().map(|r| xi + r).collect();
     let s = solver(track, method);
     let g = sweep(s.as_ref(), freqs, xi, &xs)?;
@@ -168,5 +191,6 @@ pub fn write_sweep(
         };
         line_plot(path, &axes, &series)?;
     }
-    csv.save(out)
+    csv.save(out)?;
+    Ok(g)
 }

@@ -51,7 +51,19 @@ pub enum LoadSpec {
     Table(Vec<(f64, f64)>),
 }
 
+/// Largest load magnitude accepted, N (a wheel load is ~1e5 N).
+pub const MAX_LOAD_N: f64 = 1e9;
+
 impl LoadSpec {
+    /// Largest `|P|` the history reaches, N.
+    pub fn peak_n(&self) -> f64 {
+        match self {
+            LoadSpec::Harmonic { amp, .. } => amp.abs(),
+            LoadSpec::Constant(v) => v.abs(),
+            LoadSpec::Table(pts) => pts.iter().fold(0.0, |m, p| m.max(p.1.abs())),
+        }
+    }
+
     /// The load at time `t_s`.
     pub fn at(&self, t_s: f64) -> f64 {
         match self {
@@ -106,6 +118,15 @@ pub fn parse_loads(specs: &[String], n: usize, duration: f64) -> Result<Vec<Load
                 out.push(files[file].history(k, n)?);
             }
             None => out.push(parse_one(spec)?),
+        }
+    }
+    for (k, l) in out.iter().enumerate() {
+        let peak = l.peak_n();
+        if peak > MAX_LOAD_N {
+            return Err(CliError::input(format!(
+                "--load: load {k} reaches {peak:e} N, more than {MAX_LOAD_N:e} N: outside what a \
+                 linear track model means (a wheel load is ~1e5 N)"
+            )));
         }
     }
     Ok(out)
@@ -261,6 +282,13 @@ impl LoadCsv {
     }
 }
 
+/// The first (step, load) whose value is not finite.
+pub fn first_non_finite(w: &[Vec<f64>]) -> Option<(usize, usize)> {
+    w.iter()
+        .enumerate()
+        .find_map(|(n, row)| row.iter().position(|v| !v.is_finite()).map(|k| (n, k)))
+}
+
 /// Steps that fit in `duration` with step `dt`, or an error naming the duration.
 pub fn steps_for(duration: f64, dt: f64, rows_per_step: usize) -> Result<usize, CliError> {
     if !(duration.is_finite() && duration >= dt) {
@@ -292,6 +320,13 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     let loads = parse_loads(&a.load, table.n_loads(), a.duration)?;
     let run = run_kernel(&table, steps, None, &|k, n| loads[k].at(n as f64 * dt))
         .map_err(|e| CliError::input(e.to_string()))?;
+    if let Some((n, k)) = first_non_finite(&run.w_m) {
+        return Err(CliError::input(format!(
+            "the displacement under load {k} at step {n} overflowed to {}: the table's weights \
+             times these loads exceed the f32/f64 range (check the loads' magnitude)",
+            run.w_m[n][k]
+        )));
+    }
     let positions: Vec<f64> = table.load_positions_m().collect();
     let v = table.speed_m_per_s();
     let mut csv = Csv::new(&[
