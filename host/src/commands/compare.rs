@@ -159,7 +159,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             "give fewer --fe-elements-per-bay or --fe-substeps, or a shorter --duration",
         )?;
     }
-    eprintln!(
+    println!(
         "compare: dt {dt0:.6e} s -> {dt_c:.6e} s ({per_bay} steps per bay, relative change {:.1e})",
         (dt_c - dt0).abs() / dt0
     );

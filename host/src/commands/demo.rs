@@ -175,7 +175,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         }
         let (bytes, report) = build_with_progress(&track, &s, a.quiet)?;
         write_atomic(&out.path(&format!("table_{tag}.rgt")), &bytes)?;
-        eprintln!("table {tag}: {report}");
+        println!("table {tag}: {report}");
         let aligned = AlignedBytes::new(&bytes);
         let table = aligned.table().map_err(CliError::internal)?;
         // After L steps the unloaded start is forgotten exactly; then cross 3 bays and a bit.
