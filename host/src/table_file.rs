@@ -2,30 +2,26 @@
 
 use crate::CliError;
 use railgreen_core::Table;
+use railgreen_precompute::simulate::AlignedBytes;
 use std::path::Path;
-use zerocopy::IntoBytes;
 
 /// A table file's bytes in a `u32`-aligned buffer.
 pub struct TableFile {
-    words: Vec<u32>,
-    len: usize,
+    bytes: AlignedBytes,
 }
 
 impl TableFile {
     /// Read `path` whole.
     pub fn read(path: &Path) -> Result<Self, CliError> {
         let bytes = std::fs::read(path).map_err(|e| CliError::io(path, e))?;
-        let mut words = vec![0u32; bytes.len().div_ceil(4)];
-        words.as_mut_bytes()[..bytes.len()].copy_from_slice(&bytes);
         Ok(TableFile {
-            words,
-            len: bytes.len(),
+            bytes: AlignedBytes::new(&bytes),
         })
     }
 
     /// The file's bytes (4-byte aligned).
     pub fn bytes(&self) -> &[u8] {
-        &self.words.as_bytes()[..self.len]
+        self.bytes.bytes()
     }
 
     /// The validated table, or an error that says what is wrong with the file.

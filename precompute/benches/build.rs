@@ -164,16 +164,6 @@ fn stages(c: &mut Criterion) {
     g.bench_function("encode_table_i16", |b| {
         b.iter(|| encode_table(black_box(&spec16), black_box(&flat)).expect("encode"))
     });
-    let path = std::env::temp_dir().join(format!("railgreen_bench_{}.rgt", std::process::id()));
-    let bytes = encode_table(&spec, &flat).expect("encode");
-    g.bench_function(format!("write_atomic_{}_bytes", bytes.len()), |b| {
-        b.iter(|| {
-            railgreen_precompute::table_writer::write_atomic(&path, black_box(&bytes))
-                .expect("write")
-        })
-    });
-    let _ = std::fs::remove_file(&path);
-
     g.bench_function("build_table_total", |b| {
         b.iter(|| build_table(&track, black_box(&s), &|_, _, _| {}).expect("build"))
     });

@@ -412,15 +412,8 @@ mod tests {
         let t = Track::paper();
         let (bytes4, r4) = build_table(&t, &small(8), &|_, _, _| {}).unwrap();
         let (_, r8) = build_table(&t, &small(16), &|_, _, _| {}).unwrap();
-        // Copy into aligned memory for the zero-copy reader.
-        let mut words = vec![0u32; bytes4.len().div_ceil(4)];
-        for (w, c) in words.iter_mut().zip(bytes4.chunks(4)) {
-            let mut b = [0u8; 4];
-            b[..c.len()].copy_from_slice(c);
-            *w = u32::from_le_bytes(b);
-        }
-        let aligned: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-        let table = railgreen_core::Table::from_bytes(&aligned[..bytes4.len()]).unwrap();
+        let aligned = crate::simulate::AlignedBytes::new(&bytes4);
+        let table = aligned.table().unwrap();
         assert_eq!(table.n_loads(), 2);
         assert_eq!(table.n_phases(), 8);
         assert_eq!(table.n_lags(), r4.lags);

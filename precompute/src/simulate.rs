@@ -80,11 +80,8 @@ impl AlignedBytes {
     /// Copy `bytes`.
     pub fn new(bytes: &[u8]) -> Self {
         let mut words = vec![0u32; bytes.len().div_ceil(4)];
-        for (w, c) in words.iter_mut().zip(bytes.chunks(4)) {
-            let mut b = [0u8; 4];
-            b[..c.len()].copy_from_slice(c);
-            *w = u32::from_ne_bytes(b);
-        }
+        let all: &mut [u8] = zerocopy::IntoBytes::as_mut_bytes(words.as_mut_slice());
+        all[..bytes.len()].copy_from_slice(bytes);
         AlignedBytes {
             words,
             len: bytes.len(),

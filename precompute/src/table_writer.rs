@@ -2,12 +2,8 @@
 //!
 //! [`encode_table`] validates a [`TableSpec`], its full-rate weights and its
 //! recursive tail ([`TailModes`]) and produces
-//! the exact bytes that `railgreen_core::Table::from_bytes` accepts;
-//! [`write_atomic`] puts them on disk without ever leaving a half-written
-//! file behind.
-
-use std::io::Write;
-use std::path::Path;
+//! the exact bytes that `railgreen_core::Table::from_bytes` accepts (the
+//! command line's `output::write_atomic` puts them on disk).
 
 use railgreen_core::table::{FIXED_HEADER_LEN, MAGIC, PHASE_ONE, PRODUCER_LEN, VERSION, crc32};
 pub use railgreen_core::table::{Quantity, Storage};
@@ -312,52 +308,19 @@ pub fn encode_table_with_tail(
     Ok(b)
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same
-/// directory, flushed and synced, then renamed over `path`. On any error
-/// the temporary file is removed and `path` is untouched.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path.file_name().ok_or_else(|| {
-        std::io::Error::new(std::io::ErrorKind::InvalidInput, "path has no file name")
-    })?;
-    let mut prefix = name.to_os_string();
-    prefix.push(".tmp");
-    let mut tmp = tempfile::Builder::new().prefix(&prefix).tempfile_in(dir)?;
-    tmp.write_all(bytes)?;
-    tmp.as_file().sync_all()?;
-    tmp.persist(path).map_err(|e| e.error)?;
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use railgreen_core::{Kernel, Payload, Table, TableError};
 
-    /// Bytes at a 4-byte aligned address (a `Vec<u8>` is not guaranteed
-    /// 4-aligned): a buffer with 3 spare bytes and the aligned window in it.
-    struct Aligned {
-        buf: Vec<u8>,
-        off: usize,
-        len: usize,
+    use crate::simulate::AlignedBytes;
+
+    fn aligned(bytes: &[u8]) -> AlignedBytes {
+        AlignedBytes::new(bytes)
     }
 
-    fn aligned(bytes: &[u8]) -> Aligned {
-        let mut buf = vec![0u8; bytes.len() + 3];
-        let off = buf.as_ptr().align_offset(4);
-        buf[off..off + bytes.len()].copy_from_slice(bytes);
-        Aligned {
-            buf,
-            off,
-            len: bytes.len(),
-        }
-    }
-
-    fn view(a: &Aligned) -> &[u8] {
-        &a.buf[a.off..a.off + a.len]
+    fn view(a: &AlignedBytes) -> &[u8] {
+        a.bytes()
     }
 
     fn spec(storage: Storage) -> TableSpec {
@@ -602,23 +565,9 @@ mod tests {
     }
 
     #[test]
-    fn write_atomic_replaces_the_file_and_leaves_no_temporary() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("t.rgt");
+    fn a_corrupted_copy_is_rejected_by_the_reader() {
         let s = spec(Storage::F32);
         let bytes = encode_table(&s, &weights(&s)).unwrap();
-        std::fs::write(&path, b"old").unwrap();
-        write_atomic(&path, &bytes).unwrap();
-        assert_eq!(std::fs::read(&path).unwrap(), bytes);
-        let names: Vec<_> = std::fs::read_dir(dir.path())
-            .unwrap()
-            .map(|e| e.unwrap().file_name())
-            .collect();
-        assert_eq!(names, vec![std::ffi::OsString::from("t.rgt")]);
-        // a directory that does not exist: error, nothing created
-        let missing = dir.path().join("no/such/dir/t.rgt");
-        assert!(write_atomic(&missing, &bytes).is_err());
-        assert!(!missing.exists());
         // a corrupted copy is rejected by the reader
         let mut corrupt = bytes.clone();
         corrupt[300] ^= 0x40;

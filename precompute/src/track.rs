@@ -339,7 +339,7 @@ impl Track {
 
     /// A 64-bit FNV-1a hash of the canonical parameter values (table provenance).
     pub fn hash64(&self) -> u64 {
-        fnv1a(self.to_toml().as_bytes())
+        railgreen_core::table::fnv1a64(self.to_toml().as_bytes())
     }
 
     /// Check every value: finite, of physical sign, consistent.
@@ -497,15 +497,9 @@ pub(crate) fn toml_error(text: &str, e: &toml::de::Error) -> String {
     }
 }
 
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
-}
-
 /// 64-bit FNV-1a hash of any text (used for scenario provenance).
 pub fn hash_text(text: &str) -> u64 {
-    fnv1a(text.as_bytes())
+    railgreen_core::table::fnv1a64(text.as_bytes())
 }
 
 fn check(field: &str, value: f64, ok: bool, rule: &str) -> Result<(), ConfigError> {
