@@ -102,7 +102,7 @@ pub fn commensurate_dt(speed_m_per_s: f64, dt_s: f64, bay_m: f64) -> (f64, usize
 
 fn bad(message: &str) -> SolveError {
     SolveError {
-        omega: 0.0,
+        omega: f64::NAN,
         message: message.into(),
     }
 }

@@ -341,8 +341,7 @@ impl FieldSolver {
         points_per_bay: usize,
     ) -> Result<Self, SolveError> {
         if !(1..=MAX_OVERSAMPLING).contains(&spectrum.oversampling) {
-            return Err(SolveError::at(
-                0.0,
+            return Err(SolveError::general(
                 "internal: band oversampling outside 1 ..= MAX_OVERSAMPLING",
             ));
         }
@@ -409,15 +408,13 @@ impl FieldSolver {
     ) -> Result<HatField, SolveError> {
         let dt = self.spectrum.dt_s;
         if request.samples as f64 * dt > 0.5 * self.spectrum.effective_period_s() {
-            return Err(SolveError::at(
-                0.0,
+            return Err(SolveError::general(
                 "memory longer than half the transform period (would wrap around)",
             ));
         }
         let rows = receiver_count(&request.receivers);
         if rows == 0 {
-            return Err(SolveError::at(
-                0.0,
+            return Err(SolveError::general(
                 "internal: a Green's-function request without receivers",
             ));
         }
@@ -565,7 +562,7 @@ impl FieldSolver {
                         let (Some(bin), Some(amp)) =
                             (self.bins.get(alias.bin), amplitudes.get(alias.bin))
                         else {
-                            return Err(SolveError::at(0.0, "internal: alias outside the band"));
+                            return Err(SolveError::general("internal: alias outside the band"));
                         };
                         // DC and Nyquist bins of a real signal are real.
                         let real = alias.bin == 0 || alias.bin == last_bin;

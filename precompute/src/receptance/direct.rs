@@ -62,10 +62,14 @@ impl ReceptanceSolver for DirectTrack {
         xi_m: f64,
         xs_m: &[f64],
     ) -> Result<Vec<[Complex64; 2]>, SolveError> {
-        let ks = self
-            .support
-            .stiffness(omega)
-            .ok_or_else(|| SolveError::at(omega, "support dynamic stiffness is singular"))?;
+        let ks = self.support.stiffness(omega).ok_or_else(|| {
+            SolveError::at(
+                omega,
+                "support dynamic stiffness is singular: an undamped resonance of the sleeper \
+                 and ballast masses on their springs at this frequency (give the layers damping: \
+                 `support.eta`, a layer's `eta` or its dashpots)",
+            )
+        })?;
         let n = self.sleepers_m.len();
         let mut a = DMatrix::<Complex64>::identity(2 * n, 2 * n);
         let mut rhs = DVector::<Complex64>::zeros(2 * n);
@@ -80,10 +84,13 @@ impl ReceptanceSolver for DirectTrack {
             rhs[2 * j] = g[(0, 0)];
             rhs[2 * j + 1] = g[(1, 0)];
         }
-        let u = a
-            .lu()
-            .solve(&rhs)
-            .ok_or_else(|| SolveError::at(omega, "support system is singular"))?;
+        let u = a.lu().solve(&rhs).ok_or_else(|| {
+            SolveError::at(
+                omega,
+                "support system is singular: the finite track has an undamped mode at this \
+                 frequency (give `rail.eta` or `support.eta` > 0, or change `--bays`)",
+            )
+        })?;
         // Reactions of the supports on the rail: -K_s u_j.
         let reactions: Vec<_> = (0..n)
             .map(|j| ks * nalgebra::Vector2::new(u[2 * j], u[2 * j + 1]))

@@ -13,7 +13,7 @@ pub use periodic::{Floquet, PeriodicTrack, PointSource};
 /// A frequency at which a solver could not produce a receptance.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SolveError {
-    /// Angular frequency, rad/s.
+    /// Angular frequency, rad/s (NaN for a failure at no particular frequency).
     pub omega: f64,
     /// What failed.
     pub message: String,
@@ -26,10 +26,18 @@ impl SolveError {
             message: message.into(),
         }
     }
+
+    /// A failure that belongs to no frequency (`omega` is NaN).
+    pub(crate) fn general(message: &str) -> Self {
+        SolveError::at(f64::NAN, message)
+    }
 }
 
 impl fmt::Display for SolveError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.omega.is_nan() {
+            return f.write_str(&self.message);
+        }
         write!(
             f,
             "at {:.6} Hz: {}",

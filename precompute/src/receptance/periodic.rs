@@ -75,10 +75,14 @@ impl PeriodicTrack {
 
     /// Bloch waves at angular frequency `omega` (rad/s, `>= 0`).
     pub fn floquet(&self, omega: f64) -> Result<Floquet, SolveError> {
-        let ks = self
-            .support
-            .stiffness(omega)
-            .ok_or_else(|| SolveError::at(omega, "support dynamic stiffness is singular"))?;
+        let ks = self.support.stiffness(omega).ok_or_else(|| {
+            SolveError::at(
+                omega,
+                "support dynamic stiffness is singular: an undamped resonance of the sleeper \
+                 and ballast masses on their springs at this frequency (give the layers damping: \
+                 `support.eta`, a layer's `eta` or its dashpots)",
+            )
+        })?;
         let b = self.beam.transfer(omega, self.bay_m);
         let mut s = Matrix4::<Complex64>::identity();
         s.fixed_view_mut::<2, 2>(2, 0).copy_from(&ks);
@@ -106,9 +110,9 @@ impl PeriodicTrack {
             };
             let small = 1.0 / big;
             let v_small = null_vector(&t, small, &units)
-                .ok_or_else(|| SolveError::at(omega, "Floquet eigenvector not found"))?;
+                .ok_or_else(|| SolveError::at(omega, FLOQUET_FAILED))?;
             let v_big = null_vector(&t, big, &units)
-                .ok_or_else(|| SolveError::at(omega, "Floquet eigenvector not found"))?;
+                .ok_or_else(|| SolveError::at(omega, FLOQUET_FAILED))?;
             // Damped waves: |mu| < 1 decays to the right. Undamped (|mu| = 1): the one carrying energy to +x.
             let small_goes_right = if (small.norm() - 1.0).abs() > 1e-9 {
                 true
@@ -212,7 +216,11 @@ impl Floquet {
         let c = m
             .lu()
             .solve(&jump)
-            .ok_or_else(|| SolveError::at(self.omega, "source jump system is singular"))?;
+            .ok_or_else(|| SolveError::at(
+                self.omega,
+                "source jump system is singular: the track carries no decaying wave at this \
+                 frequency (an undamped track at a band edge: give `rail.eta` or `support.eta` > 0)",
+            ))?;
         Ok(PointSource {
             xi_m,
             shift_bays: 0.0,
@@ -255,6 +263,11 @@ impl PointSource {
         self.xi_m
     }
 }
+
+/// Why the Bloch waves of a bay could not be found, and what to change.
+const FLOQUET_FAILED: &str = "Floquet eigenvector not found: the transfer matrix over one bay \
+     `support.d` is degenerate or overflows (an undamped track at a band edge: give `rail.eta` or \
+     `support.eta` > 0)";
 
 /// Vector spanning the null space of `t - mu I` (smallest singular vector, computed in balanced `units`).
 fn null_vector(

@@ -161,3 +161,13 @@ fn periodicity_of_the_direct_method_far_from_its_ends() {
     let b = p.responses(omega(900.0), 0.2 + 3.0, &[0.5 + 3.0]).unwrap()[0][0];
     assert!(rel(a, b) < 1e-10);
 }
+
+#[test]
+fn a_failure_at_no_frequency_does_not_claim_one() {
+    assert_eq!(
+        SolveError::general("internal: x").to_string(),
+        "internal: x"
+    );
+    let at = SolveError::at(2.0 * std::f64::consts::PI * 50.0, "y").to_string();
+    assert_eq!(at, "at 50.000000 Hz: y");
+}
