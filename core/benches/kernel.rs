@@ -70,7 +70,7 @@ fn encode(n: usize, p: usize, l: usize, storage: Storage, w: &[f64]) -> Vec<u8> 
     for v in [n, p, l] {
         b.extend_from_slice(&(v as u32).to_le_bytes());
     }
-    let step = (speed * DT / bay * 4_294_967_296.0).round() as u32;
+    let step = (speed * DT / bay * railgreen_core::table::PHASE_ONE).round() as u32;
     b.extend_from_slice(&step.to_le_bytes());
     for v in [DT, speed, bay, 1e-3] {
         b.extend_from_slice(&v.to_le_bytes());

@@ -24,7 +24,7 @@
 //! of the data. A version-1 table is the case M = 0.
 
 use crate::error::KernelError;
-use crate::table::{Modes, Payload, Table};
+use crate::table::{Modes, PHASE_ONE_F32, Payload, Table};
 /// A table weight type that the dot product widens to `f32`.
 trait Weight: Copy {
     fn widen(self) -> f32;
@@ -201,7 +201,7 @@ impl<'t> Kernel<'t> {
 
     /// Phase φ = (V·t) mod d of the load set in the bay (m) at accumulator `q`.
     pub fn phase_m(&self, cursor: &Cursor) -> f32 {
-        cursor.phase as f32 * (self.bay_m / 4_294_967_296.0)
+        cursor.phase as f32 * (self.bay_m / PHASE_ONE_F32)
     }
 
     fn shape(
@@ -238,7 +238,7 @@ impl<'t> Kernel<'t> {
         } else {
             p0 + 1
         };
-        let f = (x as u32) as f32 * (1.0 / 4_294_967_296.0);
+        let f = (x as u32) as f32 * (1.0 / PHASE_ONE_F32);
         (p0, p1, f)
     }
 
@@ -788,7 +788,7 @@ mod tests {
             let x = q * self.p as u64;
             let p0 = (x >> 32) as usize;
             let p1 = (p0 + 1) % self.p;
-            let f = (x % (1u64 << 32)) as f64 / 4_294_967_296.0;
+            let f = (x % (1u64 << 32)) as f64 / crate::table::PHASE_ONE;
             let (mut w, mut t, mut s2) = (0.0, 0.0, 0.0);
             for i in 0..self.n {
                 for lag in 0..self.l {

@@ -60,6 +60,8 @@ const OFF_RESERVED: usize = 120;
 
 /// 2^32 as `f64`: one sleeper bay in Q0.32 phase units.
 pub const PHASE_ONE: f64 = 4_294_967_296.0;
+/// [`PHASE_ONE`] in `f32` (exactly representable), for the kernel's single-precision phase arithmetic.
+pub const PHASE_ONE_F32: f32 = 4_294_967_296.0;
 
 #[cfg(not(target_endian = "little"))]
 compile_error!(

@@ -87,13 +87,14 @@ impl Default for Spec {
 
 impl Spec {
     pub fn phase_step(&self) -> u32 {
-        self.phase_step_override
-            .unwrap_or_else(|| (self.speed * self.dt_s / self.bay * 4_294_967_296.0).round() as u32)
+        self.phase_step_override.unwrap_or_else(|| {
+            (self.speed * self.dt_s / self.bay * crate::table::PHASE_ONE).round() as u32
+        })
     }
 
     /// Sets dt so that the phase step is exactly `step` (Q0.32).
     pub fn with_phase_step(mut self, step: u32) -> Self {
-        self.dt_s = f64::from(step) / 4_294_967_296.0 * self.bay / self.speed;
+        self.dt_s = f64::from(step) / crate::table::PHASE_ONE * self.bay / self.speed;
         self.phase_step_override = Some(step);
         self
     }

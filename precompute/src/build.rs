@@ -296,17 +296,17 @@ pub fn build_table_within(
     // one grid step after a sleeper, 2e-5 a quarter bay in) again on a grid
     // twice as fine. Away from the point forces 4-point interpolation is
     // fourth order, so the difference is the coarse grid's error.
-    let check = usize::from(p > 1);
+    let checked_phase = usize::from(p > 1);
     let fine = FieldSolver::new(&periodic, &spectrum, 2 * opts.points_per_bay)?;
     let fine = green_matrices_with(
         &fine,
         &scenario.loads,
         scenario.speed,
         lags,
-        &[table.phases[check].0],
+        &[table.phases[checked_phase].0],
         &|a, b| progress("receiver grid check", a, b),
     )?;
-    let grid_error = harmonic_difference(&table, check, &fine, 0, f_ref);
+    let grid_error = harmonic_difference(&table, checked_phase, &fine, 0, f_ref);
     let (stored, tail, tail_fit) = if modal {
         progress("modal tail", 0, 1);
         let options = TailOptions {

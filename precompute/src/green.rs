@@ -14,7 +14,7 @@
 //! period `T_p`, so `T_p` is chosen at least twice the memory and the
 //! truncated band is checked by the caller against a wider one.
 
-use crate::receptance::{Floquet, PeriodicTrack, SolveError};
+use crate::receptance::{BlochWaves, PeriodicTrack, SolveError};
 use nalgebra::{Matrix4, Vector2};
 use num_complex::Complex64;
 use rayon::prelude::*;
@@ -256,7 +256,7 @@ type Amplitudes = (Vector2<Complex64>, Vector2<Complex64>);
 
 /// What every source shares at one frequency bin.
 struct Bin {
-    fl: Floquet,
+    fl: BlochWaves,
     /// Rail transfer matrix over one grid step `d / M`.
     step: Matrix4<Complex64>,
     /// [`offset_table`] of the grid offsets `m d / M` (sources on the grid use it as is).
@@ -787,7 +787,7 @@ impl GridSource {
 /// states at sleeper 0, `[right_0, right_1, left_0, left_1]`. The receptance
 /// at `bay d + s_m` is then two products with the waves' amplitudes there.
 fn offset_table(
-    fl: &Floquet,
+    fl: &BlochWaves,
     b_e: &Matrix4<Complex64>,
     step: &Matrix4<Complex64>,
     per_bay: usize,
@@ -858,7 +858,7 @@ struct RunTerm<'a> {
 impl<'a> RunTerm<'a> {
     /// The term of `bin` (wave amplitudes `amp`, offset table `table`) on `run`, weighted by `weight`.
     fn new(
-        fl: &Floquet,
+        fl: &BlochWaves,
         table: &'a [[Complex64; 4]],
         amp: &Amplitudes,
         run: &GridRun,
@@ -934,7 +934,7 @@ impl<'a> RunTerm<'a> {
 /// for its in-grid fraction), in receiver order.
 #[cfg(test)]
 fn receptance_on_grid(
-    fl: &Floquet,
+    fl: &BlochWaves,
     offsets: &[[Complex64; 4]],
     j0: i64,
     amp: &Amplitudes,

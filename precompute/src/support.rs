@@ -153,7 +153,7 @@ impl SupportModel {
     /// Smallest eigenvalue of the diagonally normalised static internal stiffness (`> 0`: held statically).
     ///
     /// `None` when there are no internal degrees of freedom.
-    pub fn static_internal_determinant(&self) -> Option<f64> {
+    pub fn static_internal_min_eigenvalue(&self) -> Option<f64> {
         let n = self.mass.len();
         if n == 2 {
             return None;

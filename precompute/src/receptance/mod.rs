@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use std::fmt;
 
 pub use direct::DirectTrack;
-pub use periodic::{Floquet, PeriodicTrack, PointSource};
+pub use periodic::{BlochWaves, PeriodicTrack, PointSource};
 
 /// A frequency at which a solver could not produce a receptance.
 #[derive(Debug, Clone, PartialEq)]

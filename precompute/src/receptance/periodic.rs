@@ -26,7 +26,7 @@ pub struct PeriodicTrack {
 
 /// The Bloch waves of the track at one frequency.
 #[derive(Debug, Clone)]
-pub struct Floquet {
+pub struct BlochWaves {
     omega: f64,
     beam: Beam,
     bay_m: f64,
@@ -74,7 +74,7 @@ impl PeriodicTrack {
     }
 
     /// Bloch waves at angular frequency `omega` (rad/s, `>= 0`).
-    pub fn floquet(&self, omega: f64) -> Result<Floquet, SolveError> {
+    pub fn floquet(&self, omega: f64) -> Result<BlochWaves, SolveError> {
         let ks = self.support.stiffness(omega).ok_or_else(|| {
             SolveError::at(
                 omega,
@@ -129,7 +129,7 @@ impl PeriodicTrack {
             mu_right[k] = mr;
             mu_left[k] = ml;
         }
-        Ok(Floquet {
+        Ok(BlochWaves {
             omega,
             beam: self.beam,
             bay_m: self.bay_m,
@@ -142,7 +142,7 @@ impl PeriodicTrack {
     }
 }
 
-impl Floquet {
+impl BlochWaves {
     /// Angular frequency, rad/s.
     pub fn omega(&self) -> f64 {
         self.omega
@@ -193,7 +193,7 @@ impl Floquet {
         Ok(src)
     }
 
-    /// [`Floquet::source`] for `xi_m` in `[0, d)` given the rail transfer matrix `B(xi)` (saves recomputing it).
+    /// [`BlochWaves::source`] for `xi_m` in `[0, d)` given the rail transfer matrix `B(xi)` (saves recomputing it).
     pub fn source_in_bay(
         &self,
         xi_m: f64,
