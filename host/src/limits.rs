@@ -1,6 +1,6 @@
 //! The memory and time limits of this run (`--max-memory`, `--max-time`), checked before expensive work.
 
-use railgreen_precompute::cost::Limits;
+use railgreen_precompute::table::cost::Limits;
 use std::sync::OnceLock;
 
 /// Default `--max-time`, s.

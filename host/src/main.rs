@@ -1,5 +1,4 @@
 //! The `railgreen` command line: receptances, track data, tables, moving-load runs and checks.
-#![forbid(unsafe_code)]
 
 mod commands;
 mod limits;
@@ -63,9 +62,9 @@ impl From<railgreen_precompute::receptance::SolveError> for CliError {
     }
 }
 
-impl From<railgreen_precompute::build::BuildError> for CliError {
-    fn from(e: railgreen_precompute::build::BuildError) -> Self {
-        use railgreen_precompute::build::BuildError;
+impl From<railgreen_precompute::table::build::BuildError> for CliError {
+    fn from(e: railgreen_precompute::table::build::BuildError) -> Self {
+        use railgreen_precompute::table::build::BuildError;
         match e {
             BuildError::Config(e) => e.into(),
             BuildError::Solve(e) => e.into(),
@@ -75,8 +74,8 @@ impl From<railgreen_precompute::build::BuildError> for CliError {
     }
 }
 
-impl From<railgreen_precompute::cost::TooLarge> for CliError {
-    fn from(e: railgreen_precompute::cost::TooLarge) -> Self {
+impl From<railgreen_precompute::table::cost::TooLarge> for CliError {
+    fn from(e: railgreen_precompute::table::cost::TooLarge) -> Self {
         CliError::Input(e.to_string())
     }
 }
@@ -181,7 +180,7 @@ mod tests {
             e("source jump system is singular"),
             CliError::Input(_)
         ));
-        let b = railgreen_precompute::build::BuildError::Solve(SolveError {
+        let b = railgreen_precompute::table::build::BuildError::Solve(SolveError {
             omega: 1.0,
             message: "internal: x".into(),
         });

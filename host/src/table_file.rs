@@ -2,7 +2,7 @@
 
 use crate::CliError;
 use railgreen_core::Table;
-use railgreen_precompute::simulate::AlignedBytes;
+use railgreen_precompute::run::simulate::AlignedBytes;
 use std::path::Path;
 
 /// A table file's bytes in a `u32`-aligned buffer.

@@ -7,14 +7,14 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use railgreen_precompute::Track;
-use railgreen_precompute::build::build_table;
+use railgreen_precompute::green::matrix::{MatrixOptions, green_matrices, matrix_spectrum};
 use railgreen_precompute::green::{
     FieldRequest, FieldScratch, FieldSolver, Parallelism, ReceiverPath,
 };
-use railgreen_precompute::matrix::{MatrixOptions, green_matrices, matrix_spectrum};
 use railgreen_precompute::receptance::PeriodicTrack;
-use railgreen_precompute::scenario::Scenario;
-use railgreen_precompute::table_writer::{Storage, TableSpec, encode_table};
+use railgreen_precompute::table::build::build_table;
+use railgreen_precompute::table::scenario::Scenario;
+use railgreen_precompute::table::writer::{Storage, TableSpec, encode_table};
 use realfft::RealFftPlanner;
 use std::f64::consts::PI;
 use std::hint::black_box;

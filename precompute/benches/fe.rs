@@ -8,10 +8,10 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use railgreen_core::{HeapState, Kernel};
 use railgreen_precompute::Track;
-use railgreen_precompute::build::build_table;
-use railgreen_precompute::fe::{FeConfig, FeModel};
-use railgreen_precompute::scenario::{Scenario, TailKind};
-use railgreen_precompute::simulate::AlignedBytes;
+use railgreen_precompute::run::simulate::AlignedBytes;
+use railgreen_precompute::table::build::build_table;
+use railgreen_precompute::table::scenario::{Scenario, TailKind};
+use railgreen_precompute::verify::fe::{FeConfig, FeModel};
 use std::f64::consts::PI;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -81,7 +81,7 @@ fn fe_vs_kernel(c: &mut Criterion) {
 
     // FE: 110 bays (30 m margins), 20 el/bay (what the moving-load tests use
     // at 1067 Hz) and 40 el/bay (needed, with 256 steps per period, for < 1 %
-    // at 1067 Hz: precompute/src/fe/tests.rs).
+    // at 1067 Hz: precompute/src/verify/fe/tests.rs).
     for epb in [20usize, 40] {
         let cfg = FeConfig::new(110, epb, dt());
         let t0 = Instant::now();

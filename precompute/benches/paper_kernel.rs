@@ -6,9 +6,9 @@
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use railgreen_core::{HeapState, Kernel};
 use railgreen_precompute::Track;
-use railgreen_precompute::build::build_table;
-use railgreen_precompute::scenario::{Scenario, TailKind};
-use railgreen_precompute::simulate::AlignedBytes;
+use railgreen_precompute::run::simulate::AlignedBytes;
+use railgreen_precompute::table::build::build_table;
+use railgreen_precompute::table::scenario::{Scenario, TailKind};
 use std::hint::black_box;
 
 fn paper_table(tail: TailKind) -> AlignedBytes {

@@ -1,25 +1,19 @@
-//! Host-side half of railgreen: the track model, the frequency-domain full
-//! solver (receptances of the infinite periodic track), space–time Green's
-//! functions, Green's matrices of moving-load scenarios and the table
-//! writer, plus an independent time-domain finite-element model.
-#![forbid(unsafe_code)]
-#![warn(missing_docs)]
+//! Host-side half of railgreen, laid out by stage of the pipeline:
+//!
+//! | stage | module |
+//! |---|---|
+//! | track model: rail, supports, derived data | [`model`] |
+//! | receptances of the infinite periodic track (and the direct method) | [`receptance`] |
+//! | space–time Green's functions and the Green's matrices of a scenario | [`green`] |
+//! | the table: scenario, build, modal tail, cost estimates, writer | [`table`] |
+//! | running a table on the host (kernel runs, envelopes) | [`run`] |
+//! | independent references: direct convolution, finite elements | [`verify`] |
 
-pub mod beam;
-pub mod build;
-pub mod convolution;
-pub mod cost;
-pub mod envelope;
-pub mod fe;
 pub mod green;
-pub mod matrix;
+pub mod model;
 pub mod receptance;
-pub mod scenario;
-pub mod simulate;
-pub mod support;
-pub mod table_writer;
-pub mod tail;
-pub mod track;
-pub mod track_info;
+pub mod run;
+pub mod table;
+pub mod verify;
 
-pub use track::{ConfigError, Track};
+pub use model::track::{ConfigError, Track};

@@ -1,9 +1,9 @@
 //! Shared helpers of the railgreen integration tests: scenarios, table builds, kernel runs, error measures.
 
 use railgreen_precompute::Track;
-use railgreen_precompute::build::{BuildReport, build_table};
-use railgreen_precompute::scenario::{Scenario, TailKind};
-use railgreen_precompute::simulate::{AlignedBytes, KernelRun, run_kernel};
+use railgreen_precompute::run::simulate::{AlignedBytes, KernelRun, run_kernel};
+use railgreen_precompute::table::build::{BuildReport, build_table};
+use railgreen_precompute::table::scenario::{Scenario, TailKind};
 use std::f64::consts::PI;
 use std::time::Instant;
 

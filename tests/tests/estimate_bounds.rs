@@ -19,7 +19,7 @@
 
 use proptest::prelude::*;
 use railgreen_precompute::Track;
-use railgreen_precompute::scenario::{Scenario, TailKind};
+use railgreen_precompute::table::scenario::{Scenario, TailKind};
 use railgreen_tests::{build, harmonic, kernel, rel_rms};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -27,7 +27,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use railgreen_core::{Kernel, State, Storage, Table};
-use railgreen_precompute::table_writer::{TableSpec, encode_table};
+use railgreen_precompute::table::writer::{TableSpec, encode_table};
 
 #[path = "../../firmware/src/scenario.rs"]
 #[allow(dead_code)]
@@ -325,8 +325,8 @@ fn firmware_under_qemu_matches_host_kernel_bit_for_bit() {
 #[test]
 #[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test -p railgreen-tests --test firmware -- --ignored`"]
 fn firmware_runs_the_paper_tables_bit_for_bit_within_the_m7_budget() {
-    use railgreen_precompute::build::build_table;
-    use railgreen_precompute::scenario::Scenario;
+    use railgreen_precompute::table::build::build_table;
+    use railgreen_precompute::table::scenario::Scenario;
     for speed in [20.0, 80.0] {
         let mut scenario = Scenario::paper(speed);
         scenario.accuracy = 1e-2;
@@ -343,7 +343,7 @@ fn firmware_runs_the_paper_tables_bit_for_bit_within_the_m7_budget() {
         let steps = 200;
         let elf = build_firmware_with(Some(&path), steps);
         let (_, lines) = parse_steps(&run_qemu(&elf, &[]), steps);
-        let aligned = railgreen_precompute::simulate::AlignedBytes::new(&bytes);
+        let aligned = railgreen_precompute::run::simulate::AlignedBytes::new(&bytes);
         let table = aligned.table().expect("valid table");
         let kernel = Kernel::new(&table);
         let mut state = railgreen_core::HeapState::new(&kernel);

@@ -9,10 +9,10 @@
 //! unit loads (worst load, worst phase): a bound for the RMS over the run.
 
 use railgreen_precompute::Track;
-use railgreen_precompute::convolution::{
+use railgreen_precompute::green::matrix::MatrixOptions;
+use railgreen_precompute::verify::convolution::{
     commensurate_dt, direct_convolution, direct_convolution_many, direct_options,
 };
-use railgreen_precompute::matrix::MatrixOptions;
 use railgreen_tests::{build, harmonic, kernel, order, positions, rel_rms, scenario};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

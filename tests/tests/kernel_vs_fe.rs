@@ -9,7 +9,7 @@
 //! comparison window (amplitude and phase together).
 
 use railgreen_precompute::Track;
-use railgreen_precompute::fe::{FeConfig, FeModel};
+use railgreen_precompute::verify::fe::{FeConfig, FeModel};
 use railgreen_tests::{Built, build, kernel, positions, scenario};
 use std::f64::consts::PI;
 use std::time::Instant;

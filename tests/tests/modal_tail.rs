@@ -21,8 +21,10 @@
 //! against the direct solver with a 0.3 s memory.
 
 use railgreen_precompute::Track;
-use railgreen_precompute::convolution::{commensurate_dt, direct_convolution_many, direct_options};
-use railgreen_precompute::scenario::{Scenario, TailKind};
+use railgreen_precompute::table::scenario::{Scenario, TailKind};
+use railgreen_precompute::verify::convolution::{
+    commensurate_dt, direct_convolution_many, direct_options,
+};
 use railgreen_tests::{build, harmonic, kernel, positions, rel_rms};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

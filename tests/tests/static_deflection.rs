@@ -12,8 +12,8 @@
 //! same damping and must agree, while the static solution must not).
 
 use railgreen_precompute::Track;
-use railgreen_precompute::fe::{FeConfig, FeModel};
 use railgreen_precompute::receptance::{PeriodicTrack, ReceptanceSolver};
+use railgreen_precompute::verify::fe::{FeConfig, FeModel};
 use railgreen_tests::{Built, build, kernel, positions, scenario};
 
 /// Constant loads: 100 kN, 110 kN, ...

@@ -5,13 +5,15 @@ use super::precompute::{ScenarioArgs, build_with_progress};
 use super::simulate::{LoadSpec, parse_loads, steps_for};
 use crate::CliError;
 use crate::output::{Csv, Staged, check_outputs, write_json};
-use railgreen_precompute::build::MAX_MEMORY_S;
-use railgreen_precompute::convolution::{commensurate_dt, direct_convolution, direct_options};
-use railgreen_precompute::cost;
-use railgreen_precompute::fe::{FeConfig, FeModel};
-use railgreen_precompute::matrix::{choose_memory, load_distances};
+use railgreen_precompute::green::matrix::{choose_memory, load_distances};
 use railgreen_precompute::receptance::PeriodicTrack;
-use railgreen_precompute::simulate::{AlignedBytes, run_kernel};
+use railgreen_precompute::run::simulate::{AlignedBytes, run_kernel};
+use railgreen_precompute::table::build::MAX_MEMORY_S;
+use railgreen_precompute::table::cost;
+use railgreen_precompute::verify::convolution::{
+    commensurate_dt, direct_convolution, direct_options,
+};
+use railgreen_precompute::verify::fe::{FeConfig, FeModel};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -278,7 +280,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     let times: BTreeMap<&str, f64> = results.iter().map(|(k, (_, t))| (*k, *t)).collect();
     #[derive(Serialize)]
     struct Out<'a> {
-        table: &'a railgreen_precompute::build::BuildReport,
+        table: &'a railgreen_precompute::table::build::BuildReport,
         reference_memory_s: f64,
         steps: usize,
         duration_s: f64,

@@ -4,10 +4,10 @@ use super::{load_track, track_file};
 use crate::CliError;
 use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
-use railgreen_precompute::cost;
-use railgreen_precompute::track_info::{
+use railgreen_precompute::model::track_info::{
     DECAY_POSITIONS_BAYS, THIRD_OCTAVE_CENTRES_HZ, decay_rates,
 };
+use railgreen_precompute::table::cost;
 use std::path::PathBuf;
 
 /// Arguments of `decay-rate`.

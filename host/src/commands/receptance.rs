@@ -6,8 +6,8 @@ use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
 use num_complex::Complex64;
 use railgreen_precompute::Track;
-use railgreen_precompute::cost;
 use railgreen_precompute::receptance::{Method, frequency_grid, solver, sweep};
+use railgreen_precompute::table::cost;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `receptance`.

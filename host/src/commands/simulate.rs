@@ -4,7 +4,7 @@ use crate::CliError;
 use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
 use crate::table_file::TableFile;
-use railgreen_precompute::simulate::run_kernel;
+use railgreen_precompute::run::simulate::run_kernel;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
@@ -300,7 +300,7 @@ pub fn steps_for(duration: f64, dt: f64, rows_per_step: usize) -> Result<usize, 
     // The kernel's step and one CSV row per load, all held until written.
     crate::limits::get().check(
         &format!("a run of {steps:.3e} steps"),
-        railgreen_precompute::cost::time_run(steps, rows_per_step as f64, 2e-6),
+        railgreen_precompute::table::cost::time_run(steps, rows_per_step as f64, 2e-6),
         "shorten --duration",
     )?;
     Ok(steps as usize)

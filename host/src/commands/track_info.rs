@@ -2,7 +2,7 @@
 
 use super::load_track;
 use crate::CliError;
-use railgreen_precompute::track_info::TrackInfo;
+use railgreen_precompute::model::track_info::TrackInfo;
 
 /// Arguments of `track-info`.
 #[derive(clap::Args)]

@@ -9,9 +9,9 @@
 //! the source matter less the more the rail's waves decay).
 
 use super::{ReceptanceSolver, SolveError};
-use crate::beam::Beam;
-use crate::support::SupportModel;
-use crate::track::Track;
+use crate::model::beam::Beam;
+use crate::model::support::SupportModel;
+use crate::model::track::Track;
 use nalgebra::{DMatrix, DVector, Matrix2};
 use num_complex::Complex64;
 

@@ -10,9 +10,9 @@
 //! truncation, exact periodicity.
 
 use super::{ReceptanceSolver, SolveError};
-use crate::beam::Beam;
-use crate::support::SupportModel;
-use crate::track::Track;
+use crate::model::beam::Beam;
+use crate::model::support::SupportModel;
+use crate::model::track::Track;
 use nalgebra::{Matrix2, Matrix4, Matrix4x2, SVD, Vector2, Vector4};
 use num_complex::Complex64;
 

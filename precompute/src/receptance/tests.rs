@@ -1,6 +1,6 @@
 use super::*;
 use crate::Track;
-use crate::beam::Beam;
+use crate::model::beam::Beam;
 use std::f64::consts::PI;
 
 fn omega(f_hz: f64) -> f64 {

@@ -15,7 +15,7 @@
 //! above the sleeper centroid) move longitudinally by `h theta` and
 //! `x - h1 alpha`.
 
-use crate::track::Track;
+use crate::model::track::Track;
 use nalgebra::{DMatrix, Matrix2};
 use num_complex::Complex64;
 
@@ -270,7 +270,7 @@ mod tests {
 
     #[test]
     fn symmetric_and_statically_positive_definite() {
-        for name in crate::track::PRESETS {
+        for name in crate::model::track::PRESETS {
             let t = Track::preset(name).unwrap();
             let m = SupportModel::new(&t);
             for f in [0.0, 7.0, 120.0, 2500.0] {

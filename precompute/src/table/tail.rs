@@ -16,8 +16,8 @@
 //! against the rows' own samples. The kernel then runs the tail as a
 //! recursion per source, O(M) per step however long the track rings.
 
-use crate::matrix::GreenMatrices;
-use crate::table_writer::TailModes;
+use crate::green::matrix::GreenMatrices;
+use crate::table::writer::TailModes;
 use faer::prelude::*;
 use faer::{Mat, Side};
 use num_complex::Complex64;

@@ -1,16 +1,18 @@
 //! The table build: memory length, phase count, Green's matrices, compaction report, table bytes.
 
-use crate::cost::{self, Limits, TooLarge};
 use crate::green::FieldSolver;
-use crate::matrix::{
+use crate::green::matrix::{
     GreenMatrices, MatrixOptions, PhaseError, choose_memory, green_matrices_with,
     harmonic_difference, load_distances, matrix_spectrum, phase_interpolation_error,
     quantization_error, tail_beyond_memory,
 };
 use crate::receptance::{PeriodicTrack, SolveError};
-use crate::scenario::{Precision, Scenario, TailKind};
-use crate::table_writer::{Storage, TableSpec, TableWriteError, TailModes, encode_table_with_tail};
-use crate::tail::{TailFitError, TailOptions, fit_tail};
+use crate::table::cost::{self, Limits, TooLarge};
+use crate::table::scenario::{Precision, Scenario, TailKind};
+use crate::table::tail::{TailFitError, TailOptions, fit_tail};
+use crate::table::writer::{
+    Storage, TableSpec, TableWriteError, TailModes, encode_table_with_tail,
+};
 use crate::{ConfigError, Track};
 use serde::Serialize;
 use std::fmt;
@@ -52,7 +54,7 @@ pub struct BuildReport {
     /// Truncation at `T`: relative RMS of the response tail beyond it.
     pub memory_error: f64,
     /// The response one transform period later, aliased onto the computed
-    /// lags (relative RMS bound, see [`crate::matrix::PERIOD_MEMORIES`]).
+    /// lags (relative RMS bound, see [`crate::green::matrix::PERIOD_MEMORIES`]).
     pub periodization_error: f64,
     /// Modal tail: fit residual over lags H..L (broadband, relative L2, worst phase and load).
     pub tail_fit_error: f64,
@@ -155,7 +157,7 @@ pub fn build_table(
 }
 
 /// [`build_table`], refused with [`BuildError::TooLarge`] before each
-/// expensive stage whose estimate ([`crate::cost`]) exceeds `limits`.
+/// expensive stage whose estimate ([`crate::table::cost`]) exceeds `limits`.
 pub fn build_table_within(
     track: &Track,
     scenario: &Scenario,
@@ -170,7 +172,7 @@ pub fn build_table_within(
     let periodic = PeriodicTrack::new(track);
     let f_ref = scenario
         .frequency_hz
-        .unwrap_or_else(|| crate::beam::Beam::new(&track.rail).pinned_pinned_span_hz(d));
+        .unwrap_or_else(|| crate::model::beam::Beam::new(&track.rail).pinned_pinned_span_hz(d));
     // Half the error budget to the phase interpolation, the other half to
     // the memory (with a modal tail: a quarter to the truncation of the
     // fitted samples, a quarter to the fit).
@@ -236,7 +238,7 @@ pub fn build_table_within(
     // Matrices already computed, by phase index on the finest grid tried (2 * MAX_AUTO_PHASES per bay).
     let finest = 2 * MAX_AUTO_PHASES.max(scenario.phases.unwrap_or(1));
     let mut cache: std::collections::BTreeMap<usize, Vec<f64>> = Default::default();
-    let mut exact_at = |p: usize| -> Result<crate::matrix::GreenMatrices, SolveError> {
+    let mut exact_at = |p: usize| -> Result<crate::green::matrix::GreenMatrices, SolveError> {
         // 2P phases: the even ones are the table, the odd ones measure the interpolation.
         let index = |j: usize| j * finest / (2 * p);
         let exact_grid = finest % (2 * p) == 0;
@@ -344,7 +346,7 @@ pub fn build_table_within(
         sleeper_bay_m: d,
         load_positions_m: scenario.loads.clone(),
         track_hash: track.hash64(),
-        scenario_hash: crate::track::hash_text(&scenario.to_toml()),
+        scenario_hash: crate::model::track::hash_text(&scenario.to_toml()),
         estimated_error,
         storage,
     };
@@ -412,7 +414,7 @@ mod tests {
         let t = Track::paper();
         let (bytes4, r4) = build_table(&t, &small(8), &|_, _, _| {}).unwrap();
         let (_, r8) = build_table(&t, &small(16), &|_, _, _| {}).unwrap();
-        let aligned = crate::simulate::AlignedBytes::new(&bytes4);
+        let aligned = crate::run::simulate::AlignedBytes::new(&bytes4);
         let table = aligned.table().unwrap();
         assert_eq!(table.n_loads(), 2);
         assert_eq!(table.n_phases(), 8);

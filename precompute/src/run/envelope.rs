@@ -8,7 +8,7 @@
 //! and fitting `a cos + b sin` to one response shifts by several per cent with
 //! the phase at which the load passes a sleeper.)
 
-use crate::simulate::{RunError, run_kernel};
+use crate::run::simulate::{RunError, run_kernel};
 use railgreen_core::Table;
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -114,9 +114,9 @@ impl Envelope {
 mod tests {
     use super::*;
     use crate::Track;
-    use crate::build::build_table;
-    use crate::scenario::Scenario;
-    use crate::simulate::AlignedBytes;
+    use crate::run::simulate::AlignedBytes;
+    use crate::table::build::build_table;
+    use crate::table::scenario::Scenario;
 
     fn amplitudes(spp: f64, phases: usize) -> (Readings, Readings) {
         let mut s = Scenario::paper(80.0);

@@ -14,7 +14,7 @@
 //! so a point force `F` makes `Q` jump by `-F` and a point moment `M0` makes
 //! `M` jump by `-M0`.
 
-use crate::track::Rail;
+use crate::model::track::Rail;
 use nalgebra::{Matrix2, Matrix4};
 use num_complex::Complex64;
 use std::f64::consts::PI;
@@ -200,7 +200,7 @@ fn outgoing(p: Complex64) -> Complex64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::track::Track;
+    use crate::model::track::Track;
 
     fn paper_beam() -> Beam {
         Beam::new(&Track::paper().rail)

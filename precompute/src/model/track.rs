@@ -407,7 +407,7 @@ impl Track {
         if s.sleeper.is_some() && s.ballast.is_some() {
             // The sleeper's longitudinal/rotational pair must be held statically
             // (on rigid ground, without a ballast, the ground holds it).
-            let k = crate::support::SupportModel::new(self).static_internal_min_eigenvalue();
+            let k = crate::model::support::SupportModel::new(self).static_internal_min_eigenvalue();
             if k.is_none_or(|det| det <= 0.0) {
                 return Err(ConfigError {
                     field: "support".into(),

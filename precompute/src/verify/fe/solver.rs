@@ -4,7 +4,7 @@ use super::mesh::{Mesh, MeshSpec};
 use super::newmark::Newmark;
 use super::sparse::{SpdFactor, solve_complex};
 use super::{FeConfig, FeError};
-use crate::track::Track;
+use crate::model::track::Track;
 use num_complex::Complex64;
 use std::f64::consts::PI;
 

@@ -313,7 +313,7 @@ mod tests {
     use super::*;
     use railgreen_core::{Kernel, Payload, Table, TableError};
 
-    use crate::simulate::AlignedBytes;
+    use crate::run::simulate::AlignedBytes;
 
     fn aligned(bytes: &[u8]) -> AlignedBytes {
         AlignedBytes::new(bytes)

@@ -123,7 +123,7 @@ mod timing {
         for (nb, epb) in [(60, 20), (100, 20)] {
             let mesh = Mesh::new(
                 &t,
-                &crate::fe::mesh::MeshSpec {
+                &crate::verify::fe::mesh::MeshSpec {
                     n_bays: nb,
                     elements_per_bay: epb,
                     absorber_bays: 0,

@@ -7,7 +7,7 @@
 //! carries its support's own degrees of freedom `[x, z, alpha, v, v1]`
 //! (those of absent layers are left out, exactly as the track parameters
 //! say). The support is assembled here from its spring–dashpot elements,
-//! independently of [`crate::support`]: each element acts on a linear
+//! independently of [`crate::model::support`]: each element acts on a linear
 //! combination of degrees of freedom (pad longitudinal `h theta - x + h1
 //! alpha`, vertical `w - z`, rotational `theta - alpha`; ballast `kl` on
 //! `x`, `k_beta` on `alpha`, `kb` on `z - v`; subgrade `ks, cs` on `v`, the
@@ -21,7 +21,7 @@
 //! by default (track length, not damping, keeps reflections out).
 
 use super::element::TimoshenkoElement;
-use crate::track::Track;
+use crate::model::track::Track;
 
 /// A symmetric matrix under assembly: `(row, col, value)` triplets, duplicates summed later.
 pub(crate) type Triplets = Vec<(usize, usize, f64)>;

@@ -29,7 +29,7 @@
 //! [`commensurate_dt`] adjusts `dt` slightly to make `M` an integer.
 
 use crate::Track;
-use crate::matrix::{MatrixOptions, green_matrices};
+use crate::green::matrix::{MatrixOptions, green_matrices};
 use crate::receptance::{PeriodicTrack, SolveError};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -252,9 +252,9 @@ pub fn direct_convolution_many(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::build::build_table;
-    use crate::scenario::Scenario;
-    use crate::simulate::{AlignedBytes, run_kernel};
+    use crate::run::simulate::{AlignedBytes, run_kernel};
+    use crate::table::build::build_table;
+    use crate::table::scenario::Scenario;
     use std::f64::consts::PI;
 
     fn rel_rms(a: &[Vec<f64>], b: &[Vec<f64>], k: usize) -> f64 {

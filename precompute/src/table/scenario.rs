@@ -1,6 +1,6 @@
 //! A moving-load scenario: speed, initial load positions, time step and table resolution.
 
-use crate::track::{ConfigError, Track};
+use crate::model::track::{ConfigError, Track};
 use serde::{Deserialize, Serialize};
 
 /// Storage precision of the table weights.
@@ -101,7 +101,7 @@ impl Scenario {
             field: String::new(),
             message: format!(
                 "malformed scenario file: {}",
-                crate::track::toml_error(text, &e)
+                crate::model::track::toml_error(text, &e)
             ),
         })?;
         if let (Some(dt), Some(n)) = (s.dt, s.samples_per_period) {
@@ -139,7 +139,7 @@ impl Scenario {
     /// rail's pinned-pinned frequency over one bay (what the build uses).
     pub fn reference_frequency_hz(&self, track: &Track) -> f64 {
         self.frequency_hz.unwrap_or_else(|| {
-            crate::beam::Beam::new(&track.rail).pinned_pinned_span_hz(track.support.d)
+            crate::model::beam::Beam::new(&track.rail).pinned_pinned_span_hz(track.support.d)
         })
     }
 
@@ -158,7 +158,7 @@ impl Scenario {
             )
         };
         let mut warnings = sampling(&what, f, self.dt_s()?)?;
-        let shear = crate::track_info::shear_wave_speed_m_per_s(track);
+        let shear = crate::model::track_info::shear_wave_speed_m_per_s(track);
         if self.speed >= shear {
             return Err(err(
                 "speed",
@@ -169,7 +169,7 @@ impl Scenario {
                 ),
             ));
         }
-        if let Ok(critical) = crate::track_info::critical_speed_m_per_s(track) {
+        if let Ok(critical) = crate::model::track_info::critical_speed_m_per_s(track) {
             if self.speed >= 0.5 * critical {
                 warnings.push(format!(
                     "`speed` = {} m/s is {:.0} % of the track's critical speed (about {critical:.0} \

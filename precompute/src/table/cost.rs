@@ -178,7 +178,7 @@ pub fn green_matrices(
     points_per_bay: usize,
 ) -> Cost {
     let q = 2.0;
-    let bins = crate::matrix::PERIOD_MEMORIES * lags * q / 2.0 * 1.05 + 1.0;
+    let bins = crate::green::matrix::PERIOD_MEMORIES * lags * q / 2.0 * 1.05 + 1.0;
     let dy = bay_m / points_per_bay as f64;
     let receivers = (speed_m_per_s * dt_s * lags + 2.0 * span_m) / dy + 8.0;
     let n = n_loads as f64;

@@ -1,7 +1,7 @@
 //! Derived track quantities: static stiffness, receptance peaks, pinned-pinned and cut-off frequencies, decay rates.
 
 use crate::Track;
-use crate::beam::Beam;
+use crate::model::beam::Beam;
 use crate::receptance::{PeriodicTrack, ReceptanceSolver, SolveError};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -308,7 +308,7 @@ mod tests {
             sleeper_on_ground,
             Track::one_layer(),
         ] {
-            let k_s = crate::support::SupportModel::new(&t)
+            let k_s = crate::model::support::SupportModel::new(&t)
                 .stiffness(0.0)
                 .unwrap()
                 .map(|z| z.re);

@@ -30,7 +30,7 @@ mod tests;
 
 pub use solver::{FeModel, FeRun, HarmonicFit};
 
-use crate::track::ConfigError;
+use crate::model::track::ConfigError;
 use std::fmt;
 
 /// Settings of the finite-element model.

@@ -1,8 +1,8 @@
 //! Validation of the FE model against the exact periodic receptances (static, harmonic, pinned-pinned, reflections, moving loads).
 
 use super::*;
+use crate::model::track::Track;
 use crate::receptance::{PeriodicTrack, ReceptanceSolver};
-use crate::track::Track;
 use num_complex::Complex64;
 use std::f64::consts::PI;
 
@@ -305,7 +305,7 @@ fn peak_hz(g: impl Fn(f64) -> f64, f0: f64, f1: f64, n: usize) -> f64 {
 #[test]
 fn pinned_pinned_mesh_convergence() {
     let t = Track::paper();
-    let exact = crate::beam::Beam::new(&t.rail).pinned_pinned_span_hz(D);
+    let exact = crate::model::beam::Beam::new(&t.rail).pinned_pinned_span_hz(D);
     eprintln!("\npinned-pinned span {D} m: exact Timoshenko {exact:.3} Hz");
     eprintln!(" el/bay  span f Hz  rel error | track peak of |G(mid-span)| Hz");
     let p = PeriodicTrack::new(&t);

@@ -104,8 +104,8 @@ impl AlignedBytes {
 mod tests {
     use super::*;
     use crate::Track;
-    use crate::build::build_table;
-    use crate::scenario::Scenario;
+    use crate::table::build::build_table;
+    use crate::table::scenario::Scenario;
 
     #[test]
     fn constant_load_reaches_the_prefilled_steady_state() {

@@ -1,0 +1,4 @@
+//! Independent references for the table kernel: the direct f64 convolution and the finite-element model.
+
+pub mod convolution;
+pub mod fe;
