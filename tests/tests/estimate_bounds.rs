@@ -11,11 +11,13 @@
 //! run with unit harmonic loads at 120 Hz, and with seeded white random
 //! loads, must not exceed the short table's estimated error.
 //!
-//! Known failure below 5 ms (kept as an ignored test with its input): at a
-//! 2.6 ms memory and 90 m/s, where the truncation cuts ~40 % of the response,
-//! the memory term (the tail of *fixed*-point probe responses) underestimates
-//! the white-load error of the *moving* table by 8 % (0.408 measured, 0.377
-//! estimated). The cases run in CI use a fixed seed.
+//! The input the random runs once found below 5 ms is kept as its own test:
+//! at a 2.6 ms memory and 90 m/s the truncation cuts ~40 % of the response,
+//! and the estimate without its periodization term (the transforms' alias of
+//! the response one period later, which such a short period lets in) was
+//! below the measured white-load error (0.408 measured, 0.377 estimated);
+//! with it, 0.344 measured against 0.656 estimated (2026-12-16). The cases
+//! run in CI use a fixed seed.
 
 use proptest::prelude::*;
 use railgreen_precompute::Track;
@@ -63,9 +65,8 @@ fn measured_and_estimated(
     out
 }
 
-/// The failing input found by the property test over 2–40 ms (see the module doc).
+/// The input that once failed the property test over 2–40 ms (see the module doc).
 #[test]
-#[ignore = "known failure: at a 2.6 ms memory the memory term underestimates the moving table's white-load error by 8 %"]
 fn estimate_bounds_the_error_at_a_2_6_ms_memory_and_90_m_per_s() {
     for (what, e, est) in measured_and_estimated(
         89.93,
