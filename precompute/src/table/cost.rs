@@ -236,7 +236,8 @@ pub fn fe_run(elements: f64, substeps: f64) -> Cost {
 }
 
 /// The direct f64 convolution: Green's matrices of `phases_per_bay` phases
-/// of `lags` lags (as [`green_matrices`]), then `steps` steps of `N² lags` multiply-adds.
+/// of `lags` lags on its fine receiver grid (as [`green_matrices`]), then
+/// `steps` steps of `N² lags` multiply-adds.
 #[allow(clippy::too_many_arguments)]
 pub fn direct_convolution(
     n_loads: usize,
@@ -258,7 +259,7 @@ pub fn direct_convolution(
         lags,
         0.5 * phases_per_bay,
         bay_m,
-        64,
+        crate::verify::convolution::DIRECT_POINTS_PER_BAY,
     );
     matrices.then(Cost {
         bytes: steps * n * 16.0,
