@@ -62,14 +62,7 @@ impl ReceptanceSolver for DirectTrack {
         xi_m: f64,
         xs_m: &[f64],
     ) -> Result<Vec<[Complex64; 2]>, SolveError> {
-        let ks = self.support.stiffness(omega).ok_or_else(|| {
-            SolveError::at(
-                omega,
-                "support dynamic stiffness is singular: an undamped resonance of the sleeper \
-                 and ballast masses on their springs at this frequency (give the layers damping: \
-                 `support.eta`, a layer's `eta` or its dashpots)",
-            )
-        })?;
+        let ks = super::support_stiffness(&self.support, omega)?;
         let n = self.sleepers_m.len();
         let mut a = DMatrix::<Complex64>::identity(2 * n, 2 * n);
         let mut rhs = DVector::<Complex64>::zeros(2 * n);

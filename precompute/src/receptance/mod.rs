@@ -80,6 +80,21 @@ pub enum Method {
     },
 }
 
+/// The support's dynamic stiffness `K_s(omega)` on `[w, theta]`, or why it has none.
+fn support_stiffness(
+    support: &crate::model::support::SupportModel,
+    omega: f64,
+) -> Result<nalgebra::Matrix2<num_complex::Complex64>, SolveError> {
+    support.stiffness(omega).ok_or_else(|| {
+        SolveError::at(
+            omega,
+            "support dynamic stiffness is singular: an undamped resonance of the sleeper and \
+             ballast masses on their springs at this frequency (give the layers damping: \
+             `support.eta`, a layer's `eta` or its dashpots)",
+        )
+    })
+}
+
 /// The solver of `track` by `method`.
 pub fn solver(track: &crate::Track, method: Method) -> Box<dyn ReceptanceSolver> {
     match method {

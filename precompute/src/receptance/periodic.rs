@@ -75,14 +75,7 @@ impl PeriodicTrack {
 
     /// Bloch waves at angular frequency `omega` (rad/s, `>= 0`).
     pub fn floquet(&self, omega: f64) -> Result<BlochWaves, SolveError> {
-        let ks = self.support.stiffness(omega).ok_or_else(|| {
-            SolveError::at(
-                omega,
-                "support dynamic stiffness is singular: an undamped resonance of the sleeper \
-                 and ballast masses on their springs at this frequency (give the layers damping: \
-                 `support.eta`, a layer's `eta` or its dashpots)",
-            )
-        })?;
+        let ks = super::support_stiffness(&self.support, omega)?;
         let b = self.beam.transfer(omega, self.bay_m);
         let mut s = Matrix4::<Complex64>::identity();
         s.fixed_view_mut::<2, 2>(2, 0).copy_from(&ks);
