@@ -151,7 +151,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     if fe_on {
         // The run the FE will need (the memory is not known yet: 0.2 s).
         let t = a.duration.unwrap_or(0.2 + 3.0 * d / v);
-        let span = scenario.loads.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let span = railgreen_precompute::green::matrix::load_span_m(&scenario.loads);
         let bays = FeConfig::bays_for_run(v * t + 2.0 * span, d) as f64;
         let elements = bays * a.fe_elements_per_bay as f64;
         let substeps = (t / dt_c).ceil() * a.fe_substeps as f64;

@@ -293,6 +293,13 @@ pub fn load_distances(positions_m: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// Distance from the rearmost to the foremost load position, m (0 for one load).
+pub fn load_span_m(positions_m: &[f64]) -> f64 {
+    let hi = positions_m.iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x));
+    let lo = positions_m.iter().fold(f64::INFINITY, |m, &x| m.min(x));
+    (hi - lo).max(0.0)
+}
+
 /// Shortest `T` such that the part of the response beyond `T` carries at most `tolerance²` of its energy.
 ///
 /// Probed on the fixed source/receiver pairs of the scenario (sources at
@@ -545,6 +552,12 @@ pub fn quantization_error(m: &GreenMatrices) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn load_span_is_rearmost_to_foremost_whatever_the_order() {
+        assert_eq!(load_span_m(&[0.0]), 0.0);
+        assert_eq!(load_span_m(&[1.8, -0.9, 0.0]), 2.7);
+    }
     use crate::Track;
     use crate::receptance::ReceptanceSolver;
 

@@ -3,7 +3,7 @@
 use crate::green::FieldSolver;
 use crate::green::matrix::{
     GreenMatrices, MatrixOptions, PhaseError, choose_memory, green_matrices_with,
-    harmonic_difference, load_distances, matrix_spectrum, phase_interpolation_error,
+    harmonic_difference, load_distances, load_span_m, matrix_spectrum, phase_interpolation_error,
     quantization_error, tail_beyond_memory,
 };
 use crate::receptance::{PeriodicTrack, SolveError};
@@ -198,11 +198,7 @@ pub fn build_table_within(
     };
     progress("memory", 1, 1);
     let lags_f = (memory.memory_s / dt).ceil().max(2.0);
-    let span_m = scenario
-        .loads
-        .iter()
-        .fold(f64::NEG_INFINITY, |a, &b| a.max(b))
-        - scenario.loads.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+    let span_m = load_span_m(&scenario.loads);
     // The phase count: as given, else a typical automatic choice.
     let phases_estimate = scenario.phases.unwrap_or(32) as f64;
     let matrices = cost::green_matrices(
