@@ -143,6 +143,109 @@ impl fmt::Display for TableError {
 
 impl core::error::Error for TableError {}
 
+/// Why bytes are not a valid table set ([`crate::TableSet::from_bytes`]).
+///
+/// ```
+/// use railgreen_core::{TableSet, TableSetError};
+/// #[repr(C, align(4))]
+/// struct Aligned<B>(B);
+/// let e = TableSet::from_bytes(&Aligned([0u8; 64]).0).err();
+/// assert!(matches!(e, Some(TableSetError::BadMagic { .. })));
+/// assert!(e.is_some_and(|e| e.to_string().starts_with("not a railgreen table set")));
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum TableSetError {
+    /// The first eight bytes are not `b"RAILGRS\0"`.
+    BadMagic {
+        /// The eight bytes found at offset 0.
+        found: [u8; 8],
+    },
+    /// The set format version is not 1.
+    UnsupportedVersion(u16),
+    /// The input is shorter than the header says it must be (bytes).
+    Truncated {
+        /// Number of bytes required.
+        expected: usize,
+        /// Number of bytes supplied.
+        actual: usize,
+    },
+    /// The input is longer than its last table (trailing bytes).
+    WrongSize {
+        /// Number of bytes the header requires.
+        expected: usize,
+        /// Number of bytes supplied.
+        actual: usize,
+    },
+    /// The CRC-32 of the set header does not match it.
+    HeaderCrcMismatch {
+        /// CRC-32 read from the header.
+        stored: u32,
+        /// CRC-32 computed over the header.
+        computed: u32,
+    },
+    /// A set header field has a value outside its valid range.
+    OutOfRange {
+        /// Name of the field as in `docs/TABLE_FORMAT.md`.
+        field: &'static str,
+        /// What the field must satisfy.
+        requirement: &'static str,
+    },
+    /// Table `index` (0-based, in speed order) is not a valid table.
+    Table {
+        /// Speed index of the table.
+        index: usize,
+        /// What is wrong with it.
+        error: TableError,
+    },
+    /// Table `index` describes another scenario than table 0 (or another
+    /// speed than its entry): the field that differs.
+    Mismatch {
+        /// Speed index of the table.
+        index: usize,
+        /// The header field that differs.
+        field: &'static str,
+    },
+}
+
+impl fmt::Display for TableSetError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::BadMagic { found } => write!(
+                f,
+                "not a railgreen table set: magic is {found:02x?}, expected b\"RAILGRS\\0\""
+            ),
+            Self::UnsupportedVersion(v) => write!(
+                f,
+                "unsupported table-set format version {v} (this reader reads version 1)"
+            ),
+            Self::Truncated { expected, actual } => write!(
+                f,
+                "table set truncated: {actual} bytes supplied, its header requires {expected}"
+            ),
+            Self::WrongSize { expected, actual } => write!(
+                f,
+                "table set has trailing bytes: {actual} bytes supplied, its header requires exactly {expected}"
+            ),
+            Self::HeaderCrcMismatch { stored, computed } => write!(
+                f,
+                "table set header corrupt: stored CRC-32 {stored:#010x} but content gives {computed:#010x}"
+            ),
+            Self::OutOfRange { field, requirement } => {
+                write!(f, "table set field `{field}` out of range: {requirement}")
+            }
+            Self::Table { index, error } => write!(f, "table {index} of the set: {error}"),
+            Self::Mismatch { index, field } => write!(
+                f,
+                "table {index} of the set differs from table 0 in `{field}`: a set holds one \
+                 scenario (loads, head lags, time step, bay, track) at several speeds"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for TableSetError {}
+
 /// Why a kernel step was refused. The kernel state is unchanged after an error.
 ///
 /// ```
@@ -190,6 +293,24 @@ pub enum KernelError {
         /// Modes per load of the state (const generic `M`).
         mode_capacity: usize,
     },
+    /// The travelled distance of a step is negative or not finite.
+    BadTravelledDistance,
+    /// The speed of a step (travelled distance / dt) lies outside the
+    /// speeds of the schedule's tables (and is not a standstill).
+    SpeedOutOfRange {
+        /// The step's speed, mm/s (rounded, saturated).
+        speed_mm_per_s: i64,
+        /// Lowest speed of the schedule, mm/s.
+        min_mm_per_s: i64,
+        /// Highest speed of the schedule, mm/s.
+        max_mm_per_s: i64,
+    },
+    /// The kernels of a speed schedule differ in loads, head lags, time step
+    /// or bay, or their speeds are not strictly increasing, or there are none.
+    ScheduleMismatch {
+        /// Index of the first kernel that does not fit (0 when there are none).
+        index: usize,
+    },
 }
 
 impl fmt::Display for KernelError {
@@ -210,6 +331,26 @@ impl fmt::Display for KernelError {
                 "table shape N = {table_loads}, H = {table_lags}, M = {table_modes} does not fit \
                  a kernel state with N = {state_loads}, R = {ring_len}, M = {mode_capacity} \
                  (needs equal N, 2·H ≤ R and M ≤ its mode capacity)"
+            ),
+            Self::BadTravelledDistance => write!(
+                f,
+                "travelled distance is negative or not finite; kernel state left unchanged"
+            ),
+            Self::SpeedOutOfRange {
+                speed_mm_per_s,
+                min_mm_per_s,
+                max_mm_per_s,
+            } => write!(
+                f,
+                "speed {:.3} m/s is outside the tables' speeds {:.3} ..= {:.3} m/s; kernel state left unchanged",
+                *speed_mm_per_s as f64 / 1e3,
+                *min_mm_per_s as f64 / 1e3,
+                *max_mm_per_s as f64 / 1e3
+            ),
+            Self::ScheduleMismatch { index } => write!(
+                f,
+                "kernel {index} of the speed schedule does not fit: the kernels need equal loads, \
+                 head lags, time step and bay, and strictly increasing speeds"
             ),
         }
     }

@@ -157,9 +157,9 @@ fn reduce(s: [f32; LANES]) -> f32 {
 /// ```
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Cursor {
-    pos: usize,
-    phase: u32,
-    steps: u64,
+    pub(crate) pos: usize,
+    pub(crate) phase: u32,
+    pub(crate) steps: u64,
 }
 
 impl Cursor {
@@ -216,12 +216,12 @@ pub struct Kernel<'t> {
 }
 
 /// A state's storage as plain slices: what every kernel operation works on.
-struct Parts<'a> {
-    ring: &'a [f32],
-    ring_len: usize,
-    modes: &'a [f32],
-    mode_capacity: usize,
-    cursor: Cursor,
+pub(crate) struct Parts<'a> {
+    pub(crate) ring: &'a [f32],
+    pub(crate) ring_len: usize,
+    pub(crate) modes: &'a [f32],
+    pub(crate) mode_capacity: usize,
+    pub(crate) cursor: Cursor,
 }
 
 impl<'t> Kernel<'t> {
@@ -368,7 +368,7 @@ impl<'t> Kernel<'t> {
         cursor.phase as f32 * (self.bay_m / PHASE_ONE_F32)
     }
 
-    fn shape(
+    pub(crate) fn shape(
         &self,
         loads: usize,
         ring_len: usize,
@@ -394,7 +394,7 @@ impl<'t> Kernel<'t> {
     /// The two stored phases around phase `q` and the weight of the
     /// second: W(φ) = (1 − f)·W(φ_p0) + f·W(φ_p1), p1 = (p0 + 1) mod P.
     #[inline]
-    fn phase_rows(&self, q: u32) -> (usize, usize, f32) {
+    pub(crate) fn phase_rows(&self, q: u32) -> (usize, usize, f32) {
         let x = u64::from(q) * self.phases;
         let p0 = (x >> 32) as usize;
         let p1 = if p0 as u64 + 1 == self.phases {
@@ -408,7 +408,7 @@ impl<'t> Kernel<'t> {
 
     /// Index of row (p, k, i) in the payload (= its scale index).
     #[inline(always)]
-    fn row_index(&self, p: usize, k: usize, i: usize) -> usize {
+    pub(crate) fn row_index(&self, p: usize, k: usize, i: usize) -> usize {
         (p * self.n + k) * self.n + i
     }
 
@@ -441,7 +441,7 @@ impl<'t> Kernel<'t> {
 
     /// The lag-0 weight W_{k,i}(φ_p, 0) (m/N).
     #[inline(always)]
-    fn lag0(&self, p: usize, k: usize, i: usize) -> f32 {
+    pub(crate) fn lag0(&self, p: usize, k: usize, i: usize) -> f32 {
         let row = self.row_index(p, k, i);
         let r = row * self.lags;
         match self.table.payload() {
@@ -453,25 +453,92 @@ impl<'t> Kernel<'t> {
         }
     }
 
-    fn history_into(&self, s: &Parts<'_>, out: &mut [f32]) {
-        let (p0, p1, f) = self.phase_rows(s.cursor.phase);
+    pub(crate) fn history_into(&self, s: &Parts<'_>, out: &mut [f32]) {
+        let rows = self.phase_rows(s.cursor.phase);
+        for (k, out_k) in out.iter_mut().enumerate() {
+            *out_k = self.history_at(s, rows, k);
+        }
+    }
+
+    /// Displacement under load `k` due to the past loads, at the phase rows
+    /// `(p0, p1, f)` of [`Self::phase_rows`].
+    #[inline]
+    fn history_at(&self, s: &Parts<'_>, (p0, p1, f): (usize, usize, f32), k: usize) -> f32 {
         let g = 1.0 - f;
         let past_len = self.lags - 1;
         let tail_len = 2 * self.modes.len();
         let pos = s.cursor.pos;
-        for (k, out_k) in out.iter_mut().enumerate() {
-            let mut acc = 0.0;
-            for i in 0..self.n {
-                let ring = i * s.ring_len + pos;
-                let past = s.ring.get(ring..ring + past_len).unwrap_or(&[]);
-                let modes = i * 2 * s.mode_capacity;
-                let tail = s.modes.get(modes..modes + tail_len).unwrap_or(&[]);
-                let (r0, r1) = (self.row_index(p0, k, i), self.row_index(p1, k, i));
-                let (h0, h1) = self.row_dots(r0, r1, past, tail);
-                acc += g * h0 + f * h1;
-            }
-            *out_k = acc;
+        let mut acc = 0.0;
+        for i in 0..self.n {
+            let ring = i * s.ring_len + pos;
+            let past = s.ring.get(ring..ring + past_len).unwrap_or(&[]);
+            let modes = i * 2 * s.mode_capacity;
+            let tail = s.modes.get(modes..modes + tail_len).unwrap_or(&[]);
+            let (r0, r1) = (self.row_index(p0, k, i), self.row_index(p1, k, i));
+            let (h0, h1) = self.row_dots(r0, r1, past, tail);
+            acc += g * h0 + f * h1;
         }
+        acc
+    }
+
+    /// The step's output under load `k`: the history plus the lag-0 weights
+    /// times `loads` (the loads of this step, not yet pushed).
+    #[inline]
+    pub(crate) fn response_at(&self, s: &Parts<'_>, loads: &[f32], k: usize) -> f32 {
+        let rows = self.phase_rows(s.cursor.phase);
+        let (p0, p1, f) = rows;
+        let g = 1.0 - f;
+        let history = self.history_at(s, rows, k);
+        history
+            + loads.iter().enumerate().fold(0.0, |s, (i, p)| {
+                s + (g * self.lag0(p0, k, i) + f * self.lag0(p1, k, i)) * p
+            })
+    }
+
+    /// The static response under load `k` to constant `loads` at phase `q`:
+    /// every row's sum over its whole memory (head and tail) — the
+    /// deflection of a standing load set, m.
+    pub(crate) fn static_response_at(&self, q: u32, loads: &[f32], k: usize) -> f32 {
+        let (p0, p1, f) = self.phase_rows(q);
+        let g = 1.0 - f;
+        loads.iter().enumerate().fold(0.0, |s, (i, p)| {
+            let (r0, r1) = (self.row_index(p0, k, i), self.row_index(p1, k, i));
+            s + (g * self.row_sum(r0) + f * self.row_sum(r1)) * p
+        })
+    }
+
+    /// Σ_l W(r, l) over all lags of row `r`: the head's H weights plus the
+    /// tail's geometric sums Σ_j z^j = 1/(1 − z) (m/N).
+    fn row_sum(&self, r: usize) -> f32 {
+        let lags = r * self.lags..(r + 1) * self.lags;
+        let head = match self.table.payload() {
+            Payload::F32(w) => w.get(lags).unwrap_or(&[]).iter().sum(),
+            Payload::I16 { scales, values } => {
+                let sum: f32 = values
+                    .get(lags)
+                    .unwrap_or(&[])
+                    .iter()
+                    .map(|&v| f32::from(v))
+                    .sum();
+                scales.get(r).copied().unwrap_or(0.0) * sum
+            }
+        };
+        let m = self.modes.len();
+        let coefficients = self.modes.coefficient_row(r).unwrap_or(&[]);
+        let (a, b) = coefficients.split_at(m.min(coefficients.len()));
+        let poles = self.modes.poles_re.iter().zip(self.modes.poles_im);
+        let tail: f32 = a
+            .iter()
+            .zip(b)
+            .zip(poles)
+            .map(|((a, b), (&zr, &zi))| {
+                // Re and Im of 1/(1 − z) = (1 − z̄)/|1 − z|²
+                let (u, v) = (1.0 - zr, zi);
+                let den = u * u + v * v;
+                (a * u + b * v) / den
+            })
+            .sum();
+        head + tail
     }
 
     fn instant_into(&self, cursor: &Cursor, out: &mut [f32]) {
@@ -483,7 +550,7 @@ impl<'t> Kernel<'t> {
         }
     }
 
-    fn check(loads: &[f32]) -> Result<(), KernelError> {
+    pub(crate) fn check(loads: &[f32]) -> Result<(), KernelError> {
         match loads.iter().position(|x| !x.is_finite()) {
             Some(load) => Err(KernelError::NonFiniteLoad { load }),
             None => Ok(()),
@@ -507,13 +574,28 @@ impl<'t> Kernel<'t> {
     /// Writes `loads` at lag 0, moves the oldest head sample (lag H − 1)
     /// into the tail recursion, advances the phase. Loads are checked.
     fn push_into(&self, s: &mut StateView<'_>, loads: &[f32]) {
+        let pos = Self::push_ring(self.lags, s.ring, s.ring_len, &mut s.cursor.pos, loads);
+        self.push_tails(s.ring, s.ring_len, pos, s.modes, s.mode_capacity);
         let c = &mut *s.cursor;
-        c.pos = if c.pos == 0 { self.lags - 1 } else { c.pos - 1 };
-        let (a, b) = (c.pos, c.pos + self.lags);
+        c.phase = c.phase.wrapping_add(self.phase_step);
+        c.steps = c.steps.wrapping_add(1);
+    }
+
+    /// Moves the ring's write position back one sample and writes `loads`
+    /// there (twice, `lags` apart, so that lags 0..H−1 stay contiguous).
+    /// Returns the new position.
+    pub(crate) fn push_ring(
+        lags: usize,
+        ring: &mut [f32],
+        ring_len: usize,
+        pos: &mut usize,
+        loads: &[f32],
+    ) -> usize {
+        *pos = if *pos == 0 { lags - 1 } else { *pos - 1 };
+        let (a, b) = (*pos, *pos + lags);
         for (i, &x) in loads.iter().enumerate() {
-            let ring = s
-                .ring
-                .get_mut(i * s.ring_len..(i + 1) * s.ring_len)
+            let ring = ring
+                .get_mut(i * ring_len..(i + 1) * ring_len)
                 .unwrap_or(&mut []);
             if let Some(v) = ring.get_mut(a) {
                 *v = x;
@@ -521,8 +603,26 @@ impl<'t> Kernel<'t> {
             if let Some(v) = ring.get_mut(b) {
                 *v = x;
             }
-            let oldest = ring.get(a + self.lags - 1).copied().unwrap_or(0.0);
-            let (re, im) = self.tail_mut(s.modes, i, s.mode_capacity);
+        }
+        *pos
+    }
+
+    /// Feeds the sample leaving the head (lag H − 1 at ring position
+    /// `pos`) of every load into this table's tail recursions in `modes`.
+    pub(crate) fn push_tails(
+        &self,
+        ring: &[f32],
+        ring_len: usize,
+        pos: usize,
+        modes: &mut [f32],
+        mode_capacity: usize,
+    ) {
+        for i in 0..self.n {
+            let oldest = ring
+                .get(i * ring_len + pos + self.lags - 1)
+                .copied()
+                .unwrap_or(0.0);
+            let (re, im) = self.tail_mut(modes, i, mode_capacity);
             let poles = self.modes.poles_re.iter().zip(self.modes.poles_im);
             for ((re, im), (&zr, &zi)) in re.iter_mut().zip(im.iter_mut()).zip(poles) {
                 let (sr, si) = (*re, *im);
@@ -530,8 +630,6 @@ impl<'t> Kernel<'t> {
                 *im = zr * si + zi * sr;
             }
         }
-        c.phase = c.phase.wrapping_add(self.phase_step);
-        c.steps = c.steps.wrapping_add(1);
     }
 
     /// Displacement under each load due to the past loads only (head lags
@@ -664,13 +762,9 @@ impl<'t> Kernel<'t> {
         self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
         self.shape(out.len(), state.ring_len, state.mode_capacity)?;
         Self::check(loads)?;
-        self.history_into(&state.parts(), out);
-        let (p0, p1, f) = self.phase_rows(state.cursor.phase);
-        let g = 1.0 - f;
+        let parts = state.parts();
         for (k, w_k) in out.iter_mut().enumerate() {
-            *w_k += loads.iter().enumerate().fold(0.0, |s, (i, p)| {
-                s + (g * self.lag0(p0, k, i) + f * self.lag0(p1, k, i)) * p
-            });
+            *w_k = self.response_at(&parts, loads, k);
         }
         self.push_into(state, loads);
         Ok(())

@@ -15,17 +15,23 @@ pub mod contact;
 pub mod error;
 pub mod estimate;
 pub mod kernel;
+pub mod schedule;
 pub mod source;
 pub mod table;
+pub mod table_set;
 
 #[cfg(test)]
 mod test_table;
 
 pub use contact::{ContactStep, Coupling, Wheel};
-pub use error::{ContactError, EstimateError, KernelError, TableError};
+pub use error::{ContactError, EstimateError, KernelError, TableError, TableSetError};
 pub use estimate::{EstimateStep, Estimator, EstimatorConfig};
 #[cfg(feature = "std")]
 pub use kernel::HeapState;
 pub use kernel::{Cursor, Kernel, State, StateView};
+#[cfg(feature = "std")]
+pub use schedule::HeapSpeedState;
+pub use schedule::{SpeedBlend, SpeedCursor, SpeedKernel, SpeedState, SpeedStateView, SpeedStep};
 pub use source::{Constant, Harmonic, LoadSource};
 pub use table::{Header, Modes, Payload, Row, Storage, Table};
+pub use table_set::TableSet;

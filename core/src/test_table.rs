@@ -233,3 +233,48 @@ pub fn stored_weights(t: &crate::table::Table<'_>) -> Vec<f64> {
             .collect(),
     }
 }
+
+/// Encodes `tables` (each a whole table, in increasing speed) into set bytes,
+/// straight from `docs/TABLE_FORMAT.md` ("Table sets").
+pub fn encode_set(speeds: &[f64], tables: &[Vec<u8>]) -> Vec<u8> {
+    let s = tables.len();
+    let header_len = 32 + 16 * s;
+    let mut b = Vec::new();
+    b.extend_from_slice(b"RAILGRS\0");
+    b.extend_from_slice(&1u16.to_le_bytes());
+    b.extend_from_slice(&0u16.to_le_bytes());
+    b.extend_from_slice(&(header_len as u32).to_le_bytes());
+    b.extend_from_slice(&(s as u32).to_le_bytes());
+    b.extend_from_slice(&[0u8; 12]); // reserved, header CRC (patched below), reserved
+    let mut offset = header_len.next_multiple_of(16);
+    for (v, t) in speeds.iter().zip(tables) {
+        b.extend_from_slice(&v.to_le_bytes());
+        b.extend_from_slice(&(offset as u32).to_le_bytes());
+        b.extend_from_slice(&(t.len() as u32).to_le_bytes());
+        offset = (offset + t.len()).next_multiple_of(16);
+    }
+    let crc = crc32fast::hash(&b);
+    b[24..28].copy_from_slice(&crc.to_le_bytes());
+    for t in tables {
+        pad_to(&mut b, 16);
+        b.extend_from_slice(t);
+    }
+    b
+}
+
+/// The two tables of `tests/data/speeds_f32.rgs`: N = 1, P = 2, H = 2, one
+/// pole 0.5, at 10 m/s (head `[2e-9, 1e-9]` at both phases) and at 20 m/s
+/// (the head of `modal_f32.rgt`); tail `a = 1e-9, b = 0` in both.
+pub fn speeds_f32() -> Vec<u8> {
+    let spec = |speed: f64| Spec {
+        n: 1,
+        p: 2,
+        l: 2,
+        speed,
+        modes: Some((vec![[0.5, 0.0]], vec![1e-9, 0.0, 1e-9, 0.0])),
+        ..Spec::default()
+    };
+    let slow = encode(&spec(10.0), &[2e-9, 1e-9, 2e-9, 1e-9]);
+    let fast = encode(&spec(20.0), &[4e-9, 2e-9, 3e-9, 2e-9]);
+    encode_set(&[10.0, 20.0], &[slow, fast])
+}

@@ -1,0 +1,1105 @@
+//! Speed-scheduled convolution: the phase follows odometry and the tables of the two nearest speeds are kept live.
+//!
+//! A train that brakes or accelerates keeps one load history (the ring of
+//! past loads is the same whatever the speed) but needs the Green's
+//! matrices of its current speed. A [`SpeedKernel`] holds the kernels of a
+//! [`TableSet`](crate::TableSet) (same loads N, head lags H, time step dt,
+//! bay d; speeds V_0 < … < V_{S−1}). Each step is given the distance the
+//! train travelled during that tick (odometry), which
+//!
+//! * advances the phase φ (instead of a table's constant `phase_step`), and
+//! * gives the step's speed v = distance / dt, which picks the bracket
+//!   V_b ≤ v ≤ V_{b+1}.
+//!
+//! The state keeps the tail recursions of the two bracket tables up to date
+//! (their poles differ, so each table has its own). The output is that of the
+//! table nearest to v ([`SpeedBlend::Nearest`], the cost of a constant-speed
+//! step plus one tail update), or the two blended linearly in v
+//! ([`SpeedBlend::Linear`], about twice the cost). A table that enters the
+//! bracket mid-run starts with an empty tail; until it has seen its whole
+//! memory it is used only if the other bracket table is no better off
+//! ([`SpeedStep::tail_warm`] says so).
+//!
+//! Range ends: a speed outside `[V_0, V_{S−1}]` (widened by 1e-5 of each
+//! end for the rounding of odometry) is refused with
+//! [`KernelError::SpeedOutOfRange`], state kept; a speed below the
+//! standstill threshold (default: exactly zero travelled distance) gives the
+//! *static* response (every row summed over its whole memory, the deflection
+//! of a standing load set, from the lowest-speed table) and keeps the
+//! history running, so that the train can move off again.
+
+use crate::error::KernelError;
+use crate::kernel::{Cursor, Kernel, Parts};
+use crate::table::PHASE_ONE_F32;
+
+/// How the output is taken from the two bracket tables.
+///
+/// ```
+/// use railgreen_core::SpeedBlend;
+/// assert_eq!(SpeedBlend::default(), SpeedBlend::Nearest);
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum SpeedBlend {
+    /// The table whose speed is nearest to the step's (one dot product).
+    #[default]
+    Nearest,
+    /// Linear in speed between the two (two dot products).
+    Linear,
+}
+
+/// The read-only configuration of a speed schedule: the kernels of the
+/// tables of one scenario in increasing speed, shared by any number of states.
+///
+/// ```
+/// # #[repr(C, align(4))]
+/// # struct Aligned<B: ?Sized>(B);
+/// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+/// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+/// use railgreen_core::{Kernel, SpeedKernel, SpeedState, TableSet};
+/// // tests/data/speeds_f32.rgs: N = 1, H = 2, M = 1 at 10 and 20 m/s, dt = 0.1 ms
+/// let set = TableSet::from_bytes(&SET.0)?;
+/// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+/// let schedule = SpeedKernel::new(&kernels)?;
+/// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
+/// // 12 m/s: 1.2 mm per 0.1 ms tick, nearest to the 10 m/s table
+/// let (w, step) = state.step(&schedule, [1e5], 1.2e-3)?;
+/// assert_eq!(step.table_index, 0);
+/// assert!((w[0] - 2e-4).abs() < 1e-9); // lag 0 of the 10 m/s table: 2e-9 m/N
+/// // 19 m/s: the 20 m/s table (its tail is warm: the history is only one step old)
+/// let (_, step) = state.step(&schedule, [1e5], 1.9e-3)?;
+/// assert_eq!((step.table_index, step.tail_warm), (1, true));
+/// # Ok::<(), Box<dyn core::error::Error>>(())
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct SpeedKernel<'k, 't> {
+    kernels: &'k [Kernel<'t>],
+    n: usize,
+    lags: usize,
+    max_modes: usize,
+    /// Phase advance per bay unit of distance: 2^32 / d (1/m).
+    q_per_m: f32,
+    /// Steps whose phase advance is below this are a standstill.
+    standstill_q: u32,
+    blend: SpeedBlend,
+}
+
+/// What a step of a [`SpeedKernel`] used.
+///
+/// ```
+/// use railgreen_core::SpeedStep;
+/// let s = SpeedStep::default();
+/// assert_eq!((s.table_index, s.tail_warm, s.standstill), (0, false, false));
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SpeedStep {
+    /// Speed index of the table the output came from (the nearer one when blended).
+    pub table_index: usize,
+    /// Whether that table's tail had seen its whole memory (else it started
+    /// empty when the table entered the bracket, and misses older loads).
+    pub tail_warm: bool,
+    /// Whether the step was a standstill (static response).
+    pub standstill: bool,
+}
+
+/// Where a speed-scheduled state stands: the kernel cursor (ring position,
+/// phase, steps) and which tables the two tail slots hold.
+///
+/// ```
+/// use railgreen_core::SpeedCursor;
+/// let c = SpeedCursor::default();
+/// assert_eq!((c.cursor().steps(), c.slot_tables()), (0, [None, None]));
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SpeedCursor {
+    cursor: Cursor,
+    tables: [Option<u16>; 2],
+    /// Steps each slot's tail has run since its table entered it (saturating).
+    warm_steps: [u32; 2],
+}
+
+impl SpeedCursor {
+    /// The ring position, phase accumulator and step count.
+    ///
+    /// ```
+    /// let c = railgreen_core::SpeedCursor::default();
+    /// assert_eq!(c.cursor().phase_q32(), 0);
+    /// ```
+    pub fn cursor(&self) -> &Cursor {
+        &self.cursor
+    }
+
+    /// Speed indices of the tables whose tails the two slots hold.
+    ///
+    /// ```
+    /// let c = railgreen_core::SpeedCursor::default();
+    /// assert_eq!(c.slot_tables(), [None, None]); // a fresh state holds none
+    /// ```
+    pub fn slot_tables(&self) -> [Option<usize>; 2] {
+        self.tables.map(|t| t.map(usize::from))
+    }
+}
+
+/// Size-erased view of a speed-scheduled state in caller storage: N rings of
+/// `ring_len` samples, two tail slots of N·2·`mode_capacity` values each,
+/// and a [`SpeedCursor`].
+///
+/// ```
+/// # #[repr(C, align(4))]
+/// # struct Aligned<B: ?Sized>(B);
+/// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+/// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+/// use railgreen_core::{Kernel, SpeedCursor, SpeedKernel, SpeedStateView, TableSet};
+/// let set = TableSet::from_bytes(&SET.0)?; // N = 1, H = 2, M = 1
+/// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+/// let schedule = SpeedKernel::new(&kernels)?;
+/// let (mut ring, mut tails, mut cursor) = ([0.0f32; 4], [0.0f32; 4], SpeedCursor::default());
+/// let mut view = SpeedStateView::new(&mut ring, &mut tails, &mut cursor, 1, 4, 1).ok_or("sizes")?;
+/// let mut w = [0.0f32];
+/// schedule.step(&mut view, &[1e5], 2e-3, &mut w)?; // 20 m/s
+/// assert!((w[0] - 4e-4).abs() < 1e-9);
+/// assert_eq!(cursor.cursor().steps(), 1);
+/// # Ok::<(), Box<dyn core::error::Error>>(())
+/// ```
+#[derive(Debug)]
+pub struct SpeedStateView<'s> {
+    ring: &'s mut [f32],
+    tails: &'s mut [f32],
+    cursor: &'s mut SpeedCursor,
+    loads: usize,
+    ring_len: usize,
+    mode_capacity: usize,
+}
+
+impl<'s> SpeedStateView<'s> {
+    /// A view of caller storage: `ring` of `loads·ring_len`, `tails` of
+    /// `2·loads·2·mode_capacity` values. `None` if the lengths disagree.
+    ///
+    /// ```
+    /// use railgreen_core::{SpeedCursor, SpeedStateView};
+    /// let (mut ring, mut tails, mut c) = ([0.0f32; 8], [0.0f32; 8], SpeedCursor::default());
+    /// assert!(SpeedStateView::new(&mut ring, &mut tails, &mut c, 2, 4, 1).is_some());
+    /// assert!(SpeedStateView::new(&mut ring, &mut tails, &mut c, 2, 4, 2).is_none());
+    /// ```
+    pub fn new(
+        ring: &'s mut [f32],
+        tails: &'s mut [f32],
+        cursor: &'s mut SpeedCursor,
+        loads: usize,
+        ring_len: usize,
+        mode_capacity: usize,
+    ) -> Option<Self> {
+        let slot = loads.checked_mul(mode_capacity)?.checked_mul(2)?;
+        let fits = loads.checked_mul(ring_len) == Some(ring.len())
+            && slot.checked_mul(2) == Some(tails.len());
+        fits.then_some(Self {
+            ring,
+            tails,
+            cursor,
+            loads,
+            ring_len,
+            mode_capacity,
+        })
+    }
+
+    /// The state's cursor.
+    ///
+    /// ```
+    /// use railgreen_core::{SpeedCursor, SpeedStateView};
+    /// let (mut ring, mut tails, mut c) = ([0.0f32; 4], [0.0f32; 4], SpeedCursor::default());
+    /// let view = SpeedStateView::new(&mut ring, &mut tails, &mut c, 1, 4, 1).ok_or("sizes")?;
+    /// assert_eq!(view.cursor().cursor().steps(), 0);
+    /// # Ok::<(), &str>(())
+    /// ```
+    pub fn cursor(&self) -> &SpeedCursor {
+        self.cursor
+    }
+
+    /// Back to an unloaded track at phase 0 with no tables in the slots.
+    ///
+    /// ```
+    /// use railgreen_core::{SpeedCursor, SpeedStateView};
+    /// let (mut ring, mut tails, mut c) = ([1.0f32; 4], [1.0f32; 4], SpeedCursor::default());
+    /// let mut view = SpeedStateView::new(&mut ring, &mut tails, &mut c, 1, 4, 1).ok_or("sizes")?;
+    /// view.reset();
+    /// assert_eq!(ring, [0.0; 4]);
+    /// # Ok::<(), &str>(())
+    /// ```
+    pub fn reset(&mut self) {
+        self.ring.fill(0.0);
+        self.tails.fill(0.0);
+        *self.cursor = SpeedCursor::default();
+    }
+
+    /// Length of one slot's tail storage.
+    fn slot_len(&self) -> usize {
+        self.loads * 2 * self.mode_capacity
+    }
+
+    /// The parts a kernel reads for slot `j`.
+    fn parts(&self, j: usize) -> Parts<'_> {
+        let len = self.slot_len();
+        Parts {
+            ring: self.ring,
+            ring_len: self.ring_len,
+            modes: self.tails.get(j * len..(j + 1) * len).unwrap_or(&[]),
+            mode_capacity: self.mode_capacity,
+            cursor: self.cursor.cursor,
+        }
+    }
+}
+
+/// The const-generic storage of a speed-scheduled state: `N` loads, rings of
+/// `R ≥ 2·H` samples, two tail slots of room for `M ≥` the largest table's
+/// modes. `N·(R + 4M)·4` bytes plus a few words; no allocation.
+///
+/// ```
+/// # #[repr(C, align(4))]
+/// # struct Aligned<B: ?Sized>(B);
+/// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+/// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+/// use railgreen_core::{Kernel, SpeedKernel, SpeedState, TableSet};
+/// let set = TableSet::from_bytes(&SET.0)?;
+/// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+/// let schedule = SpeedKernel::new(&kernels)?;
+/// assert!(SpeedState::<1, 3, 1>::new(&schedule).is_err()); // R = 3 < 2·H = 4
+/// let state = SpeedState::<1, 4, 1>::new(&schedule)?;
+/// assert_eq!(state.cursor().cursor().steps(), 0);
+/// # Ok::<(), Box<dyn core::error::Error>>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct SpeedState<const N: usize, const R: usize, const M: usize> {
+    ring: [[f32; R]; N],
+    tails: [[[[f32; M]; 2]; N]; 2],
+    cursor: SpeedCursor,
+}
+
+impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
+    /// An unloaded track at phase 0, checked against the schedule's shape.
+    ///
+    /// Errors: [`KernelError::ShapeMismatch`] if `N`, `R` or `M` does not fit.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, SpeedState, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// assert!(SpeedState::<2, 4, 1>::new(&schedule).is_err()); // the set has N = 1
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn new(schedule: &SpeedKernel<'_, '_>) -> Result<Self, KernelError> {
+        schedule.shape(N, R, M)?;
+        Ok(Self {
+            ring: [[0.0; R]; N],
+            tails: [[[[0.0; M]; 2]; N]; 2],
+            cursor: SpeedCursor::default(),
+        })
+    }
+
+    /// The size-erased view of this storage.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, SpeedState, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// let mut w = [0.0f32];
+    /// schedule.step(&mut state.view(), &[0.0], 1e-3, &mut w)?;
+    /// assert_eq!(state.cursor().cursor().steps(), 1);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn view(&mut self) -> SpeedStateView<'_> {
+        SpeedStateView {
+            ring: self.ring.as_flattened_mut(),
+            tails: self
+                .tails
+                .as_flattened_mut()
+                .as_flattened_mut()
+                .as_flattened_mut(),
+            cursor: &mut self.cursor,
+            loads: N,
+            ring_len: R,
+            mode_capacity: M,
+        }
+    }
+
+    /// The state's cursor.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, SpeedState, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let state = SpeedState::<1, 4, 1>::new(&SpeedKernel::new(&kernels)?)?;
+    /// assert_eq!(state.cursor().slot_tables(), [None, None]);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn cursor(&self) -> &SpeedCursor {
+        &self.cursor
+    }
+
+    /// One step ([`SpeedKernel::step`]) with array loads and outputs.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, KernelError, SpeedKernel, SpeedState, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?; // 10 and 20 m/s, dt = 0.1 ms
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// let e = state.step(&schedule, [1e5], 3e-3).err(); // 30 m/s: beyond the set
+    /// assert!(matches!(e, Some(KernelError::SpeedOutOfRange { speed_mm_per_s: 30_000, .. })));
+    /// assert_eq!(state.cursor().cursor().steps(), 0); // state kept
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn step(
+        &mut self,
+        schedule: &SpeedKernel<'_, '_>,
+        loads: [f32; N],
+        travelled_m: f32,
+    ) -> Result<([f32; N], SpeedStep), KernelError> {
+        let mut out = [0.0; N];
+        let step = schedule.step(&mut self.view(), &loads, travelled_m, &mut out)?;
+        Ok((out, step))
+    }
+}
+
+/// A speed-scheduled state sized at run time (feature `std`): the host's
+/// storage for any schedule, no const generics.
+///
+/// ```
+/// # #[repr(C, align(4))]
+/// # struct Aligned<B: ?Sized>(B);
+/// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+/// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+/// use railgreen_core::{HeapSpeedState, Kernel, SpeedKernel, TableSet};
+/// let set = TableSet::from_bytes(&SET.0)?;
+/// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+/// let schedule = SpeedKernel::new(&kernels)?;
+/// let mut state = HeapSpeedState::new(&schedule);
+/// let mut w = [0.0f32];
+/// schedule.step(&mut state.view(), &[1e5], 1.5e-3, &mut w)?;
+/// assert!(w[0] > 0.0);
+/// # Ok::<(), Box<dyn core::error::Error>>(())
+/// ```
+#[cfg(feature = "std")]
+#[derive(Clone, Debug)]
+pub struct HeapSpeedState {
+    ring: std::vec::Vec<f32>,
+    tails: std::vec::Vec<f32>,
+    cursor: SpeedCursor,
+    loads: usize,
+    ring_len: usize,
+    mode_capacity: usize,
+}
+
+#[cfg(feature = "std")]
+impl HeapSpeedState {
+    /// An unloaded track at phase 0, sized for `schedule`: rings of 2·H,
+    /// slots for its largest table's modes.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{HeapSpeedState, Kernel, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let state = HeapSpeedState::new(&SpeedKernel::new(&kernels)?);
+    /// assert_eq!(state.cursor().cursor().steps(), 0);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn new(schedule: &SpeedKernel<'_, '_>) -> Self {
+        let (n, h, m) = (schedule.n, schedule.lags, schedule.max_modes);
+        Self {
+            ring: std::vec![0.0; n * 2 * h],
+            tails: std::vec![0.0; 2 * n * 2 * m],
+            cursor: SpeedCursor::default(),
+            loads: n,
+            ring_len: 2 * h,
+            mode_capacity: m,
+        }
+    }
+
+    /// The size-erased view of this storage.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{HeapSpeedState, Kernel, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let mut state = HeapSpeedState::new(&SpeedKernel::new(&kernels)?);
+    /// assert_eq!(state.view().cursor().slot_tables(), [None, None]);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn view(&mut self) -> SpeedStateView<'_> {
+        SpeedStateView {
+            ring: &mut self.ring,
+            tails: &mut self.tails,
+            cursor: &mut self.cursor,
+            loads: self.loads,
+            ring_len: self.ring_len,
+            mode_capacity: self.mode_capacity,
+        }
+    }
+
+    /// The state's cursor.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{HeapSpeedState, Kernel, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let state = HeapSpeedState::new(&SpeedKernel::new(&kernels)?);
+    /// assert_eq!(state.cursor().cursor().phase_q32(), 0);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn cursor(&self) -> &SpeedCursor {
+        &self.cursor
+    }
+}
+
+impl<'k, 't> SpeedKernel<'k, 't> {
+    /// The schedule of `kernels` (increasing speed; same N, H, dt and bay),
+    /// nearest-speed output, standstill only at zero travelled distance.
+    ///
+    /// Errors: [`KernelError::ScheduleMismatch`] naming the first kernel that
+    /// does not fit (or 0 for an empty slice).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, KernelError, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let (slow, fast) = (set.kernel(0).ok_or("0")?, set.kernel(1).ok_or("1")?);
+    /// assert!(SpeedKernel::new(&[slow, fast]).is_ok());
+    /// let e = SpeedKernel::new(&[fast, slow]).err(); // not increasing
+    /// assert_eq!(e, Some(KernelError::ScheduleMismatch { index: 1 }));
+    /// assert!(SpeedKernel::new(&[]).is_err());
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn new(kernels: &'k [Kernel<'t>]) -> Result<Self, KernelError> {
+        let first = kernels
+            .first()
+            .ok_or(KernelError::ScheduleMismatch { index: 0 })?;
+        let t0 = first.table();
+        let mut max_modes = 0;
+        let mut previous_step = 0;
+        for (index, k) in kernels.iter().enumerate() {
+            let t = k.table();
+            let fits = k.n_loads() == first.n_loads()
+                && k.n_lags() == first.n_lags()
+                && t.dt_s().to_bits() == t0.dt_s().to_bits()
+                && t.sleeper_bay_m().to_bits() == t0.sleeper_bay_m().to_bits()
+                && (index == 0 || t.phase_step() > previous_step);
+            if !fits {
+                return Err(KernelError::ScheduleMismatch { index });
+            }
+            previous_step = t.phase_step();
+            max_modes = max_modes.max(k.n_modes());
+        }
+        Ok(Self {
+            kernels,
+            n: first.n_loads(),
+            lags: first.n_lags(),
+            max_modes,
+            q_per_m: PHASE_ONE_F32 / t0.sleeper_bay_m() as f32,
+            standstill_q: 1,
+            blend: SpeedBlend::Nearest,
+        })
+    }
+
+    /// The same schedule with output `blend`.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedBlend, SpeedKernel, SpeedState, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?; // lag 0: 2e-9 m/N at 10 m/s, 4e-9 at 20 m/s
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::Linear);
+    /// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// let (w, _) = state.step(&schedule, [1.0], 1.5e-3)?; // 15 m/s: half way
+    /// assert!((w[0] - 3e-9).abs() < 1e-14);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn with_blend(self, blend: SpeedBlend) -> Self {
+        Self { blend, ..self }
+    }
+
+    /// The same schedule with steps slower than `speed_m_per_s` taken as a
+    /// standstill (static response) instead of refused as out of range:
+    /// e.g. the set's lowest speed, to run through the crawl of a start.
+    /// Non-finite or negative values keep only exact zero as standstill.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, SpeedState, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?; // 10 and 20 m/s
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let strict = SpeedKernel::new(&kernels)?;
+    /// let crawl = strict.with_standstill_below(10.0);
+    /// let mut state = SpeedState::<1, 4, 1>::new(&strict)?;
+    /// assert!(state.step(&strict, [1.0], 0.5e-3).is_err()); // 5 m/s: out of range
+    /// let (_, step) = state.step(&crawl, [1.0], 0.5e-3)?;
+    /// assert!(step.standstill);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn with_standstill_below(self, speed_m_per_s: f32) -> Self {
+        let t0 = self.kernels.first().map(|k| k.table());
+        let q = t0.map_or(0.0, |t| {
+            speed_m_per_s as f64 * t.dt_s() / t.sleeper_bay_m() * crate::table::PHASE_ONE
+        });
+        let standstill_q = if q.is_finite() && q > 1.0 {
+            q.min(u32::MAX as f64) as u32
+        } else {
+            1
+        };
+        Self {
+            standstill_q,
+            ..self
+        }
+    }
+
+    /// The kernels, in increasing speed.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// assert_eq!(SpeedKernel::new(&kernels)?.kernels().len(), 2);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn kernels(&self) -> &'k [Kernel<'t>] {
+        self.kernels
+    }
+
+    fn shape(
+        &self,
+        loads: usize,
+        ring_len: usize,
+        mode_capacity: usize,
+    ) -> Result<(), KernelError> {
+        let fits = loads == self.n
+            && self.lags.checked_mul(2).is_some_and(|r| r <= ring_len)
+            && self.max_modes <= mode_capacity;
+        if fits {
+            Ok(())
+        } else {
+            Err(KernelError::ShapeMismatch {
+                table_loads: self.n,
+                table_lags: self.lags,
+                table_modes: self.max_modes,
+                state_loads: loads,
+                ring_len,
+                mode_capacity,
+            })
+        }
+    }
+
+    fn phase_step(&self, s: usize) -> u32 {
+        self.kernels.get(s).map_or(0, |k| k.table().phase_step())
+    }
+
+    /// Speed in mm/s of a phase advance `q` per step.
+    fn speed_mm_per_s(&self, q: u32) -> i64 {
+        let t = self.kernels.first().map(|k| k.table());
+        t.map_or(0, |t| {
+            libm::round(q as f64 / crate::table::PHASE_ONE * t.sleeper_bay_m() / t.dt_s() * 1e3)
+                as i64
+        })
+    }
+
+    /// One tick: the displacement under each load (m) into `out` (N), with
+    /// the loads `loads` (N) of this tick acting now and the train having
+    /// moved `travelled_m` (m, ≥ 0) during it. Then pushes the loads and
+    /// advances the phase by `travelled_m`. Fixed cost: one (or, blended,
+    /// two) constant-speed dot products, two tail updates, a binary search
+    /// over the S speeds.
+    ///
+    /// Errors (state unchanged): [`KernelError::ShapeMismatch`],
+    /// [`KernelError::NonFiniteLoad`], [`KernelError::BadTravelledDistance`],
+    /// [`KernelError::SpeedOutOfRange`].
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, KernelError, SpeedKernel, SpeedState, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// // a standing load: the static response, the whole memory summed:
+    /// // 10 m/s table, 2e-9 + 1e-9 + 1e-9/(1 − 0.5) = 5e-9 m/N
+    /// let (w, step) = state.step(&schedule, [1e5], 0.0)?;
+    /// assert!(step.standstill && (w[0] - 5e-4).abs() < 1e-9);
+    /// let e = state.step(&schedule, [1e5], f32::NAN).err();
+    /// assert_eq!(e, Some(KernelError::BadTravelledDistance));
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn step(
+        &self,
+        state: &mut SpeedStateView<'_>,
+        loads: &[f32],
+        travelled_m: f32,
+        out: &mut [f32],
+    ) -> Result<SpeedStep, KernelError> {
+        self.shape(state.loads, state.ring_len, state.mode_capacity)?;
+        self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
+        self.shape(out.len(), state.ring_len, state.mode_capacity)?;
+        Kernel::check(loads)?;
+        if !(travelled_m.is_finite() && travelled_m >= 0.0) {
+            return Err(KernelError::BadTravelledDistance);
+        }
+        let q = self.phase_advance(travelled_m);
+        let standstill = q < self.standstill_q;
+        let last = self.kernels.len().saturating_sub(1);
+        // The ends of the range, widened by 1e-5 of themselves for odometry rounding.
+        let (q_min, q_max) = (self.phase_step(0), self.phase_step(last));
+        let (q_min, q_max) = (
+            q_min - q_min / 100_000,
+            q_max.saturating_add(q_max / 100_000),
+        );
+        if !standstill && (q < q_min || q > q_max) {
+            return Err(KernelError::SpeedOutOfRange {
+                speed_mm_per_s: self.speed_mm_per_s(q),
+                min_mm_per_s: self.speed_mm_per_s(self.phase_step(0)),
+                max_mm_per_s: self.speed_mm_per_s(self.phase_step(last)),
+            });
+        }
+        // The bracket V_lo ≤ v ≤ V_hi (standstill: the lowest one).
+        let above = self
+            .kernels
+            .partition_point(|k| k.table().phase_step() <= q);
+        let lo = above.saturating_sub(1).min(last.saturating_sub(1));
+        let hi = (lo + 1).min(last);
+        let slots = self.assign_slots(state, lo, hi);
+        let step = if standstill {
+            let k0 = self.kernels.first().copied();
+            if let Some(k0) = k0 {
+                for (k, w_k) in out.iter_mut().enumerate() {
+                    *w_k = k0.static_response_at(state.cursor.cursor.phase, loads, k);
+                }
+            }
+            SpeedStep {
+                table_index: 0,
+                tail_warm: true,
+                standstill: true,
+            }
+        } else {
+            self.output(state, loads, q, (lo, hi), slots, out)
+        };
+        // Push the loads once, feed both slots' tails, advance by odometry.
+        let pos = Kernel::push_ring(
+            self.lags,
+            state.ring,
+            state.ring_len,
+            &mut state.cursor.cursor.pos,
+            loads,
+        );
+        let len = state.slot_len();
+        for (j, chunk) in state.tails.chunks_exact_mut(len.max(1)).enumerate().take(2) {
+            let table = state.cursor.tables.get(j).copied().flatten();
+            if let Some(k) = table.and_then(|t| self.kernels.get(usize::from(t))) {
+                k.push_tails(state.ring, state.ring_len, pos, chunk, state.mode_capacity);
+            }
+            if let Some(w) = state.cursor.warm_steps.get_mut(j) {
+                *w = w.saturating_add(1);
+            }
+        }
+        let c = &mut state.cursor.cursor;
+        c.phase = c.phase.wrapping_add(q);
+        c.steps = c.steps.wrapping_add(1);
+        Ok(step)
+    }
+
+    /// Phase advance of `travelled_m` in Q0.32 bays (whole bays dropped).
+    fn phase_advance(&self, travelled_m: f32) -> u32 {
+        let bays = travelled_m * (self.q_per_m / PHASE_ONE_F32);
+        let fraction = if bays >= 1.0 {
+            bays - (bays as u32) as f32
+        } else {
+            bays
+        };
+        (fraction * PHASE_ONE_F32) as u32
+    }
+
+    /// Puts tables `lo` and `hi` in the two tail slots (a table new to a
+    /// slot starts with an empty tail); returns the slot of each.
+    fn assign_slots(&self, state: &mut SpeedStateView<'_>, lo: usize, hi: usize) -> [usize; 2] {
+        let len = state.slot_len();
+        let steps = state.cursor.cursor.steps;
+        let mut found = [usize::MAX; 2];
+        for (f, t) in found.iter_mut().zip([lo, hi]) {
+            if let Some(j) = state
+                .cursor
+                .tables
+                .iter()
+                .position(|&s| s.map(usize::from) == Some(t))
+            {
+                *f = j;
+            }
+        }
+        for (n, t) in [lo, hi].into_iter().enumerate() {
+            if found.get(n).copied() != Some(usize::MAX) {
+                continue;
+            }
+            let taken = found.iter().copied().filter(|&j| j != usize::MAX);
+            let free = (0..2).find(|j| taken.clone().all(|f| f != *j)).unwrap_or(0);
+            if let Some(f) = found.get_mut(n) {
+                *f = free;
+            }
+            if let Some(slot) = state.tails.get_mut(free * len..(free + 1) * len) {
+                slot.fill(0.0);
+            }
+            if let (Some(table), Some(warm)) = (
+                state.cursor.tables.get_mut(free),
+                state.cursor.warm_steps.get_mut(free),
+            ) {
+                *table = u16::try_from(t).ok();
+                // Before any load has reached the tail an empty tail is exact.
+                let untouched = steps.saturating_add(1) < self.lags as u64;
+                *warm = if untouched { u32::MAX } else { 0 };
+            }
+        }
+        found
+    }
+
+    /// Whether the tail of the table in slot `j` has seen its whole memory.
+    fn warm(&self, state: &SpeedStateView<'_>, j: usize, table: usize) -> bool {
+        let need = self
+            .kernels
+            .get(table)
+            .map_or(0, |k| k.table().memory_lags().saturating_sub(k.n_lags()));
+        state
+            .cursor
+            .warm_steps
+            .get(j)
+            .is_some_and(|&w| w as usize >= need)
+    }
+
+    fn output(
+        &self,
+        state: &SpeedStateView<'_>,
+        loads: &[f32],
+        q: u32,
+        (lo, hi): (usize, usize),
+        [slot_lo, slot_hi]: [usize; 2],
+        out: &mut [f32],
+    ) -> SpeedStep {
+        let (q_lo, q_hi) = (self.phase_step(lo), self.phase_step(hi));
+        let g = if q_hi > q_lo {
+            (q.saturating_sub(q_lo) as f32 / (q_hi - q_lo) as f32).min(1.0)
+        } else {
+            0.0
+        };
+        let (warm_lo, warm_hi) = (self.warm(state, slot_lo, lo), self.warm(state, slot_hi, hi));
+        let nearer_hi = g > 0.5;
+        // A cold table is used only if the other one is no better off.
+        let use_hi = if warm_lo == warm_hi {
+            nearer_hi
+        } else {
+            warm_hi
+        };
+        let (k_lo, k_hi) = (self.kernels.get(lo), self.kernels.get(hi));
+        let (p_lo, p_hi) = (state.parts(slot_lo), state.parts(slot_hi));
+        let blend = self.blend == SpeedBlend::Linear && warm_lo && warm_hi && hi != lo;
+        for (k, w_k) in out.iter_mut().enumerate() {
+            let at = |kernel: Option<&Kernel<'_>>, parts: &Parts<'_>| {
+                kernel.map_or(0.0, |kernel| kernel.response_at(parts, loads, k))
+            };
+            *w_k = if blend {
+                (1.0 - g) * at(k_lo, &p_lo) + g * at(k_hi, &p_hi)
+            } else if use_hi {
+                at(k_hi, &p_hi)
+            } else {
+                at(k_lo, &p_lo)
+            };
+        }
+        let table_index = if use_hi { hi } else { lo };
+        SpeedStep {
+            table_index,
+            tail_warm: if use_hi { warm_hi } else { warm_lo },
+            standstill: false,
+        }
+    }
+}
+
+#[cfg(test)]
+#[allow(
+    clippy::unwrap_used,
+    clippy::indexing_slicing,
+    clippy::panic,
+    clippy::needless_range_loop
+)]
+mod tests {
+    use super::*;
+    use crate::kernel::State;
+    use crate::table::{PHASE_ONE, Storage, Table};
+    use crate::test_table::{AlignedBuf, Spec, encode};
+    use std::vec::Vec;
+
+    /// A random-ish table: N = 2, P = 4, H = 6, two poles, at `speed` (dt = 1e-4 s).
+    fn table(speed: f64, seed: f64) -> Vec<u8> {
+        let spec = Spec {
+            n: 2,
+            p: 4,
+            l: 6,
+            speed,
+            storage: Storage::F32,
+            modes: Some((
+                std::vec![[0.9, 0.2], [0.5, 0.0]],
+                (0..4 * 2 * 2 * 4)
+                    .map(|j| 1e-10 * ((j as f64 * seed).sin()))
+                    .collect(),
+            )),
+            ..Spec::default()
+        };
+        let w: Vec<f64> = (0..4 * 2 * 2 * 6)
+            .map(|j| 1e-9 * (0.3 + (j as f64 * 0.7 * seed).cos()))
+            .collect();
+        encode(&spec, &w)
+    }
+
+    /// Distance per step that the schedule turns into exactly `q`.
+    fn travelled_for(schedule: &SpeedKernel<'_, '_>, q: u32) -> f32 {
+        let d = 0.6f64;
+        let mut x = (q as f64 / PHASE_ONE * d) as f32;
+        for _ in 0..64 {
+            let got = schedule.phase_advance(x);
+            if got == q {
+                return x;
+            }
+            x = if got < q { x.next_up() } else { x.next_down() };
+        }
+        panic!("no f32 distance gives q = {q}")
+    }
+
+    #[test]
+    fn at_a_table_speed_it_is_that_tables_kernel_bit_for_bit() {
+        let (a, b, c) = (
+            AlignedBuf::new(&table(10.0, 1.0)),
+            AlignedBuf::new(&table(20.0, 1.3)),
+            AlignedBuf::new(&table(30.0, 1.7)),
+        );
+        let tables: Vec<Table> = [&a, &b, &c]
+            .iter()
+            .map(|t| Table::from_bytes(t.as_slice()).unwrap())
+            .collect();
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let schedule = SpeedKernel::new(&kernels).unwrap();
+        for (s, kernel) in kernels.iter().enumerate() {
+            let travelled = travelled_for(&schedule, kernel.table().phase_step());
+            let mut fixed = State::<2, 12, 2>::new(kernel).unwrap();
+            let mut moving = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+            for n in 0..200 {
+                let loads = [
+                    (n as f32 * 0.37).sin() * 1e4,
+                    5e3 + (n as f32 * 0.11).cos() * 1e3,
+                ];
+                let w_fixed = fixed.step(kernel, loads).unwrap();
+                let (w, step) = moving.step(&schedule, loads, travelled).unwrap();
+                assert_eq!(step.table_index, s);
+                assert_eq!(w, w_fixed, "speed {s}, step {n}");
+            }
+        }
+    }
+
+    #[test]
+    fn blended_halfway_is_the_mean_and_switching_warms_up() {
+        let (a, b, c) = (
+            AlignedBuf::new(&table(10.0, 1.0)),
+            AlignedBuf::new(&table(20.0, 1.3)),
+            AlignedBuf::new(&table(30.0, 1.7)),
+        );
+        let tables: Vec<Table> = [&a, &b, &c]
+            .iter()
+            .map(|t| Table::from_bytes(t.as_slice()).unwrap())
+            .collect();
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let schedule = SpeedKernel::new(&kernels).unwrap();
+        let linear = schedule.with_blend(SpeedBlend::Linear);
+        let mut s = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+        let mut l = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+        // 12 m/s: near 10; both bracket tables warm from the start
+        let x12 = 1.2e-3;
+        let memory = tables[2].memory_lags() - tables[2].n_lags();
+        for _ in 0..memory + 10 {
+            let (_, step) = s.step(&schedule, [1e4, 2e4], x12).unwrap();
+            assert_eq!(
+                step,
+                SpeedStep {
+                    table_index: 0,
+                    tail_warm: true,
+                    standstill: false
+                }
+            );
+            l.step(&linear, [1e4, 2e4], x12).unwrap();
+        }
+        // 28 m/s: bracket (20, 30); table 2 enters cold, so table 1 is used until it warms
+        let x28 = 2.8e-3;
+        let (_, step) = s.step(&schedule, [1e4, 2e4], x28).unwrap();
+        assert_eq!((step.table_index, step.tail_warm), (1, true));
+        assert_eq!(s.cursor().slot_tables().iter().flatten().count(), 2);
+        let mut switched_at = None;
+        for n in 1..memory + 5 {
+            let (_, step) = s.step(&schedule, [1e4, 2e4], x28).unwrap();
+            if step.table_index == 2 {
+                switched_at.get_or_insert(n);
+                assert!(step.tail_warm);
+            }
+        }
+        assert_eq!(switched_at, Some(memory)); // after the table's own memory, not before
+        // the linear blend halfway between two tables with equal histories is their mean
+        let x15 = 1.5e-3;
+        let mut l2 = l.clone();
+        let (w, _) = l2.step(&linear, [1e4, 2e4], x15).unwrap();
+        let x10 = travelled_for(&schedule, kernels[0].table().phase_step());
+        let x20 = travelled_for(&schedule, kernels[1].table().phase_step());
+        let (w10, _) = l.clone().step(&schedule, [1e4, 2e4], x10).unwrap();
+        let (w20, _) = l.clone().step(&schedule, [1e4, 2e4], x20).unwrap();
+        for k in 0..2 {
+            let mean = 0.5 * (w10[k] + w20[k]);
+            assert!(
+                (w[k] - mean).abs() <= 1e-5 * mean.abs(),
+                "{} vs {mean}",
+                w[k]
+            );
+        }
+    }
+
+    #[test]
+    fn errors_leave_the_state_unchanged_and_standstill_is_static() {
+        let (a, b) = (
+            AlignedBuf::new(&table(10.0, 1.0)),
+            AlignedBuf::new(&table(20.0, 1.3)),
+        );
+        let tables: Vec<Table> = [&a, &b]
+            .iter()
+            .map(|t| Table::from_bytes(t.as_slice()).unwrap())
+            .collect();
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let schedule = SpeedKernel::new(&kernels).unwrap();
+        let mut s = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+        for _ in 0..50 {
+            s.step(&schedule, [1e4, 2e4], 1.5e-3).unwrap();
+        }
+        let before = s.clone();
+        for (loads, x) in [
+            ([f32::NAN, 0.0], 1.5e-3),
+            ([1.0, 0.0], -1e-3),
+            ([1.0, 0.0], f32::INFINITY),
+            ([1.0, 0.0], 0.5e-3),
+            ([1.0, 0.0], 2.1e-3),
+        ] {
+            assert!(s.step(&schedule, loads, x).is_err());
+            assert_eq!(s.cursor(), before.cursor());
+            assert_eq!(s.ring, before.ring);
+            assert_eq!(s.tails, before.tails);
+        }
+        let e = s.step(&schedule, [1.0, 0.0], 2.1e-3).err();
+        assert_eq!(
+            e,
+            Some(KernelError::SpeedOutOfRange {
+                speed_mm_per_s: 21_000,
+                min_mm_per_s: 10_000,
+                max_mm_per_s: 20_000
+            })
+        );
+        // A stopped train: the static response of the lowest-speed table,
+        // constant while it stands (phase kept), the history still running.
+        let k0 = &kernels[0];
+        let phase = s.cursor().cursor().phase_q32();
+        let (w1, step) = s.step(&schedule, [1e4, 2e4], 0.0).unwrap();
+        assert!(step.standstill);
+        let (w2, _) = s.step(&schedule, [1e4, 2e4], 0.0).unwrap();
+        assert_eq!(w1, w2);
+        assert_eq!(s.cursor().cursor().phase_q32(), phase);
+        for k in 0..2 {
+            assert_eq!(w1[k], k0.static_response_at(phase, &[1e4, 2e4], k));
+        }
+        // the static response is the limit of a long constant load on a fixed-phase kernel
+        let mut fixed = State::<2, 12, 2>::new(k0).unwrap();
+        fixed.prefill(k0, [1e4, 2e4]).unwrap();
+        let h = fixed.history(k0).unwrap();
+        let lag0 = fixed.instant(k0).unwrap();
+        for k in 0..2 {
+            let expected = h[k] + lag0[k][0] * 1e4 + lag0[k][1] * 2e4;
+            let got = k0.static_response_at(0, &[1e4, 2e4], k);
+            assert!(
+                (got - expected).abs() <= 1e-5 * expected.abs(),
+                "{got} vs {expected}"
+            );
+        }
+    }
+
+    #[test]
+    fn mismatched_kernels_are_refused() {
+        let (a, b) = (
+            AlignedBuf::new(&table(10.0, 1.0)),
+            AlignedBuf::new(&table(20.0, 1.3)),
+        );
+        let other = AlignedBuf::new(&encode(
+            &Spec {
+                n: 2,
+                p: 4,
+                l: 5,
+                speed: 30.0,
+                ..Spec::default()
+            },
+            &[1e-9; 80],
+        ));
+        let t: Vec<Table> = [&a, &b, &other]
+            .iter()
+            .map(|t| Table::from_bytes(t.as_slice()).unwrap())
+            .collect();
+        let k: Vec<Kernel> = t.iter().map(Kernel::new).collect();
+        assert_eq!(
+            SpeedKernel::new(&k).err(),
+            Some(KernelError::ScheduleMismatch { index: 2 })
+        );
+        assert_eq!(
+            SpeedKernel::new(&[k[1], k[0]]).err(),
+            Some(KernelError::ScheduleMismatch { index: 1 })
+        );
+        assert_eq!(
+            SpeedKernel::new(&[k[0], k[0]]).err(),
+            Some(KernelError::ScheduleMismatch { index: 1 })
+        );
+    }
+}
