@@ -13,7 +13,9 @@
 )]
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use railgreen_core::{Coupling, Kernel, State, Storage, Table, Wheel};
+use railgreen_core::{
+    Coupling, Kernel, SpeedBlend, SpeedKernel, SpeedState, State, Storage, Table, Wheel,
+};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -267,7 +269,87 @@ fn coupling(c: &mut Criterion) {
     g.finish();
 }
 
+/// The paper's table shape with a modal tail: N = 2, P = 32, H = 256,
+/// M = 62 modes, at `speed` (m/s).
+fn modal_table(speed: f64) -> AlignedBuf {
+    const N: usize = 2;
+    const P: usize = 32;
+    const H: usize = 256;
+    const M: usize = 62;
+    let poles: Vec<[f32; 2]> = (0..M)
+        .map(|m| {
+            let (r, a) = (0.999 - 1e-4 * m as f64, 0.2 * (m as f64 + 1.0) / M as f64);
+            [(r * a.cos()) as f32, (r * a.sin()) as f32]
+        })
+        .collect();
+    let coefficients: Vec<f64> = (0..P * N * N * 2 * M)
+        .map(|j| 1e-12 * (0.5 + (j as f64 * 0.37).sin()))
+        .collect();
+    let spec = Spec {
+        n: N,
+        p: P,
+        l: H,
+        dt_s: DT,
+        speed,
+        modes: Some((poles, coefficients)),
+        ..Spec::default()
+    };
+    AlignedBuf::new(&encode(&spec, &weights(N, P, H)))
+}
+
+/// The speed-scheduled step against the constant-speed step on tables of
+/// the same shape, in one run: nearest speed (one dot product, two tail
+/// updates) and linear in speed (two dot products).
+fn speed_schedule(c: &mut Criterion) {
+    let mut g = c.benchmark_group("speed_step_n2_h256_m62");
+    config(&mut g);
+    let bytes: Vec<AlignedBuf> = [20.0, 30.0, 40.0].map(modal_table).into();
+    let tables: Vec<Table> = bytes.iter().map(view).collect();
+    let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+    let constant = kernels[0];
+    let mut s: Box<State<2, 512, 62>> = Box::new(State::new(&constant).expect("shape"));
+    for j in 0..512 {
+        s.push(&constant, loads::<2>(j)).expect("finite");
+    }
+    g.bench_function("constant_speed", |b| {
+        let mut j = 0u32;
+        b.iter(|| {
+            j = j.wrapping_add(1);
+            s.step(&constant, black_box(loads::<2>(j)))
+        })
+    });
+    let schedule = SpeedKernel::new(&kernels).expect("schedule");
+    for (name, blend) in [
+        ("nearest", SpeedBlend::Nearest),
+        ("linear", SpeedBlend::Linear),
+    ] {
+        let schedule = schedule.with_blend(blend);
+        let mut s: Box<SpeedState<2, 512, 62>> =
+            Box::new(SpeedState::new(&schedule).expect("shape"));
+        // 24.5 m/s: bracket (20, 30), both tails live and warm
+        let travelled = (24.5 * DT) as f32;
+        for j in 0..8000 {
+            s.step(&schedule, loads::<2>(j), travelled)
+                .expect("in range");
+        }
+        g.bench_function(name, |b| {
+            let mut j = 0u32;
+            b.iter(|| {
+                j = j.wrapping_add(1);
+                s.step(&schedule, black_box(loads::<2>(j)), black_box(travelled))
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group!(
-    benches, kernel_n1, kernel_n2, kernel_n4, kernel_n8, coupling
+    benches,
+    kernel_n1,
+    kernel_n2,
+    kernel_n4,
+    kernel_n8,
+    coupling,
+    speed_schedule
 );
 criterion_main!(benches);

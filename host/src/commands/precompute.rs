@@ -7,6 +7,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use railgreen_precompute::Track;
 use railgreen_precompute::table::build::{BuildReport, build_table_within};
 use railgreen_precompute::table::scenario::{Scenario, Storage, TailKind};
+use railgreen_precompute::table::set::{PairError, encode_table_set, parse_speeds, speed_errors};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -205,7 +206,14 @@ pub struct Args {
         "phases", "memory", "storage", "points_per_bay", "tail",
     ])]
     batch: Option<PathBuf>,
-    /// Output table file (.rgt), written atomically; with --batch, the output folder.
+    /// Build a speed-scheduled table set (.rgs) of the scenario at these
+    /// speeds (m/s): `MIN:MAX:STEP` or a list `10,20,30`. The report gives,
+    /// for every neighbouring pair, how much the responses differ and the
+    /// estimated error of the kernel's nearest and linear outputs midway.
+    #[arg(long, conflicts_with_all = ["speed", "batch"])]
+    speeds: Option<String>,
+    /// Output table file (.rgt), written atomically; with --batch, the output
+    /// folder; with --speeds, the table set (.rgs).
     #[arg(long)]
     out: PathBuf,
     /// No progress bar.
@@ -272,9 +280,94 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     }
     check_outputs(&[("--out", &a.out)], &a.scenario.inputs(&a.track))?;
     let track = load_track(&a.track)?;
+    if let Some(speeds) = &a.speeds {
+        return run_set(a, &track, speeds);
+    }
     let scenario = a.scenario.scenario(&track)?;
     let (bytes, report) = build_with_progress(&track, &scenario, a.quiet)?;
     write_atomic(&a.out, &bytes)?;
     println!("{}: {report}", a.out.display());
     Ok(())
+}
+
+/// `--speeds`: one table per speed, assembled into a set, with the speed-step report.
+fn run_set(a: &Args, track: &Track, speeds: &str) -> Result<(), CliError> {
+    let speeds = parse_speeds(speeds).map_err(|e| CliError::input(format!("--speeds: {e}")))?;
+    let mut flags = a.scenario.clone();
+    if flags.scenario.is_none() {
+        flags.speed = speeds.first().copied();
+    }
+    let base = flags.scenario(track)?;
+    let mut tables = Vec::with_capacity(speeds.len());
+    let mut worst_table = 0.0f64;
+    for &v in &speeds {
+        let mut scenario = base.clone();
+        scenario.speed_m_per_s = v;
+        let (bytes, report) = build_with_progress(track, &scenario, a.quiet)
+            .map_err(|e| CliError::input(format!("speed {v} m/s: {e}")))?;
+        if !a.quiet {
+            eprintln!("railgreen: {v} m/s: {report}");
+        }
+        worst_table = worst_table.max(report.estimated_error);
+        tables.push(bytes);
+    }
+    let set_bytes = encode_table_set(&tables).map_err(|e| CliError::input(e.to_string()))?;
+    let aligned = railgreen_precompute::run::simulate::AlignedBytes::new(&set_bytes);
+    let set = railgreen_core::TableSet::from_bytes(aligned.bytes())
+        .map_err(|e| CliError::input(format!("internal: the set does not read back: {e}")))?;
+    let frequency = base.reference_frequency_hz(track);
+    let pairs = speed_errors(&set, frequency);
+    write_atomic(&a.out, &set_bytes)?;
+    println!(
+        "{}: {} speeds {:?} m/s, {} bytes, worst table error {worst_table:.2e}",
+        a.out.display(),
+        speeds.len(),
+        speeds,
+        set_bytes.len()
+    );
+    println!("{}", speed_report(&pairs, frequency, base.accuracy));
+    Ok(())
+}
+
+/// The speed-step report of a set: one line per neighbouring pair, and whether the step fits the accuracy.
+pub fn speed_report(pairs: &[PairError], frequency_hz: f64, accuracy: f64) -> String {
+    let mut text = format!(
+        "speed steps (responses at {frequency_hz:.0} Hz of neighbouring tables; error of the \
+         kernel midway between them, on top of each table's own):"
+    );
+    for p in pairs {
+        text += &format!(
+            "\n  {:>6.2}..{:<6.2} m/s: differ {:.2e} (static {:.2e}); nearest {:.2e}, linear {:.2e}",
+            p.speeds_m_per_s.0,
+            p.speeds_m_per_s.1,
+            p.harmonic_difference,
+            p.static_difference,
+            p.nearest,
+            p.linear
+        );
+    }
+    let worst = |f: fn(&PairError) -> f64| pairs.iter().map(f).fold(0.0, f64::max);
+    let (nearest, linear) = (worst(|p| p.nearest), worst(|p| p.linear));
+    let step = pairs
+        .iter()
+        .map(|p| p.speeds_m_per_s.1 - p.speeds_m_per_s.0)
+        .fold(0.0, f64::max);
+    if !pairs.is_empty() {
+        // nearest error ∝ step, linear ∝ step²: the step that would meet the accuracy
+        let nearest_step = if nearest > 0.0 {
+            step * accuracy / nearest
+        } else {
+            f64::INFINITY
+        };
+        let linear_step = if linear > 0.0 {
+            step * (accuracy / linear).sqrt()
+        } else {
+            f64::INFINITY
+        };
+        text += &format!(
+            "\n  worst: nearest {nearest:.2e}, linear {linear:.2e} at steps ≤ {step:.2} m/s; for --accuracy \
+             {accuracy:.0e} the step should be ≤ {nearest_step:.2} m/s (nearest) or ≤ {linear_step:.2} m/s (linear)"
+        );
+    }
+    text
 }

@@ -3,5 +3,6 @@
 pub mod build;
 pub mod cost;
 pub mod scenario;
+pub mod set;
 pub mod tail;
 pub mod writer;

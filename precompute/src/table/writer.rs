@@ -56,6 +56,9 @@ pub struct TailModes {
 /// Why a table could not be encoded.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum TableWriteError {
+    /// The tables given for a table set do not make one.
+    #[error("table set: {0}")]
+    InvalidSet(String),
     /// A specification field is out of range.
     #[error("table spec field `{field}` out of range: {requirement}")]
     InvalidSpec {

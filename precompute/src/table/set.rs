@@ -1,0 +1,271 @@
+//! Speed-scheduled table sets: one scenario's tables at several speeds in one file, and how far apart the speeds may be.
+//!
+//! The layout is `docs/TABLE_FORMAT.md`, section "Table sets"; the reader
+//! is `railgreen_core::TableSet`. [`speed_errors`] says what using a table
+//! at a speed between its neighbours' costs: for each pair of neighbouring
+//! tables, the relative difference of their responses (harmonic at the
+//! reference frequency and static), and from it the error of the kernel's
+//! nearest-speed and linear-in-speed outputs midway between them.
+
+use num_complex::Complex64;
+use railgreen_core::{Table, TableSet};
+use std::f64::consts::TAU;
+
+use super::writer::TableWriteError;
+
+/// Alignment of the tables inside a set (bytes).
+const ALIGN: usize = railgreen_core::table_set::SET_TABLE_ALIGN;
+
+/// Parses `--speeds`: a list `10,20,35` or a range `MIN:MAX:STEP` (both ends
+/// included; the last speed is MAX even when STEP does not divide the span).
+///
+/// ```
+/// use railgreen_precompute::table::set::parse_speeds;
+/// assert_eq!(parse_speeds("10:30:10").unwrap(), [10.0, 20.0, 30.0]);
+/// assert_eq!(parse_speeds("10:25:10").unwrap(), [10.0, 20.0, 25.0]);
+/// assert_eq!(parse_speeds("20, 30").unwrap(), [20.0, 30.0]);
+/// assert!(parse_speeds("30,20").is_err());
+/// assert!(parse_speeds("10:90:0").is_err());
+/// ```
+pub fn parse_speeds(text: &str) -> Result<Vec<f64>, String> {
+    let number = |s: &str| {
+        s.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("`{}` is not a number", s.trim()))
+    };
+    let speeds = if text.contains(':') {
+        let parts: Vec<&str> = text.split(':').collect();
+        let [lo, hi, step] = parts[..] else {
+            return Err("a range is MIN:MAX:STEP".into());
+        };
+        let (lo, hi, step) = (number(lo)?, number(hi)?, number(step)?);
+        if !(step.is_finite() && step > 0.0 && hi.is_finite() && hi >= lo) {
+            return Err("a range needs STEP > 0 and MAX ≥ MIN".into());
+        }
+        let count = ((hi - lo) / step + 1e-9).floor() as usize;
+        if count >= railgreen_core::table_set::MAX_SPEEDS {
+            return Err(format!(
+                "more than {} speeds",
+                railgreen_core::table_set::MAX_SPEEDS
+            ));
+        }
+        let mut v: Vec<f64> = (0..=count).map(|j| lo + j as f64 * step).collect();
+        if v.last()
+            .is_some_and(|&last| hi - last > 1e-9 * hi.abs().max(1.0))
+        {
+            v.push(hi);
+        }
+        v
+    } else {
+        text.split(',').map(number).collect::<Result<_, _>>()?
+    };
+    if speeds.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+        return Err("every speed must be finite and > 0".into());
+    }
+    if speeds.windows(2).any(|w| w[1] <= w[0]) {
+        return Err("speeds must be strictly increasing".into());
+    }
+    if speeds.is_empty() || speeds.len() > railgreen_core::table_set::MAX_SPEEDS {
+        return Err("between 1 and 1024 speeds".into());
+    }
+    Ok(speeds)
+}
+
+/// Assembles validated tables (increasing speed, one scenario) into set bytes.
+///
+/// Errors: a table that is not valid, speeds not increasing, or tables of
+/// different scenarios (checked by reading the result back with the core reader).
+///
+/// ```no_run
+/// # fn tables() -> Vec<Vec<u8>> { unimplemented!() }
+/// let set = railgreen_precompute::table::set::encode_table_set(&tables())?;
+/// # Ok::<(), railgreen_precompute::table::writer::TableWriteError>(())
+/// ```
+pub fn encode_table_set(tables: &[Vec<u8>]) -> Result<Vec<u8>, TableWriteError> {
+    let invalid = TableWriteError::InvalidSet;
+    let mut speeds = Vec::with_capacity(tables.len());
+    for (s, t) in tables.iter().enumerate() {
+        let aligned = crate::run::simulate::AlignedBytes::new(t);
+        let table = Table::from_bytes(aligned.bytes())
+            .map_err(|e| invalid(format!("table {s} is not valid: {e}")))?;
+        speeds.push(table.speed_m_per_s());
+    }
+    let header_len = 32 + 16 * tables.len();
+    let mut b =
+        Vec::with_capacity(header_len + tables.iter().map(|t| t.len() + ALIGN).sum::<usize>());
+    b.extend_from_slice(&railgreen_core::table_set::SET_MAGIC);
+    b.extend_from_slice(&railgreen_core::table_set::SET_VERSION.to_le_bytes());
+    b.extend_from_slice(&0u16.to_le_bytes());
+    b.extend_from_slice(&(header_len as u32).to_le_bytes());
+    b.extend_from_slice(&(tables.len() as u32).to_le_bytes());
+    b.extend_from_slice(&[0u8; 12]);
+    let mut offset = header_len.next_multiple_of(ALIGN);
+    for (v, t) in speeds.iter().zip(tables) {
+        let (o, l) = (u32::try_from(offset), u32::try_from(t.len()));
+        let (Ok(o), Ok(l)) = (o, l) else {
+            return Err(invalid("a table set must stay below 4 GiB".into()));
+        };
+        b.extend_from_slice(&v.to_le_bytes());
+        b.extend_from_slice(&o.to_le_bytes());
+        b.extend_from_slice(&l.to_le_bytes());
+        offset = (offset + t.len()).next_multiple_of(ALIGN);
+    }
+    let crc = crc32fast::hash(&b);
+    b[24..28].copy_from_slice(&crc.to_le_bytes());
+    for t in tables {
+        b.resize(b.len().next_multiple_of(ALIGN), 0);
+        b.extend_from_slice(t);
+    }
+    let aligned = crate::run::simulate::AlignedBytes::new(&b);
+    TableSet::from_bytes(aligned.bytes()).map_err(|e| invalid(e.to_string()))?;
+    Ok(b)
+}
+
+/// The response of a table's row set at frequency `f_hz` (Hz): for every
+/// stored phase p and receiver k, Σ_i Σ_l W_{k,i}(φ_p, l) e^{−iωl·dt} (m/N,
+/// in-phase unit loads), the tail summed in closed form. `f_hz = 0`: the
+/// static flexibility.
+pub fn table_response(t: &Table<'_>, f_hz: f64) -> Vec<Complex64> {
+    let (n, p, h) = (t.n_loads(), t.n_phases(), t.n_lags());
+    let modes = t.modes();
+    let m = modes.len();
+    let step = Complex64::from_polar(1.0, -TAU * f_hz * t.dt_s());
+    // S(z) = Σ_j z^j e^{−iωj dt}, for every pole and its conjugate.
+    let geometric = |z: Complex64| (Complex64::new(1.0, 0.0) - z * step).inv();
+    let sums: Vec<(Complex64, Complex64)> = modes
+        .poles_re
+        .iter()
+        .zip(modes.poles_im)
+        .map(|(&re, &im)| {
+            let z = Complex64::new(re.into(), im.into());
+            (geometric(z), geometric(z.conj()))
+        })
+        .collect();
+    let head_phase: Vec<Complex64> = (0..h).map(|l| step.powu(l as u32)).collect();
+    let tail_start = step.powu(h as u32);
+    let mut out = Vec::with_capacity(p * n);
+    for ph in 0..p {
+        for k in 0..n {
+            let mut acc = Complex64::new(0.0, 0.0);
+            for i in 0..n {
+                if let Some(row) = t.row(ph, k, i) {
+                    for (l, e) in head_phase.iter().enumerate() {
+                        acc += e * f64::from(row.weight(l).unwrap_or(0.0));
+                    }
+                }
+                let r = (ph * n + k) * n + i;
+                if let Some(c) = modes.coefficient_row(r) {
+                    let (a, b) = c.split_at(m);
+                    for ((a, b), (s, sc)) in a.iter().zip(b).zip(&sums) {
+                        // Re z^j = (z^j + z̄^j)/2, Im z^j = (z^j − z̄^j)/(2i)
+                        let re = (s + sc) * 0.5;
+                        let im = (s - sc) * Complex64::new(0.0, -0.5);
+                        acc += tail_start * (re * f64::from(*a) + im * f64::from(*b));
+                    }
+                }
+            }
+            out.push(acc);
+        }
+    }
+    out
+}
+
+/// What using a table between its neighbours costs, for one pair.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairError {
+    /// Speeds of the pair, m/s.
+    pub speeds_m_per_s: (f64, f64),
+    /// Relative difference of the two tables' harmonic responses at the
+    /// reference frequency (RMS over phases, worst receiver).
+    pub harmonic_difference: f64,
+    /// The same for the static response.
+    pub static_difference: f64,
+    /// Estimated error of the nearest-speed output midway: half the difference.
+    pub nearest: f64,
+    /// Estimated error of the linear-in-speed output midway: an eighth of the
+    /// second difference of the responses over this pair and a neighbour (0
+    /// for a set of two speeds: no curvature can be measured).
+    pub linear: f64,
+}
+
+/// Per receiver k (`[p][k]` order), RMS over phases of `num` against RMS
+/// of `den`; the worst k.
+fn ratio(num: &[Complex64], den: &[Complex64], n: usize) -> f64 {
+    let rms = |v: &[Complex64], k: usize| {
+        v.iter()
+            .skip(k)
+            .step_by(n)
+            .map(|x| x.norm_sqr())
+            .sum::<f64>()
+    };
+    (0..n)
+        .map(|k| {
+            let d = rms(den, k);
+            if d > 0.0 {
+                (rms(num, k) / d).sqrt()
+            } else {
+                0.0
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Relative RMS difference of response sets `a` and `b` against `a`.
+fn relative(a: &[Complex64], b: &[Complex64], n: usize) -> f64 {
+    let diff: Vec<Complex64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+    ratio(&diff, a, n)
+}
+
+/// The errors of every neighbouring pair of `set` at `frequency_hz`.
+///
+/// The responses of all phases are compared at the same stored phases, so
+/// the figures are the kernel's speed error alone (each table's own error
+/// is reported by `inspect` per table). The linear estimate uses the second
+/// difference `R(V_{b−1}) − 2R(V_b) + R(V_{b+1})` scaled to the pair's step
+/// (uneven steps weighted by the divided difference).
+pub fn speed_errors(set: &TableSet<'_>, frequency_hz: f64) -> Vec<PairError> {
+    let n = set.n_loads();
+    let speeds: Vec<f64> = set.speeds_m_per_s().collect();
+    let tables: Vec<Table<'_>> = (0..set.n_speeds()).filter_map(|s| set.table(s)).collect();
+    let harmonic: Vec<Vec<Complex64>> = tables
+        .iter()
+        .map(|t| table_response(t, frequency_hz))
+        .collect();
+    let stat: Vec<Vec<Complex64>> = tables.iter().map(|t| table_response(t, 0.0)).collect();
+    // Curvature at interior speed b: second divided difference times h²/8 of each pair.
+    let curvature = |b: usize, h: f64| -> f64 {
+        let (v0, v1, v2) = (speeds[b - 1], speeds[b], speeds[b + 1]);
+        let (r0, r1, r2) = (&harmonic[b - 1], &harmonic[b], &harmonic[b + 1]);
+        let second: Vec<Complex64> = r0
+            .iter()
+            .zip(r1)
+            .zip(r2)
+            .map(|((a, b), c)| {
+                let d01 = (b - a) / (v1 - v0);
+                let d12 = (c - b) / (v2 - v1);
+                (d12 - d01) / (v2 - v0) * 2.0 * (h * h / 8.0)
+            })
+            .collect();
+        ratio(&second, r1, n)
+    };
+    (0..tables.len().saturating_sub(1))
+        .map(|b| {
+            let h = speeds[b + 1] - speeds[b];
+            let difference = relative(&harmonic[b], &harmonic[b + 1], n);
+            let linear = match tables.len() {
+                0..=2 => 0.0,
+                len => {
+                    let interior = [b, b + 1].into_iter().filter(|&j| j >= 1 && j + 1 < len);
+                    interior.map(|j| curvature(j, h)).fold(0.0, f64::max)
+                }
+            };
+            PairError {
+                speeds_m_per_s: (speeds[b], speeds[b + 1]),
+                harmonic_difference: difference,
+                static_difference: relative(&stat[b], &stat[b + 1], n),
+                nearest: 0.5 * difference,
+                linear,
+            }
+        })
+        .collect()
+}
