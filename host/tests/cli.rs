@@ -1157,3 +1157,153 @@ fn a_bad_batch_names_the_scenario_and_leaves_the_folder_empty() {
         "missing.toml",
     );
 }
+
+/// A small table set at 20, 25 and 30 m/s (the tiny table's scenario).
+fn tiny_set(name: &str) -> (PathBuf, String) {
+    let out = tmp(name);
+    let o = railgreen()
+        .args(["precompute", "--speeds", "20:30:5", "--loads", "0,1.8"])
+        .args(["--samples-per-period", "16", "--phases", "2", "--memory"])
+        .args(["0.002", "--points-per-bay", "8", "--quiet", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    (out, String::from_utf8_lossy(&o.stdout).into_owned())
+}
+
+#[test]
+fn a_table_set_is_built_and_run_along_a_speed_profile() {
+    let (set, report) = tiny_set("set.rgs");
+    assert!(
+        report.contains("3 speeds [20.0, 25.0, 30.0] m/s"),
+        "{report}"
+    );
+    assert!(
+        report.contains("20.00..25.00") && report.contains("nearest") && report.contains("linear"),
+        "{report}"
+    );
+    let bytes = std::fs::read(&set).unwrap();
+    assert_eq!(&bytes[..8], b"RAILGRS\0");
+    // a ramp 20 -> 30 m/s at 50 m/s^2: every table is used, the position follows the distance
+    let csv = tmp("set_ramp.csv");
+    let o = railgreen()
+        .args(["simulate", "--table"])
+        .arg(&set)
+        .args([
+            "--speed-profile",
+            "ramp:from=20,to=30,accel=50",
+            "--load",
+            "constant:1000",
+        ])
+        .args(["--duration", "0.3", "--blend", "linear", "--out"])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some(
+            "time_s,position_m,speed_m_per_s,table_speed_m_per_s,load_index,load_n,displacement_m"
+        )
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let used: std::collections::BTreeSet<u64> = rows.iter().map(|r| r[3] as u64).collect();
+    assert_eq!(used.into_iter().collect::<Vec<_>>(), [20, 25, 30]);
+    let last = rows.iter().rev().find(|r| r[4] == 0.0).unwrap();
+    // 0.2 s of ramp (5 m) then 0.1 s at 30 m/s (3 m): 8 m; speed 30
+    assert!((last[1] - 8.0).abs() < 0.01 && last[2] == 30.0, "{last:?}");
+    assert!(rows.iter().all(|r| r[6].is_finite() && r[6] > 0.0));
+    // the same from a CSV profile
+    let profile = tmp("profile.csv");
+    std::fs::write(&profile, "time_s,speed_m_per_s\n0,20\n0.2,30\n").unwrap();
+    let csv2 = tmp("set_ramp2.csv");
+    let o = railgreen()
+        .args(["simulate", "--table"])
+        .arg(&set)
+        .arg("--speed-profile")
+        .arg(format!("csv:{}", profile.display()))
+        .args([
+            "--load",
+            "constant:1000",
+            "--duration",
+            "0.3",
+            "--blend",
+            "linear",
+            "--out",
+        ])
+        .arg(&csv2)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // the same history to rounding (the two profiles integrate the distance differently)
+    let rows2: Vec<Vec<f64>> = std::fs::read_to_string(&csv2)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows2.len(), rows.len());
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-5 * a.abs().max(b.abs()) + 1e-12;
+    for (a, b) in rows.iter().zip(&rows2) {
+        assert!(
+            a.iter().zip(b).all(|(x, y)| close(*x, *y)),
+            "{a:?} vs {b:?}"
+        );
+    }
+    // refusals, nothing written
+    let s = set.display();
+    let out = tmp("never.csv");
+    let o = out.display();
+    fails_with(
+        &format!(
+            "simulate --table {s} --speed-profile ramp:from=20,to=40,accel=50 --load constant:1 --duration 0.3 --out {o}"
+        ),
+        "outside the set's 20..30 m/s",
+    );
+    fails_with(
+        &format!("simulate --table {s} --load constant:1 --duration 0.3 --out {o}"),
+        "give --speed-profile",
+    );
+    fails_with(
+        &format!(
+            "simulate --table {s} --speed-profile ramp:from=20,to=30 --load constant:1 --duration 0.3 --out {o}"
+        ),
+        "needs from=, to= and accel=",
+    );
+    fails_with(
+        &format!(
+            "simulate --table {s} --speed-profile ramp:from=20,to=30,accel=5 --blend cubic --load constant:1 --duration 0.3 --out {o}"
+        ),
+        "--blend",
+    );
+    let single = tiny_table("single_for_profile.rgt");
+    fails_with(
+        &format!(
+            "simulate --table {} --speed-profile ramp:from=20,to=30,accel=5 --load constant:1 --duration 0.3 --out {o}",
+            single.display()
+        ),
+        "needs a table set",
+    );
+    fails_with(
+        &format!("precompute --speeds 30,20 --loads 0 --out {o}"),
+        "strictly increasing",
+    );
+    let mut corrupt = bytes.clone();
+    let at = corrupt.len() - 9;
+    corrupt[at] ^= 1;
+    let bad = tmp("corrupt.rgs");
+    std::fs::write(&bad, &corrupt).unwrap();
+    fails_with(
+        &format!(
+            "simulate --table {} --speed-profile ramp:from=20,to=30,accel=5 --load constant:1 --duration 0.3 --out {o}",
+            bad.display()
+        ),
+        "table 2 of the set",
+    );
+    assert!(!out.exists());
+}

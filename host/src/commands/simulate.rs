@@ -5,15 +5,32 @@ use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
 use crate::table_file::TableFile;
 use railgreen_core::Harmonic;
+use railgreen_core::{SpeedBlend, TableSet};
 use railgreen_precompute::run::simulate::run_kernel;
+use railgreen_precompute::run::speed::{SpeedProfile, run_speed_kernel};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `simulate`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The table (.rgt).
+    /// The table (.rgt), or a speed-scheduled table set (.rgs, from
+    /// `precompute --speeds`) run along --speed-profile.
     #[arg(long)]
     table: PathBuf,
+    /// Speed history of a table set's run: `ramp:from=V0,to=V1,accel=A`
+    /// (m/s, m/s, m/s²) or `csv:FILE` with columns `time_s,speed_m_per_s`
+    /// (linear between rows, constant after the last).
+    #[arg(long)]
+    speed_profile: Option<String>,
+    /// How a table set's kernel takes the output from the two tables around
+    /// the current speed: `nearest` (cost of a constant-speed step) or
+    /// `linear` (in speed; twice the dot products).
+    #[arg(long, default_value = "nearest")]
+    blend: String,
+    /// With a table set: speeds below this (m/s) are a standstill (static
+    /// response) instead of an error [default: only a speed of exactly 0].
+    #[arg(long)]
+    standstill_below: Option<f32>,
     /// Load history: `harmonic:freq=HZ,amp=N[,phase=RAD]`, `constant:N` or `csv:FILE`
     /// (linear between rows). Once for all loads or once per load.
     ///
@@ -307,8 +324,27 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     outputs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
     let mut inputs = vec![("--table", a.table.as_path())];
     inputs.extend(super::load_files(&a.load));
+    if let Some(spec) = &a.speed_profile {
+        inputs.extend(
+            spec.strip_prefix("csv:")
+                .map(|f| ("--speed-profile", Path::new(f))),
+        );
+    }
     check_outputs(&outputs, &inputs)?;
     let file = TableFile::read(&a.table)?;
+    if file
+        .bytes()
+        .starts_with(&railgreen_core::table_set::SET_MAGIC)
+    {
+        return run_set(a, &file);
+    }
+    if a.speed_profile.is_some() {
+        return Err(CliError::input(format!(
+            "--speed-profile: {} is a single-speed table; a speed profile needs a table set \
+             (.rgs, from `railgreen precompute --speeds`)",
+            a.table.display()
+        )));
+    }
     let table = file.table(&a.table)?;
     let dt = table.dt_s();
     let steps = steps_for(a.duration, dt, table.n_loads())?;
@@ -357,6 +393,173 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             .collect();
         let axes = Axes {
             title: "Rail displacement under the loads (table kernel)",
+            x_label: "load position, m",
+            y_label: "displacement, nm",
+            log_y: false,
+        };
+        line_plot(p, &axes, &series)?;
+    }
+    csv.save(&a.out)
+}
+
+/// Parses `--speed-profile`: `ramp:from=V0,to=V1,accel=A` or `csv:FILE` (`time_s,speed_m_per_s`).
+pub fn parse_speed_profile(spec: &str) -> Result<SpeedProfile, CliError> {
+    let bad = |m: String| CliError::input(format!("--speed-profile {spec}: {m}"));
+    let profile = if let Some(args) = spec.strip_prefix("ramp:") {
+        let (mut from, mut to, mut accel) = (None, None, None);
+        for kv in args.split(',') {
+            let (k, v) = kv
+                .split_once('=')
+                .ok_or_else(|| bad(format!("`{kv}` is not KEY=VALUE")))?;
+            let v: f64 = v
+                .trim()
+                .parse()
+                .map_err(|_| bad(format!("`{v}` is not a number")))?;
+            match k.trim() {
+                "from" => from = Some(v),
+                "to" => to = Some(v),
+                "accel" => accel = Some(v),
+                other => return Err(bad(format!("unknown key `{other}` (from, to, accel)"))),
+            }
+        }
+        match (from, to, accel) {
+            (Some(from), Some(to), Some(accel)) => SpeedProfile::Ramp { from, to, accel },
+            _ => return Err(bad("a ramp needs from=, to= and accel=".into())),
+        }
+    } else if let Some(file) = spec.strip_prefix("csv:") {
+        let path = Path::new(file);
+        let mut reader = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
+        let headers = reader.headers().map_err(|e| bad(e.to_string()))?.clone();
+        let names: Vec<&str> = headers.iter().map(str::trim).collect();
+        if names != ["time_s", "speed_m_per_s"] {
+            return Err(bad(format!(
+                "the header must be `time_s,speed_m_per_s`, got `{}`",
+                names.join(",")
+            )));
+        }
+        let mut points = Vec::new();
+        for (j, record) in reader.records().enumerate() {
+            let record = record.map_err(|e| bad(e.to_string()))?;
+            let value = |c: usize| -> Result<f64, CliError> {
+                record
+                    .get(c)
+                    .and_then(|x| x.trim().parse().ok())
+                    .ok_or_else(|| bad(format!("row {}: column {} is not a number", j + 2, c + 1)))
+            };
+            points.push((value(0)?, value(1)?));
+            if points.len() > 10_000_000 {
+                return Err(bad("more than 10 million rows".into()));
+            }
+        }
+        SpeedProfile::Points(points)
+    } else {
+        return Err(bad("give `ramp:from=V0,to=V1,accel=A` or `csv:FILE`".into()));
+    };
+    profile.validate().map_err(bad)?;
+    Ok(profile)
+}
+
+/// Parses `--blend`.
+pub fn parse_blend(text: &str) -> Result<SpeedBlend, CliError> {
+    match text {
+        "nearest" => Ok(SpeedBlend::Nearest),
+        "linear" => Ok(SpeedBlend::Linear),
+        other => Err(CliError::input(format!(
+            "--blend: `{other}` is not `nearest` or `linear`"
+        ))),
+    }
+}
+
+/// `simulate` on a table set along a speed profile.
+fn run_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
+    let set = TableSet::from_bytes(file.bytes()).map_err(|e| {
+        CliError::input(format!(
+            "{}: not a valid railgreen table set: {e}",
+            a.table.display()
+        ))
+    })?;
+    let spec = a.speed_profile.as_deref().ok_or_else(|| {
+        CliError::input(format!(
+            "{} is a table set: give --speed-profile (ramp:from=V0,to=V1,accel=A or csv:FILE)",
+            a.table.display()
+        ))
+    })?;
+    let profile = parse_speed_profile(spec)?;
+    let blend = parse_blend(&a.blend)?;
+    let dt = set.dt_s();
+    let n = set.n_loads();
+    let steps = steps_for(a.duration, dt, n)?;
+    let (lo, hi) = profile.speed_range_m_per_s(steps as f64 * dt);
+    let speeds: Vec<f64> = set.speeds_m_per_s().collect();
+    let (v_min, v_max) = (speeds[0], speeds[speeds.len() - 1]);
+    let standstill = a.standstill_below.map_or(0.0, f64::from);
+    if hi > v_max * (1.0 + 1e-5) || (lo < v_min * (1.0 - 1e-5) && lo > standstill) {
+        return Err(CliError::input(format!(
+            "--speed-profile reaches {lo}..{hi} m/s, outside the set's {v_min}..{v_max} m/s \
+             (build the set over the whole range, or set --standstill-below for the crawl)"
+        )));
+    }
+    let loads = parse_loads(&a.load, n, a.duration)?;
+    let run = run_speed_kernel(&set, blend, a.standstill_below, &profile, steps, &|k, s| {
+        loads[k].at(s as f64 * dt)
+    })
+    .map_err(|e| CliError::input(e.to_string()))?;
+    if let Some((s, k)) = first_non_finite(&run.run.w_m) {
+        return Err(CliError::input(format!(
+            "the displacement under load {k} at step {s} overflowed: check the loads' magnitude"
+        )));
+    }
+    if run.cold_steps > 0 {
+        eprintln!(
+            "railgreen: note: {} of {steps} steps used a table whose tail had not yet seen its whole \
+             memory (the speed changed by a table step within the memory)",
+            run.cold_steps
+        );
+    }
+    let table0 = set
+        .table(0)
+        .ok_or_else(|| CliError::input("internal: empty set".into()))?;
+    let positions: Vec<f64> = table0.load_positions_m().collect();
+    let mut csv = Csv::new(&[
+        "time_s",
+        "position_m",
+        "speed_m_per_s",
+        "table_speed_m_per_s",
+        "load_index",
+        "load_n",
+        "displacement_m",
+    ])?;
+    for (s, (w, p)) in run.run.w_m.iter().zip(&run.run.p_n).enumerate() {
+        let t = s as f64 * dt;
+        let (x, v) = (profile.distance_m(t), profile.speed_m_per_s(t));
+        let table_v = speeds.get(run.table_index[s]).copied().unwrap_or(f64::NAN);
+        for (k, (wk, pk)) in w.iter().zip(p).enumerate() {
+            csv.row([
+                format!("{t:e}"),
+                format!("{}", positions[k] + x),
+                format!("{v}"),
+                format!("{table_v}"),
+                k.to_string(),
+                format!("{pk:e}"),
+                format!("{wk:e}"),
+            ])?;
+        }
+    }
+    if let Some(p) = &a.plot {
+        let series: Vec<Series> = (0..n)
+            .map(|k| Series {
+                label: format!("under load {k} (a = {} m)", positions[k]),
+                points: run
+                    .run
+                    .w_m
+                    .iter()
+                    .enumerate()
+                    .map(|(s, w)| (positions[k] + profile.distance_m(s as f64 * dt), w[k] * 1e9))
+                    .collect(),
+            })
+            .collect();
+        let axes = Axes {
+            title: "Rail displacement under the loads (speed-scheduled kernel)",
             x_label: "load position, m",
             y_label: "displacement, nm",
             log_y: false,

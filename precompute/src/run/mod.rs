@@ -4,3 +4,4 @@ pub mod envelope;
 pub mod estimate;
 pub mod interact;
 pub mod simulate;
+pub mod speed;

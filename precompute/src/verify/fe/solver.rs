@@ -283,12 +283,23 @@ impl FeModel {
             return Err(FeError::BadInput(format!("speed {speed_m_per_s} m/s")));
         }
         let t_end = n_steps as f64 * self.cfg.dt_s;
+        self.check_travel(speed_m_per_s * t_end, positions_m)
+    }
+
+    /// Fails unless loads starting at `positions_m` and moving by up to
+    /// `travel_m` stay inside the measuring zone.
+    fn check_travel(&self, travel_m: f64, positions_m: &[f64]) -> Result<(), FeError> {
+        if !travel_m.is_finite() {
+            return Err(FeError::BadInput(format!(
+                "travelled distance {travel_m} m"
+            )));
+        }
         let zone = self.measuring_zone_m();
         for (i, &a) in positions_m.iter().enumerate() {
             if !a.is_finite() {
                 return Err(FeError::BadInput(format!("position of load {i}: {a}")));
             }
-            for x in [a, a + speed_m_per_s * t_end] {
+            for x in [a, a + travel_m] {
                 if !(zone.0..=zone.1).contains(&x) {
                     return Err(FeError::OutsideMeasuringZone {
                         load: i,
@@ -318,7 +329,21 @@ impl FeModel {
         n_steps: usize,
     ) -> Result<FeRun, FeError> {
         self.check_paths(speed_m_per_s, positions_m, n_steps)?;
+        self.run_moving_loads_along(&|t| speed_m_per_s * t, positions_m, loads, n_steps)
+    }
+
+    /// [`Self::run_moving_loads`] for a train that changes speed: load `i`
+    /// at `positions_m[i] + distance(t)`, `distance` non-decreasing from
+    /// `distance(0) = 0` (m; e.g. `SpeedProfile::distance_m`).
+    pub fn run_moving_loads_along(
+        &self,
+        distance_m: &dyn Fn(f64) -> f64,
+        positions_m: &[f64],
+        loads: impl Fn(usize, f64) -> f64,
+        n_steps: usize,
+    ) -> Result<FeRun, FeError> {
         let dt = self.cfg.dt_s;
+        self.check_travel(distance_m(n_steps as f64 * dt), positions_m)?;
         let n_loads = positions_m.len();
         let mut run = FeRun {
             t_s: Vec::with_capacity(n_steps + 1),
@@ -332,7 +357,7 @@ impl FeModel {
             let t = n as f64 * dt;
             if f.is_some() {
                 for i in 0..n_loads {
-                    xs[i] = positions_m[i] + speed_m_per_s * t;
+                    xs[i] = positions_m[i] + distance_m(t);
                     forces[i] = loads(i, t);
                     if !forces[i].is_finite() {
                         return Err(FeError::BadInput(format!(

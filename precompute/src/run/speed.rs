@@ -1,0 +1,230 @@
+//! Speed profiles V(t) of a braking or accelerating train, the travelled distance they give, and the speed-scheduled kernel run.
+
+use railgreen_core::{HeapSpeedState, Kernel, KernelError, SpeedBlend, SpeedKernel, TableSet};
+
+use super::simulate::KernelRun;
+
+/// A speed history V(t) ≥ 0 (m/s) from t = 0.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SpeedProfile {
+    /// Piecewise linear through `(time_s, speed_m_per_s)` points (times
+    /// strictly increasing, from ≤ 0), constant beyond the last point.
+    Points(Vec<(f64, f64)>),
+    /// From `from` to `to` m/s at a constant |`accel`| (m/s²), then constant.
+    Ramp {
+        /// Speed at t = 0, m/s.
+        from: f64,
+        /// Final speed, m/s.
+        to: f64,
+        /// Magnitude of the acceleration, m/s² (> 0).
+        accel: f64,
+    },
+}
+
+impl SpeedProfile {
+    /// Checks the profile: finite, non-negative speeds, increasing times, a positive acceleration.
+    ///
+    /// ```
+    /// use railgreen_precompute::run::speed::SpeedProfile;
+    /// assert!(SpeedProfile::Ramp { from: 20.0, to: 30.0, accel: 1.0 }.validate().is_ok());
+    /// assert!(SpeedProfile::Ramp { from: 20.0, to: 30.0, accel: 0.0 }.validate().is_err());
+    /// assert!(SpeedProfile::Points(vec![(0.0, 20.0), (0.0, 21.0)]).validate().is_err());
+    /// ```
+    pub fn validate(&self) -> Result<(), String> {
+        let speed_ok = |v: f64| v.is_finite() && v >= 0.0;
+        match self {
+            Self::Ramp { from, to, accel } => {
+                if !(speed_ok(*from) && speed_ok(*to)) {
+                    return Err(format!(
+                        "ramp speeds must be finite and ≥ 0, got {from} and {to}"
+                    ));
+                }
+                if !(accel.is_finite() && *accel > 0.0) {
+                    return Err(format!(
+                        "ramp accel must be finite and > 0 m/s², got {accel}"
+                    ));
+                }
+            }
+            Self::Points(p) => {
+                let Some(&(t0, _)) = p.first() else {
+                    return Err("a speed profile needs at least one row".into());
+                };
+                if !(t0.is_finite() && t0 <= 0.0) {
+                    return Err(format!("the first row must be at time ≤ 0 s, got {t0}"));
+                }
+                if let Some((j, _)) = p
+                    .iter()
+                    .enumerate()
+                    .find(|(_, (t, v))| !(t.is_finite() && speed_ok(*v)))
+                {
+                    return Err(format!(
+                        "row {}: times must be finite and speeds finite and ≥ 0",
+                        j + 1
+                    ));
+                }
+                if let Some(j) = p.windows(2).position(|w| w[1].0 <= w[0].0) {
+                    return Err(format!("row {}: times must be strictly increasing", j + 2));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// V(t), m/s.
+    ///
+    /// ```
+    /// use railgreen_precompute::run::speed::SpeedProfile;
+    /// let braking = SpeedProfile::Ramp { from: 80.0, to: 60.0, accel: 40.0 };
+    /// assert_eq!(braking.speed_m_per_s(0.25), 70.0);
+    /// assert_eq!(braking.speed_m_per_s(2.0), 60.0);
+    /// ```
+    pub fn speed_m_per_s(&self, t_s: f64) -> f64 {
+        match self {
+            Self::Ramp { from, to, accel } => {
+                let change = (to - from).abs().min(accel * t_s.max(0.0));
+                from + change * (to - from).signum()
+            }
+            Self::Points(p) => match p.iter().position(|&(t, _)| t > t_s) {
+                None => p.last().map_or(0.0, |&(_, v)| v),
+                Some(0) => p.first().map_or(0.0, |&(_, v)| v),
+                Some(j) => {
+                    let ((t0, v0), (t1, v1)) = (p[j - 1], p[j]);
+                    v0 + (v1 - v0) * (t_s - t0) / (t1 - t0)
+                }
+            },
+        }
+    }
+
+    /// Distance travelled from t = 0 to `t_s` (m): the exact integral of the
+    /// piecewise-linear V(t).
+    ///
+    /// ```
+    /// use railgreen_precompute::run::speed::SpeedProfile;
+    /// let accelerating = SpeedProfile::Ramp { from: 20.0, to: 21.0, accel: 1.0 };
+    /// assert!((accelerating.distance_m(1.0) - 20.5).abs() < 1e-12);
+    /// assert!((accelerating.distance_m(2.0) - 41.5).abs() < 1e-12);
+    /// let points = SpeedProfile::Points(vec![(0.0, 20.0), (1.0, 21.0)]);
+    /// assert!((points.distance_m(2.0) - 41.5).abs() < 1e-12);
+    /// ```
+    pub fn distance_m(&self, t_s: f64) -> f64 {
+        let t_s = t_s.max(0.0);
+        match self {
+            Self::Ramp { from, to, accel } => {
+                let t_ramp = (to - from).abs() / accel;
+                let a = accel * (to - from).signum();
+                let t = t_s.min(t_ramp);
+                from * t + 0.5 * a * t * t + to * (t_s - t)
+            }
+            Self::Points(p) => {
+                // Trapezoids between the knots within [0, t_s].
+                let mut knots: Vec<f64> = vec![0.0];
+                knots.extend(p.iter().map(|&(t, _)| t).filter(|&t| t > 0.0 && t < t_s));
+                knots.push(t_s);
+                knots
+                    .windows(2)
+                    .map(|w| {
+                        0.5 * (self.speed_m_per_s(w[0]) + self.speed_m_per_s(w[1])) * (w[1] - w[0])
+                    })
+                    .sum()
+            }
+        }
+    }
+
+    /// Lowest and highest speed over `[0, t_end_s]`, m/s.
+    ///
+    /// ```
+    /// use railgreen_precompute::run::speed::SpeedProfile;
+    /// let p = SpeedProfile::Points(vec![(0.0, 20.0), (1.0, 30.0), (2.0, 25.0)]);
+    /// assert_eq!(p.speed_range_m_per_s(1.5), (20.0, 30.0));
+    /// ```
+    pub fn speed_range_m_per_s(&self, t_end_s: f64) -> (f64, f64) {
+        let mut times = vec![0.0, t_end_s];
+        if let Self::Points(p) = self {
+            times.extend(
+                p.iter()
+                    .map(|&(t, _)| t)
+                    .filter(|&t| t > 0.0 && t < t_end_s),
+            );
+        }
+        times
+            .iter()
+            .map(|&t| self.speed_m_per_s(t))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
+    }
+}
+
+/// Why a speed-scheduled run failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SpeedRunError {
+    /// The kernels of the set do not make a schedule.
+    #[error("table set: {0}")]
+    Schedule(KernelError),
+    /// A step was refused (its index, why).
+    #[error("step {0}: {1}")]
+    Step(usize, KernelError),
+}
+
+/// A speed-scheduled kernel run: the displacements and loads, and per step
+/// the table used and whether its tail was warm.
+#[derive(Debug, Clone)]
+pub struct SpeedRun {
+    /// Displacements and loads.
+    pub run: KernelRun,
+    /// Speed index of the table each step's output came from.
+    pub table_index: Vec<usize>,
+    /// Steps whose table's tail had not yet seen its whole memory.
+    pub cold_steps: usize,
+}
+
+/// Runs the set's speed-scheduled kernel for `steps` steps of its dt along
+/// `profile` with load `load(k, n)` (N); travelled distance per step is the
+/// profile's exact distance over that step.
+pub fn run_speed_kernel(
+    set: &TableSet<'_>,
+    blend: SpeedBlend,
+    standstill_below_m_per_s: Option<f32>,
+    profile: &SpeedProfile,
+    steps: usize,
+    load: &dyn Fn(usize, usize) -> f64,
+) -> Result<SpeedRun, SpeedRunError> {
+    let kernels: Vec<Kernel<'_>> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    let mut schedule = SpeedKernel::new(&kernels)
+        .map_err(SpeedRunError::Schedule)?
+        .with_blend(blend);
+    if let Some(v) = standstill_below_m_per_s {
+        schedule = schedule.with_standstill_below(v);
+    }
+    let n = set.n_loads();
+    let dt = set.dt_s();
+    let mut state = HeapSpeedState::new(&schedule);
+    let mut view = state.view();
+    let mut out = SpeedRun {
+        run: KernelRun {
+            w_m: Vec::with_capacity(steps),
+            p_n: Vec::with_capacity(steps),
+        },
+        table_index: Vec::with_capacity(steps),
+        cold_steps: 0,
+    };
+    let (mut p, mut w) = (vec![0f32; n], vec![0f32; n]);
+    let mut s_prev = 0.0;
+    for step in 0..steps {
+        for (k, dst) in p.iter_mut().enumerate() {
+            *dst = load(k, step) as f32;
+        }
+        let s_next = profile.distance_m((step + 1) as f64 * dt);
+        let travelled = (s_next - s_prev) as f32;
+        let info = schedule
+            .step(&mut view, &p, travelled, &mut w)
+            .map_err(|e| SpeedRunError::Step(step, e))?;
+        s_prev = s_next;
+        out.run.w_m.push(w.iter().map(|&v| f64::from(v)).collect());
+        out.run.p_n.push(p.iter().map(|&v| f64::from(v)).collect());
+        out.table_index.push(info.table_index);
+        out.cold_steps += usize::from(!info.tail_warm);
+    }
+    Ok(out)
+}

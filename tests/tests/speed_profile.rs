@@ -1,0 +1,190 @@
+//! Speed-scheduled kernel on a table set against the FE model along the same speed profile V(t).
+//!
+//! The FE model moves the loads by the profile's exact travelled distance;
+//! the kernel gets the same distance per tick (odometry) and takes its
+//! output from the set's tables around the current speed (nearest, or
+//! linear in speed). The difference measures the quasi-static use of
+//! nearby speeds' tables plus the tables' and the FE's own errors, which
+//! the constant-speed comparison at the first speed shows alone.
+
+use railgreen_core::{SpeedBlend, TableSet};
+use railgreen_precompute::Track;
+use railgreen_precompute::run::simulate::AlignedBytes;
+use railgreen_precompute::run::speed::{SpeedProfile, run_speed_kernel};
+use railgreen_precompute::table::build::build_table;
+use railgreen_precompute::table::scenario::Scenario;
+use railgreen_precompute::table::set::encode_table_set;
+use railgreen_precompute::verify::fe::{FeConfig, FeModel};
+use railgreen_tests::positions;
+use std::f64::consts::PI;
+use std::time::Instant;
+
+/// A set of the paper track, N = 2 loads, at `speeds`, time step 1/(spp·1067 Hz),
+/// accuracy 1e-2 at `f_hz`, modal tails.
+fn set_of(speeds: &[f64], f_hz: f64, spp: f64) -> AlignedBytes {
+    let t0 = Instant::now();
+    let tables: Vec<Vec<u8>> = speeds
+        .iter()
+        .map(|&v| {
+            let mut s = Scenario::paper(v);
+            s.load_positions_m = positions(2);
+            s.frequency_hz = Some(f_hz);
+            s.samples_per_period = None;
+            s.dt_s = Some(1.0 / (spp * 1067.0));
+            s.accuracy = 1e-2;
+            build_table(&Track::paper(), &s, &|_, _, _| {})
+                .expect("table build")
+                .0
+        })
+        .collect();
+    let set = encode_table_set(&tables).expect("set");
+    eprintln!(
+        "set of {speeds:?} m/s: {} bytes in {:.1} s",
+        set.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    AlignedBytes::new(&set)
+}
+
+/// Relative RMS error of the kernel (blend) against FE (`epb` elements per
+/// bay, `r` substeps per kernel step) along `profile`, over `[t0, t1]` s,
+/// for unit harmonic loads at `f_hz` on both loads (in phase). Per load.
+fn against_fe(
+    set: &AlignedBytes,
+    profile: &SpeedProfile,
+    f_hz: f64,
+    epb: usize,
+    r: usize,
+    (t0, t1): (f64, f64),
+) -> Vec<(SpeedBlend, Vec<f64>)> {
+    let set = TableSet::from_bytes(set.bytes()).expect("set reads back");
+    let dt = set.dt_s();
+    let steps = (t1 / dt).ceil() as usize;
+    let n0 = (t0 / dt).ceil() as usize;
+    let c = move |n: usize| (2.0 * PI * f_hz * n as f64 * dt).cos();
+    let a = positions(2);
+    let run_m = 1.8 + profile.distance_m(t1) + 0.6;
+    let cfg = FeConfig::new(FeConfig::bays_for_run(run_m, 0.6), epb, dt / r as f64);
+    let t_fe = Instant::now();
+    let model = FeModel::new(&Track::paper(), &cfg).expect("FE model");
+    let x0 = model.measuring_zone_m().0;
+    let xs: Vec<f64> = a.iter().map(|ai| x0 + ai).collect();
+    let fe = model
+        .run_moving_loads_along(
+            &|t| profile.distance_m(t),
+            &xs,
+            |_, time| {
+                let u = time / dt;
+                let n = u.floor().max(0.0);
+                let frac = u - n;
+                (1.0 - frac) * c(n as usize) + frac * c(n as usize + 1)
+            },
+            steps * r,
+        )
+        .expect("FE run");
+    eprintln!(
+        "FE {epb} el/bay, dt/{r}: {:.1} s",
+        t_fe.elapsed().as_secs_f64()
+    );
+    [SpeedBlend::Nearest, SpeedBlend::Linear]
+        .into_iter()
+        .map(|blend| {
+            let run = run_speed_kernel(&set, blend, None, profile, steps, &|_, n| c(n))
+                .expect("kernel run");
+            let err = (0..2)
+                .map(|k| {
+                    let (mut num, mut den) = (0.0, 0.0);
+                    for n in n0..steps {
+                        let (wk, wf) = (run.run.w_m[n][k], fe.w_m[n * r][k]);
+                        num += (wk - wf).powi(2);
+                        den += wf * wf;
+                    }
+                    (num / den).sqrt()
+                })
+                .collect();
+            (blend, err)
+        })
+        .collect()
+}
+
+fn report(tag: &str, errors: &[(SpeedBlend, Vec<f64>)]) {
+    for (blend, e) in errors {
+        eprintln!(
+            "{tag}: {blend:?} vs FE rel RMS {:?}",
+            e.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>()
+        );
+    }
+}
+
+/// 500 Hz (clear of the pinned-pinned band, where 10 elements per bay and
+/// dt/2 already agree with the kernel to 0.5 %): a steep acceleration
+/// 20 → 30 m/s in 0.5 s over a set of 20, 25, 30 m/s, against the same
+/// comparison at a constant 20 m/s.
+#[test]
+fn ramp_20_to_30_in_half_a_second_500hz_n2_against_fe() {
+    let set = set_of(&[20.0, 25.0, 30.0], 500.0, 16.0);
+    let window = (0.15, 0.6);
+    let constant = against_fe(
+        &set,
+        &SpeedProfile::Points(vec![(0.0, 20.0)]),
+        500.0,
+        10,
+        2,
+        window,
+    );
+    report("constant 20 m/s", &constant);
+    let ramp = SpeedProfile::Ramp {
+        from: 20.0,
+        to: 30.0,
+        accel: 20.0,
+    };
+    let ramped = against_fe(&set, &ramp, 500.0, 10, 2, window);
+    report("ramp 20 -> 30 m/s at 20 m/s^2", &ramped);
+    for ((_, base), (blend, e)) in constant.iter().zip(&ramped) {
+        for k in 0..2 {
+            assert!(base[k] < 5e-3, "constant speed: {base:?}");
+            // the target of issue 14: 1 % along the ramp
+            assert!(e[k] < 1e-2, "{blend:?}: {e:?}");
+        }
+    }
+    // linear in speed is the better of the two on a 5 m/s step
+    let (near, lin) = (&ramped[0].1, &ramped[1].1);
+    assert!(
+        lin.iter().zip(near).all(|(l, n)| *l <= *n * 1.05),
+        "{lin:?} vs {near:?}"
+    );
+}
+
+/// The paper's frequency, 1067 Hz (pinned-pinned), on a realistic and a
+/// steep ramp: 20 elements per bay, dt/2. `--ignored` (several minutes).
+#[test]
+#[ignore]
+fn ramps_1067hz_n2_against_fe_full_size() {
+    let set = set_of(&[20.0, 25.0, 30.0], 1067.0, 32.0);
+    let constant = against_fe(
+        &set,
+        &SpeedProfile::Points(vec![(0.0, 20.0)]),
+        1067.0,
+        20,
+        2,
+        (0.2, 0.6),
+    );
+    report("1067 Hz constant 20 m/s", &constant);
+    let realistic = SpeedProfile::Ramp {
+        from: 20.0,
+        to: 30.0,
+        accel: 1.0,
+    };
+    let r = against_fe(&set, &realistic, 1067.0, 20, 2, (0.2, 1.2));
+    report("1067 Hz ramp 20 m/s + 1 m/s^2", &r);
+    let steep = SpeedProfile::Ramp {
+        from: 20.0,
+        to: 30.0,
+        accel: 20.0,
+    };
+    let s = against_fe(&set, &steep, 1067.0, 20, 2, (0.2, 0.6));
+    report("1067 Hz ramp 20 -> 30 m/s in 0.5 s", &s);
+    for (_, e) in r.iter().chain(&s) {
+        assert!(e.iter().all(|x| x.is_finite()));
+    }
+}
