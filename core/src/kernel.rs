@@ -481,6 +481,14 @@ impl<'t> Kernel<'t> {
         acc
     }
 
+    /// The step's output under every load into `out` ([`Self::response_at`] for each k).
+    #[inline]
+    pub(crate) fn response_into(&self, s: &Parts<'_>, loads: &[f32], out: &mut [f32]) {
+        for (k, w_k) in out.iter_mut().enumerate() {
+            *w_k = self.response_at(s, loads, k);
+        }
+    }
+
     /// The step's output under load `k`: the history plus the lag-0 weights
     /// times `loads` (the loads of this step, not yet pushed).
     #[inline]
@@ -762,10 +770,7 @@ impl<'t> Kernel<'t> {
         self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
         self.shape(out.len(), state.ring_len, state.mode_capacity)?;
         Self::check(loads)?;
-        let parts = state.parts();
-        for (k, w_k) in out.iter_mut().enumerate() {
-            *w_k = self.response_at(&parts, loads, k);
-        }
+        self.response_into(&state.parts(), loads, out);
         self.push_into(state, loads);
         Ok(())
     }

@@ -837,19 +837,21 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             warm_hi
         };
         let (k_lo, k_hi) = (self.kernels.get(lo), self.kernels.get(hi));
-        let (p_lo, p_hi) = (state.parts(slot_lo), state.parts(slot_hi));
         let blend = self.blend == SpeedBlend::Linear && warm_lo && warm_hi && hi != lo;
-        for (k, w_k) in out.iter_mut().enumerate() {
-            let at = |kernel: Option<&Kernel<'_>>, parts: &Parts<'_>| {
-                kernel.map_or(0.0, |kernel| kernel.response_at(parts, loads, k))
-            };
-            *w_k = if blend {
-                (1.0 - g) * at(k_lo, &p_lo) + g * at(k_hi, &p_hi)
-            } else if use_hi {
-                at(k_hi, &p_hi)
-            } else {
-                at(k_lo, &p_lo)
-            };
+        // One kernel's loop over the outputs, as the constant-speed step runs it.
+        let (first, slot) = if use_hi && !blend {
+            (k_hi, slot_hi)
+        } else {
+            (k_lo, slot_lo)
+        };
+        if let Some(kernel) = first {
+            kernel.response_into(&state.parts(slot), loads, out);
+        }
+        if let (true, Some(kernel)) = (blend, k_hi) {
+            let parts = state.parts(slot_hi);
+            for (k, w_k) in out.iter_mut().enumerate() {
+                *w_k = (1.0 - g) * *w_k + g * kernel.response_at(&parts, loads, k);
+            }
         }
         let table_index = if use_hi { hi } else { lo };
         SpeedStep {

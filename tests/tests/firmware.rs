@@ -27,6 +27,8 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use railgreen_core::{Kernel, State, Storage, Table};
+use railgreen_precompute::table::build::{BuildReport, build_table};
+use railgreen_precompute::table::scenario::Scenario;
 use railgreen_precompute::table::writer::{TableSpec, encode_table};
 
 #[path = "../../firmware/src/scenario.rs"]
@@ -340,17 +342,8 @@ fn firmware_under_qemu_matches_host_kernel_bit_for_bit() {
 #[test]
 #[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test -p railgreen-tests --test firmware -- --ignored`"]
 fn firmware_runs_the_paper_tables_bit_for_bit_within_the_m7_budget() {
-    use railgreen_precompute::table::build::build_table;
-    use railgreen_precompute::table::scenario::Scenario;
     for speed in [20.0, 80.0] {
-        let mut scenario = Scenario::paper(speed);
-        scenario.accuracy = 1e-2;
-        let (bytes, report) = build_table(
-            &railgreen_precompute::Track::paper(),
-            &scenario,
-            &|_, _, _| {},
-        )
-        .expect("paper table");
+        let (bytes, report) = paper_table(speed);
         assert!(report.modes > 0 && bytes.len() <= 262_144, "{report}");
         let dir = tempfile::tempdir().expect("temp dir");
         let path = dir.path().join("paper.rgt");
@@ -389,6 +382,30 @@ fn firmware_runs_the_paper_tables_bit_for_bit_within_the_m7_budget() {
             "V = {speed}: {count} instructions per step"
         );
     }
+}
+
+/// The paper scenario's table at `speed` (m/s), `--accuracy 1e-2`, built once per
+/// test binary and shared by the kernel and estimator tests.
+fn paper_table(speed: f64) -> (Vec<u8>, BuildReport) {
+    use std::collections::BTreeMap;
+    use std::sync::{Mutex, OnceLock};
+    type Built = (Vec<u8>, BuildReport);
+    static TABLES: OnceLock<Mutex<BTreeMap<u64, Built>>> = OnceLock::new();
+    let tables = TABLES.get_or_init(|| Mutex::new(BTreeMap::new()));
+    let mut tables = tables.lock().expect("table cache");
+    tables
+        .entry(speed.to_bits())
+        .or_insert_with(|| {
+            let mut scenario = Scenario::paper(speed);
+            scenario.accuracy = 1e-2;
+            build_table(
+                &railgreen_precompute::Track::paper(),
+                &scenario,
+                &|_, _, _| {},
+            )
+            .expect("paper table")
+        })
+        .clone()
 }
 
 /// Address (Thumb bit cleared) and size of a function symbol in an ELF32
@@ -575,21 +592,12 @@ fn estimator_matches_host(table_bytes: &[u8], path: Option<&Path>, steps: u64) -
 #[test]
 #[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test -p railgreen-tests --test firmware -- --ignored`"]
 fn firmware_estimator_matches_host_bit_for_bit() {
-    use railgreen_precompute::table::build::build_table;
-    use railgreen_precompute::table::scenario::Scenario;
     let small = estimator_matches_host(&TABLE.0, None, 100);
     eprintln!(
         "firmware estimator: small table (N = 2, L = 128) bit-identical, {small} instructions per step"
     );
     for speed in [20.0, 80.0] {
-        let mut scenario = Scenario::paper(speed);
-        scenario.accuracy = 1e-2;
-        let (bytes, report) = build_table(
-            &railgreen_precompute::Track::paper(),
-            &scenario,
-            &|_, _, _| {},
-        )
-        .expect("paper table");
+        let (bytes, report) = paper_table(speed);
         let dir = tempfile::tempdir().expect("temp dir");
         let path = dir.path().join("paper.rgt");
         std::fs::write(&path, &bytes).expect("write table");
