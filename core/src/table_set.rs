@@ -381,6 +381,23 @@ impl<'a> TableSet<'a> {
         Table::from_bytes(body).ok()
     }
 
+    /// Length in bytes of the table of speed index `s` (`None` past the last).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// let set = railgreen_core::TableSet::from_bytes(&SET.0)?;
+    /// assert_eq!(set.table_len_bytes(0), Some(188)); // each as big as modal_f32.rgt
+    /// assert_eq!(set.table_len_bytes(2), None);
+    /// # Ok::<(), railgreen_core::TableSetError>(())
+    /// ```
+    pub fn table_len_bytes(&self, s: usize) -> Option<usize> {
+        (s < self.n_speeds)
+            .then(|| u32_at(self.bytes, SET_FIXED_HEADER_LEN + SET_ENTRY_LEN * s + 12) as usize)
+    }
+
     /// The kernel configuration of the table of speed index `s`.
     ///
     /// ```

@@ -1185,6 +1185,20 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
     );
     let bytes = std::fs::read(&set).unwrap();
     assert_eq!(&bytes[..8], b"RAILGRS\0");
+    let o = railgreen().arg("inspect").arg(&set).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(json["format"], "table set");
+    assert_eq!(
+        json["speeds_m_per_s"],
+        serde_json::json!([20.0, 25.0, 30.0])
+    );
+    assert_eq!(json["speed_steps"].as_array().map(Vec::len), Some(2));
+    assert_eq!(json["tables"][2]["speed_m_per_s"], 30.0);
+    let nearest = json["speed_steps"][0]["nearest_error_midway"]
+        .as_f64()
+        .unwrap();
+    assert!(nearest > 0.0 && nearest.is_finite());
     // a ramp 20 -> 30 m/s at 50 m/s^2: every table is used, the position follows the distance
     let csv = tmp("set_ramp.csv");
     let o = railgreen()

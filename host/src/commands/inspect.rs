@@ -2,26 +2,96 @@
 
 use crate::CliError;
 use crate::table_file::TableFile;
-use railgreen_core::Storage;
+use railgreen_core::{Storage, Table, TableSet};
+use railgreen_precompute::table::set::speed_errors;
 use serde_json::json;
 use std::path::PathBuf;
 
 /// Arguments of `inspect`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The table file (.rgt).
+    /// The table file (.rgt) or table set (.rgs).
     file: PathBuf,
+    /// With a table set: the reference frequency of the speed-step errors, Hz.
+    #[arg(long, default_value_t = 1067.0)]
+    frequency: f64,
 }
 
 /// Print the JSON, or fail with exit code 2 on a corrupt file.
 pub fn run(a: &Args) -> Result<(), CliError> {
     let file = TableFile::read(&a.file)?;
+    if file
+        .bytes()
+        .starts_with(&railgreen_core::table_set::SET_MAGIC)
+    {
+        return inspect_set(a, &file);
+    }
     let table = file.table(&a.file)?;
-    let h = table.header();
-    let positions: Vec<f64> = table.load_positions_m().collect();
+    let value = table_json(&table, file.bytes().len());
+    let mut value = value;
+    value["file"] = json!(a.file.display().to_string());
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&value).map_err(CliError::internal)?
+    );
+    Ok(())
+}
+
+/// A table set: its speeds, each table's header and the speed-step errors of every neighbouring pair.
+fn inspect_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
+    let set = TableSet::from_bytes(file.bytes()).map_err(|e| {
+        CliError::input(format!(
+            "{}: not a valid railgreen table set: {e}",
+            a.file.display()
+        ))
+    })?;
+    if !(a.frequency.is_finite() && a.frequency >= 0.0) {
+        return Err(CliError::input(format!(
+            "--frequency: must be finite and ≥ 0, got {}",
+            a.frequency
+        )));
+    }
+    let tables: Vec<serde_json::Value> = (0..set.n_speeds())
+        .filter_map(|s| Some(table_json(&set.table(s)?, set.table_len_bytes(s)?)))
+        .collect();
+    let pairs: Vec<serde_json::Value> = speed_errors(&set, a.frequency)
+        .iter()
+        .map(|p| {
+            json!({
+                "speeds_m_per_s": [p.speeds_m_per_s.0, p.speeds_m_per_s.1],
+                "harmonic_difference": p.harmonic_difference,
+                "static_difference": p.static_difference,
+                "nearest_error_midway": p.nearest,
+                "linear_error_midway": p.linear,
+            })
+        })
+        .collect();
     let value = json!({
         "file": a.file.display().to_string(),
         "bytes": file.bytes().len(),
+        "crc": "ok",
+        "format": "table set",
+        "version": railgreen_core::table_set::SET_VERSION,
+        "n_speeds": set.n_speeds(),
+        "speeds_m_per_s": set.speeds_m_per_s().collect::<Vec<_>>(),
+        "dt_s": set.dt_s(),
+        "reference_frequency_hz": a.frequency,
+        "speed_steps": pairs,
+        "tables": tables,
+    });
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&value).map_err(CliError::internal)?
+    );
+    Ok(())
+}
+
+/// Every header field of `table` (`bytes` long) as JSON.
+fn table_json(table: &Table<'_>, bytes: usize) -> serde_json::Value {
+    let h = table.header();
+    let positions: Vec<f64> = table.load_positions_m().collect();
+    json!({
+        "bytes": bytes,
         "crc": "ok",
         "version": h.version,
         "storage": match h.storage { Storage::F32 => "f32", Storage::I16 => "i16" },
@@ -44,11 +114,6 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         "track_hash": format!("{:016x}", h.track_hash),
         "scenario_hash": format!("{:016x}", h.scenario_hash),
         "producer": h.producer_str(),
-        "payload_bytes": file.bytes().len() - h.header_len as usize - 4,
-    });
-    println!(
-        "{}",
-        serde_json::to_string_pretty(&value).map_err(CliError::internal)?
-    );
-    Ok(())
+        "payload_bytes": bytes - h.header_len as usize - 4,
+    })
 }
