@@ -188,3 +188,38 @@ fn ramps_1067hz_n2_against_fe_full_size() {
         assert!(e.iter().all(|x| x.is_finite()));
     }
 }
+
+/// Braking at the paper's frequency: 80 m/s at 1.5 m/s² (realistic) and
+/// 80 → 60 m/s in 0.5 s (steep), a set of 60, 70, 80 m/s, 20 elements per
+/// bay, dt/2. `--ignored` (tens of minutes: the FE rail is 100 m long).
+#[test]
+#[ignore]
+fn braking_1067hz_n2_against_fe_full_size() {
+    let set = set_of(&[60.0, 70.0, 80.0], 1067.0, 32.0);
+    let constant = against_fe(
+        &set,
+        &SpeedProfile::Points(vec![(0.0, 80.0)]),
+        1067.0,
+        20,
+        2,
+        (0.2, 0.6),
+    );
+    report("1067 Hz constant 80 m/s", &constant);
+    let realistic = SpeedProfile::Ramp {
+        from: 80.0,
+        to: 60.0,
+        accel: 1.5,
+    };
+    let r = against_fe(&set, &realistic, 1067.0, 20, 2, (0.2, 1.2));
+    report("1067 Hz braking 80 m/s - 1.5 m/s^2", &r);
+    let steep = SpeedProfile::Ramp {
+        from: 80.0,
+        to: 60.0,
+        accel: 40.0,
+    };
+    let s = against_fe(&set, &steep, 1067.0, 20, 2, (0.2, 0.6));
+    report("1067 Hz braking 80 -> 60 m/s in 0.5 s", &s);
+    for (_, e) in r.iter().chain(&s) {
+        assert!(e.iter().all(|x| x.is_finite()));
+    }
+}
