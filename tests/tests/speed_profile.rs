@@ -46,13 +46,47 @@ fn set_of(speeds: &[f64], f_hz: f64, spp: f64) -> AlignedBytes {
     AlignedBytes::new(&set)
 }
 
+/// Unit harmonic loads at `f_hz` on both loads (in phase), per step of `dt_s`.
+fn harmonic(f_hz: f64, dt_s: f64) -> impl Fn(usize, usize) -> f64 {
+    move |_, n| (2.0 * PI * f_hz * n as f64 * dt_s).cos()
+}
+
+/// Seeded random loads, independent per load: 40 lines of random frequency
+/// in 50..1200 Hz and random phase (a broadband load within the band the
+/// table's accuracy and the FE mesh resolve; white noise up to the Nyquist
+/// frequency would measure the FE's mesh error instead).
+fn random_band(dt_s: f64, seed: u64) -> impl Fn(usize, usize) -> f64 {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let lines: Vec<Vec<(f64, f64)>> = (0..2)
+        .map(|_| {
+            (0..40)
+                .map(|_| {
+                    (
+                        rng.random_range(50.0..1200.0),
+                        rng.random_range(0.0..2.0 * PI),
+                    )
+                })
+                .collect()
+        })
+        .collect();
+    move |k, n| {
+        let t = n as f64 * dt_s;
+        lines[k]
+            .iter()
+            .map(|(f, p)| (2.0 * PI * f * t + p).cos())
+            .sum::<f64>()
+            / 40.0
+    }
+}
+
 /// Relative RMS error of the kernel (blend) against FE (`epb` elements per
 /// bay, `r` substeps per kernel step) along `profile`, over `[t0, t1]` s,
-/// for unit harmonic loads at `f_hz` on both loads (in phase). Per load.
+/// for the loads `load(k, n)` (N at step n, linear between the steps). Per load.
 fn against_fe(
     set: &AlignedBytes,
     profile: &SpeedProfile,
-    f_hz: f64,
+    load: &dyn Fn(usize, usize) -> f64,
     epb: usize,
     r: usize,
     (t0, t1): (f64, f64),
@@ -61,7 +95,6 @@ fn against_fe(
     let dt = set.dt_s();
     let steps = (t1 / dt).ceil() as usize;
     let n0 = (t0 / dt).ceil() as usize;
-    let c = move |n: usize| (2.0 * PI * f_hz * n as f64 * dt).cos();
     let a = positions(2);
     let run_m = 1.8 + profile.distance_m(t1) + 0.6;
     let cfg = FeConfig::new(FeConfig::bays_for_run(run_m, 0.6), epb, dt / r as f64);
@@ -73,11 +106,11 @@ fn against_fe(
         .run_moving_loads_along(
             &|t| profile.distance_m(t),
             &xs,
-            |_, time| {
+            |k, time| {
                 let u = time / dt;
                 let n = u.floor().max(0.0);
                 let frac = u - n;
-                (1.0 - frac) * c(n as usize) + frac * c(n as usize + 1)
+                (1.0 - frac) * load(k, n as usize) + frac * load(k, (n as usize + 1).min(steps))
             },
             steps * r,
         )
@@ -89,8 +122,8 @@ fn against_fe(
     [SpeedBlend::Nearest, SpeedBlend::Linear]
         .into_iter()
         .map(|blend| {
-            let run = run_speed_kernel(&set, blend, None, profile, steps, &|_, n| c(n))
-                .expect("kernel run");
+            let run =
+                run_speed_kernel(&set, blend, None, profile, steps, load).expect("kernel run");
             let err = (0..2)
                 .map(|k| {
                     let (mut num, mut den) = (0.0, 0.0);
@@ -123,11 +156,12 @@ fn report(tag: &str, errors: &[(SpeedBlend, Vec<f64>)]) {
 #[test]
 fn ramp_20_to_30_in_half_a_second_500hz_n2_against_fe() {
     let set = set_of(&[20.0, 25.0, 30.0], 500.0, 16.0);
+    let dt = 1.0 / (16.0 * 1067.0);
     let window = (0.15, 0.6);
     let constant = against_fe(
         &set,
         &SpeedProfile::Points(vec![(0.0, 20.0)]),
-        500.0,
+        &harmonic(500.0, dt),
         10,
         2,
         window,
@@ -138,13 +172,41 @@ fn ramp_20_to_30_in_half_a_second_500hz_n2_against_fe() {
         to: 30.0,
         accel: 20.0,
     };
-    let ramped = against_fe(&set, &ramp, 500.0, 10, 2, window);
+    let ramped = against_fe(&set, &ramp, &harmonic(500.0, dt), 10, 2, window);
     report("ramp 20 -> 30 m/s at 20 m/s^2", &ramped);
     for ((_, base), (blend, e)) in constant.iter().zip(&ramped) {
         for k in 0..2 {
             assert!(base[k] < 5e-3, "constant speed: {base:?}");
             // the target of issue 14: 1 % along the ramp
             assert!(e[k] < 1e-2, "{blend:?}: {e:?}");
+        }
+    }
+    // seeded random broadband loads, at constant speed and on the same ramp
+    let random = random_band(dt, 7);
+    let base = against_fe(
+        &set,
+        &SpeedProfile::Points(vec![(0.0, 20.0)]),
+        &random,
+        10,
+        2,
+        window,
+    );
+    report("constant 20 m/s, random loads 50..1200 Hz", &base);
+    let ramped_random = against_fe(&set, &ramp, &random, 10, 2, window);
+    report(
+        "ramp 20 -> 30 m/s, random loads 50..1200 Hz",
+        &ramped_random,
+    );
+    // At constant speed this comparison already differs by 1.4-1.5 % (the
+    // band reaches the pinned-pinned frequency, where 10 elements per bay
+    // are coarse and the table's accuracy was set at 500 Hz): not the speed
+    // schedule's error. What the ramp adds must stay below 0.3 %.
+    for ((_, b), (blend, e)) in base.iter().zip(&ramped_random) {
+        for k in 0..2 {
+            assert!(
+                e[k] < b[k] + 3e-3,
+                "{blend:?}: {e:?} vs constant speed {b:?}"
+            );
         }
     }
     // linear in speed is the better of the two on a 5 m/s step
@@ -161,10 +223,11 @@ fn ramp_20_to_30_in_half_a_second_500hz_n2_against_fe() {
 #[ignore]
 fn ramps_1067hz_n2_against_fe_full_size() {
     let set = set_of(&[20.0, 25.0, 30.0], 1067.0, 32.0);
+    let dt = 1.0 / (32.0 * 1067.0);
     let constant = against_fe(
         &set,
         &SpeedProfile::Points(vec![(0.0, 20.0)]),
-        1067.0,
+        &harmonic(1067.0, dt),
         20,
         2,
         (0.2, 0.6),
@@ -175,14 +238,14 @@ fn ramps_1067hz_n2_against_fe_full_size() {
         to: 30.0,
         accel: 1.0,
     };
-    let r = against_fe(&set, &realistic, 1067.0, 20, 2, (0.2, 1.2));
+    let r = against_fe(&set, &realistic, &harmonic(1067.0, dt), 20, 2, (0.2, 1.2));
     report("1067 Hz ramp 20 m/s + 1 m/s^2", &r);
     let steep = SpeedProfile::Ramp {
         from: 20.0,
         to: 30.0,
         accel: 20.0,
     };
-    let s = against_fe(&set, &steep, 1067.0, 20, 2, (0.2, 0.6));
+    let s = against_fe(&set, &steep, &harmonic(1067.0, dt), 20, 2, (0.2, 0.6));
     report("1067 Hz ramp 20 -> 30 m/s in 0.5 s", &s);
     for (_, e) in r.iter().chain(&s) {
         assert!(e.iter().all(|x| x.is_finite()));
@@ -196,10 +259,11 @@ fn ramps_1067hz_n2_against_fe_full_size() {
 #[ignore]
 fn braking_1067hz_n2_against_fe_full_size() {
     let set = set_of(&[60.0, 70.0, 80.0], 1067.0, 32.0);
+    let dt = 1.0 / (32.0 * 1067.0);
     let constant = against_fe(
         &set,
         &SpeedProfile::Points(vec![(0.0, 80.0)]),
-        1067.0,
+        &harmonic(1067.0, dt),
         20,
         2,
         (0.2, 0.6),
@@ -210,14 +274,14 @@ fn braking_1067hz_n2_against_fe_full_size() {
         to: 60.0,
         accel: 1.5,
     };
-    let r = against_fe(&set, &realistic, 1067.0, 20, 2, (0.2, 1.2));
+    let r = against_fe(&set, &realistic, &harmonic(1067.0, dt), 20, 2, (0.2, 1.2));
     report("1067 Hz braking 80 m/s - 1.5 m/s^2", &r);
     let steep = SpeedProfile::Ramp {
         from: 80.0,
         to: 60.0,
         accel: 40.0,
     };
-    let s = against_fe(&set, &steep, 1067.0, 20, 2, (0.2, 0.6));
+    let s = against_fe(&set, &steep, &harmonic(1067.0, dt), 20, 2, (0.2, 0.6));
     report("1067 Hz braking 80 -> 60 m/s in 0.5 s", &s);
     for (_, e) in r.iter().chain(&s) {
         assert!(e.iter().all(|x| x.is_finite()));
