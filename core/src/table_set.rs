@@ -166,7 +166,7 @@ impl<'a> TableSet<'a> {
     /// boundary. Costs one CRC-32 pass over all the bytes; no allocation.
     ///
     /// Errors: every malformed input gives a [`TableSetError`]; a bad table
-    /// gives [`TableSetError::Table`] with its index and [`TableError`].
+    /// gives [`TableSetError::Table`] with its index and [`TableError`](crate::TableError).
     ///
     /// ```
     /// # #[repr(C, align(4))]
