@@ -898,6 +898,20 @@ mod tests {
         encode(&spec, &w)
     }
 
+    /// Tables at 10, 20 and 30 m/s with different weights.
+    fn three_tables() -> Vec<AlignedBuf> {
+        [(10.0, 1.0), (20.0, 1.3), (30.0, 1.7)]
+            .map(|(v, seed)| AlignedBuf::new(&table(v, seed)))
+            .into()
+    }
+
+    fn views(bytes: &[AlignedBuf]) -> Vec<Table<'_>> {
+        bytes
+            .iter()
+            .map(|t| Table::from_bytes(t.as_slice()).unwrap())
+            .collect()
+    }
+
     /// Distance per step that the schedule turns into exactly `q`.
     fn travelled_for(schedule: &SpeedKernel<'_, '_>, q: u32) -> f32 {
         let d = 0.6f64;
@@ -914,15 +928,8 @@ mod tests {
 
     #[test]
     fn at_a_table_speed_it_is_that_tables_kernel_bit_for_bit() {
-        let (a, b, c) = (
-            AlignedBuf::new(&table(10.0, 1.0)),
-            AlignedBuf::new(&table(20.0, 1.3)),
-            AlignedBuf::new(&table(30.0, 1.7)),
-        );
-        let tables: Vec<Table> = [&a, &b, &c]
-            .iter()
-            .map(|t| Table::from_bytes(t.as_slice()).unwrap())
-            .collect();
+        let bytes = three_tables();
+        let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
         let schedule = SpeedKernel::new(&kernels).unwrap();
         for (s, kernel) in kernels.iter().enumerate() {
@@ -944,15 +951,8 @@ mod tests {
 
     #[test]
     fn blended_halfway_is_the_mean_and_switching_warms_up() {
-        let (a, b, c) = (
-            AlignedBuf::new(&table(10.0, 1.0)),
-            AlignedBuf::new(&table(20.0, 1.3)),
-            AlignedBuf::new(&table(30.0, 1.7)),
-        );
-        let tables: Vec<Table> = [&a, &b, &c]
-            .iter()
-            .map(|t| Table::from_bytes(t.as_slice()).unwrap())
-            .collect();
+        let bytes = three_tables();
+        let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
         let schedule = SpeedKernel::new(&kernels).unwrap();
         let linear = schedule.with_blend(SpeedBlend::Linear);
