@@ -20,6 +20,21 @@ pub enum CliError {
     Internal(String),
 }
 
+/// `println!` without its panic: a stdout closed by its reader (`railgreen
+/// inspect F | head`) is ignored — the command still finishes its work and
+/// writes its files — and any other write error is a [`CliError`].
+#[macro_export]
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        if let Err(e) = writeln!(std::io::stdout(), $($arg)*) {
+            if e.kind() != std::io::ErrorKind::BrokenPipe {
+                return Err($crate::CliError::input(format!("standard output: {e}")));
+            }
+        }
+    }};
+}
+
 impl CliError {
     /// Bad input with this message.
     pub fn input(msg: String) -> Self {

@@ -1321,3 +1321,39 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
     );
     assert!(!out.exists());
 }
+
+#[test]
+fn a_closed_or_full_stdout_is_not_a_panic() {
+    let table = tiny_table("stdout_closed.rgt");
+    // a pipe whose reader is gone: the command finishes quietly
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let o = railgreen()
+        .arg("inspect")
+        .arg(&table)
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    // a full device: a clear error, exit 2
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let o = railgreen()
+        .arg("inspect")
+        .arg(&table)
+        .stdout(full)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.starts_with("railgreen: error: standard output:"),
+        "{err}"
+    );
+}

@@ -179,7 +179,7 @@ pub fn run(batch: &Path, track: &str, out_dir: &Path, quiet: bool) -> Result<(),
     };
     write_json(&staged.path("index.json"), &index)?;
     staged.commit()?;
-    println!(
+    crate::out!(
         "{}: {} tables and index.json",
         out_dir.display(),
         jobs.len()
@@ -187,10 +187,12 @@ pub fn run(batch: &Path, track: &str, out_dir: &Path, quiet: bool) -> Result<(),
     Ok(())
 }
 
-/// `line` on stdout or stderr.
+/// `line` on stdout or stderr. A closed stdout does not stop the batch: its
+/// tables are still built and written.
 fn print_line(line: &str, stdout: bool) {
     if stdout {
-        println!("{line}");
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), "{line}");
     } else {
         eprintln!("{line}");
     }

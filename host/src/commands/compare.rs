@@ -161,7 +161,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             "give fewer --fe-elements-per-bay or --fe-substeps, or a shorter --duration",
         )?;
     }
-    println!(
+    crate::out!(
         "compare: dt {dt0:.6e} s -> {dt_c:.6e} s ({per_bay} steps per bay, relative change {:.1e})",
         (dt_c - dt0).abs() / dt0
     );
@@ -307,26 +307,32 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     };
     write_json(&staged.path(json_name), &out)?;
     staged.commit()?;
-    println!("table: {report}");
+    crate::out!("table: {report}");
     if direct_on {
-        println!("direct convolution (reference) memory: {reference_memory_s:.4} s");
+        crate::out!("direct convolution (reference) memory: {reference_memory_s:.4} s");
     }
-    println!(
+    crate::out!(
         "{:<20} {:>6} {:>14} {:>14}",
-        "comparison", "load", "relative RMS", "relative max"
+        "comparison",
+        "load",
+        "relative RMS",
+        "relative max"
     );
     for (name, m) in &metrics {
         for k in 0..n {
-            println!(
+            crate::out!(
                 "{:<20} {:>6} {:>14.3e} {:>14.3e}",
-                name, k, m.relative_rms[k], m.relative_max[k]
+                name,
+                k,
+                m.relative_rms[k],
+                m.relative_max[k]
             );
         }
     }
     for (name, t) in &times {
-        println!("run time {name:<8} {t:.3} s for {duration:.3} s simulated");
+        crate::out!("run time {name:<8} {t:.3} s for {duration:.3} s simulated");
     }
-    println!(
+    crate::out!(
         "{}",
         serde_json::to_string(&out).map_err(CliError::internal)?
     );

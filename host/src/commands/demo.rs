@@ -175,7 +175,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         }
         let (bytes, report) = build_with_progress(&track, &s, a.quiet)?;
         write_atomic(&out.path(&format!("table_{tag}.rgt")), &bytes)?;
-        println!("table {tag}: {report}");
+        crate::out!("table {tag}: {report}");
         let aligned = AlignedBytes::new(&bytes);
         let table = aligned.table().map_err(CliError::internal)?;
         // After L steps the unloaded start is forgotten exactly; then cross 3 bays and a bit.
@@ -206,10 +206,15 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             },
         );
     }
-    println!("Displacement amplitude (complex envelope) under unit {LOAD_HZ} Hz loads, nm per N:");
-    println!(
+    crate::out!(
+        "Displacement amplitude (complex envelope) under unit {LOAD_HZ} Hz loads, nm per N:"
+    );
+    crate::out!(
         "{:>6}  {:>9}  {:>12}  {:>12}",
-        "speed", "load", "mid-span", "sleeper"
+        "speed",
+        "load",
+        "mid-span",
+        "sleeper"
     );
     for (tag, s) in &summary {
         for (name, amp) in [
@@ -217,14 +222,17 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             ("trailing", &s.trailing),
             ("single", &s.single),
         ] {
-            println!(
+            crate::out!(
                 "{:>6}  {:>9}  {:>12.4}  {:>12.4}",
-                tag, name, amp.mid_span_nm, amp.sleeper_nm
+                tag,
+                name,
+                amp.mid_span_nm,
+                amp.sleeper_nm
             );
         }
     }
     write_json(&out.path("summary.json"), &summary)?;
     out.commit()?;
-    println!("wrote {}", a.out.display());
+    crate::out!("wrote {}", a.out.display());
     Ok(())
 }

@@ -193,7 +193,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         let mean = p.iter().sum::<f64>() / steps as f64;
         let dynamic = (p.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / steps as f64).sqrt();
         let lost = run.in_contact.iter().filter(|r| !r[k]).count();
-        println!(
+        crate::out!(
             "wheel {k}: static load {:.1} kN, estimated contact force mean {:.2} kN, dynamic RMS \
              {:.3} kN{}",
             f64::from(w.static_load_n) / 1e3,
@@ -206,7 +206,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             }
         );
     }
-    println!(
+    crate::out!(
         "roughness band: wavelengths {:.2} cm .. {:.1} cm (4 steps of travel .. a third of the \
          high-pass wavelength {} m)",
         4.0 * v * dt * 100.0,

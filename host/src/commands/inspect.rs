@@ -30,7 +30,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     let value = table_json(&table, file.bytes().len());
     let mut value = value;
     value["file"] = json!(a.file.display().to_string());
-    println!(
+    crate::out!(
         "{}",
         serde_json::to_string_pretty(&value).map_err(CliError::internal)?
     );
@@ -79,7 +79,7 @@ fn inspect_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
         "speed_steps": pairs,
         "tables": tables,
     });
-    println!(
+    crate::out!(
         "{}",
         serde_json::to_string_pretty(&value).map_err(CliError::internal)?
     );

@@ -286,7 +286,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     let scenario = a.scenario.scenario(&track)?;
     let (bytes, report) = build_with_progress(&track, &scenario, a.quiet)?;
     write_atomic(&a.out, &bytes)?;
-    println!("{}: {report}", a.out.display());
+    crate::out!("{}: {report}", a.out.display());
     Ok(())
 }
 
@@ -318,14 +318,14 @@ fn run_set(a: &Args, track: &Track, speeds: &str) -> Result<(), CliError> {
     let frequency = base.reference_frequency_hz(track);
     let pairs = speed_errors(&set, frequency);
     write_atomic(&a.out, &set_bytes)?;
-    println!(
+    crate::out!(
         "{}: {} speeds {:?} m/s, {} bytes, worst table error {worst_table:.2e}",
         a.out.display(),
         speeds.len(),
         speeds,
         set_bytes.len()
     );
-    println!("{}", speed_report(&pairs, frequency, base.accuracy));
+    crate::out!("{}", speed_report(&pairs, frequency, base.accuracy));
     Ok(())
 }
 

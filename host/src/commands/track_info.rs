@@ -23,7 +23,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         return Ok(());
     }
     let info = TrackInfo::compute(&track)?;
-    println!(
+    crate::out!(
         "{}",
         serde_json::to_string_pretty(&info).map_err(CliError::internal)?
     );
