@@ -2,6 +2,8 @@
 //! embeds the table named by `RAILGREEN_TABLE` (default `tables/small.rgt`):
 //! copies it to `OUT_DIR/table.rgt` and writes its shape (N, R = 2·H, M)
 //! and the step count (`RAILGREEN_STEPS`, default 300) to `OUT_DIR/shape.rs`.
+//! A table set (`.rgs`, for the feature `speed`) is embedded whole; its
+//! shape is its first table's, M the most modes of any, S its speed count.
 use std::{env, fs, path::PathBuf};
 
 fn u32_at(b: &[u8], o: usize) -> u32 {
@@ -18,13 +20,32 @@ fn main() {
     let table = env::var("RAILGREEN_TABLE").unwrap_or_else(|_| "tables/small.rgt".into());
     println!("cargo:rerun-if-changed={table}");
     let bytes = fs::read(&table).unwrap_or_else(|e| panic!("RAILGREEN_TABLE={table}: {e}"));
+    // A table set (feature `speed`): the shape of its first table, the most modes of any.
+    let is_set = bytes.len() >= 32 && &bytes[..8] == b"RAILGRS\0";
+    let tables: Vec<&[u8]> = if is_set {
+        (0..u32_at(&bytes, 16) as usize)
+            .map(|s| {
+                let (o, l) = (
+                    u32_at(&bytes, 40 + 16 * s) as usize,
+                    u32_at(&bytes, 44 + 16 * s) as usize,
+                );
+                &bytes[o..o + l]
+            })
+            .collect()
+    } else {
+        vec![&bytes[..]]
+    };
+    let first = tables[0];
     assert!(
-        bytes.len() >= 128 && &bytes[..8] == b"RAILGRN\0",
-        "RAILGREEN_TABLE={table}: not a railgreen table"
+        first.len() >= 128 && &first[..8] == b"RAILGRN\0",
+        "RAILGREEN_TABLE={table}: not a railgreen table or table set"
     );
-    let version = u16::from_le_bytes([bytes[8], bytes[9]]);
-    let (n, h) = (u32_at(&bytes, 16), u32_at(&bytes, 24));
-    let m = if version >= 2 { u32_at(&bytes, 112) } else { 0 };
+    let modes = |t: &[u8]| {
+        let version = u16::from_le_bytes([t[8], t[9]]);
+        if version >= 2 { u32_at(t, 112) } else { 0 }
+    };
+    let (n, h) = (u32_at(first, 16), u32_at(first, 24));
+    let m = tables.iter().map(|t| modes(t)).max().unwrap_or(0);
     let steps: u64 = env::var("RAILGREEN_STEPS")
         .ok()
         .map(|s| s.parse().expect("RAILGREEN_STEPS: a step count"))
@@ -36,8 +57,10 @@ fn main() {
             "/// Loads N of the embedded table.\npub const N: usize = {n};\n\
              /// Ring samples per load, 2·H.\npub const R: usize = {};\n\
              /// Tail modes M of the embedded table.\npub const M: usize = {m};\n\
-             /// Steps run.\npub const STEPS: u64 = {steps};\n",
-            2 * h
+             /// Steps run.\npub const STEPS: u64 = {steps};\n\
+             /// Tables embedded (a table set has several).\npub const S: usize = {};\n",
+            2 * h,
+            tables.len()
         ),
     )
     .expect("write shape.rs");

@@ -25,17 +25,23 @@ use core::panic::PanicInfo;
 
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
+use railgreen_core::Kernel;
 #[cfg(not(feature = "estimator"))]
 use railgreen_core::KernelError;
 #[cfg(feature = "estimator")]
 use railgreen_core::{EstimateError, EstimateStep, Estimator};
-use railgreen_core::{Kernel, State, Table};
+#[cfg(feature = "speed")]
+use railgreen_core::{SpeedKernel, SpeedState, SpeedStep, TableSet};
+#[cfg(not(feature = "speed"))]
+use railgreen_core::{State, Table};
 
 // The estimator's wheels and accelerations are used only with the feature.
 #[cfg_attr(not(feature = "estimator"), allow(dead_code))]
 mod scenario;
 
-/// Shape of the embedded table and step count, written by `build.rs`.
+/// Shape of the embedded table and step count, written by `build.rs`
+/// (`S`, the speed count, is read by the feature `speed` only).
+#[allow(dead_code)]
 mod shape {
     include!(concat!(env!("OUT_DIR"), "/shape.rs"));
 }
@@ -48,15 +54,31 @@ struct Aligned<T: ?Sized>(T);
 
 static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(env!("OUT_DIR"), "/table.rgt")));
 
+#[cfg(not(feature = "speed"))]
 type S = State<N, R, M>;
 
 /// One kernel step, kept out of line so that its instructions can be counted
 /// (QEMU `-d exec` filtered to this function's address range).
-#[cfg(not(feature = "estimator"))]
+#[cfg(not(any(feature = "estimator", feature = "speed")))]
 #[inline(never)]
 #[unsafe(no_mangle)]
 fn railgreen_step(k: &Kernel<'static>, s: &mut S, p: [f32; N]) -> Result<[f32; N], KernelError> {
     s.step(k, p)
+}
+
+#[cfg(feature = "speed")]
+type SS = SpeedState<N, R, M>;
+
+#[cfg(feature = "speed")]
+#[inline(never)]
+#[unsafe(no_mangle)]
+fn railgreen_step(
+    k: &SpeedKernel<'_, 'static>,
+    s: &mut SS,
+    p: [f32; N],
+    travelled_m: f32,
+) -> Result<([f32; N], SpeedStep), KernelError> {
+    s.step(k, p, travelled_m)
 }
 
 /// One estimator step, out of line for the same reason.
@@ -86,8 +108,87 @@ fn fail() -> ! {
     }
 }
 
+#[cfg(feature = "speed")]
+fn run_speed() -> ! {
+    let set = match TableSet::from_bytes(&TABLE.0) {
+        Ok(s) => s,
+        Err(e) => {
+            hprintln!("error set {}", e);
+            fail()
+        }
+    };
+    let mut kernels: heapless::Vec<Kernel<'static>, { shape::S }> = heapless::Vec::new();
+    for s in 0..set.n_speeds() {
+        let Some(k) = set.kernel(s) else { fail() };
+        if kernels.push(k).is_err() {
+            fail()
+        }
+    }
+    let schedule = match SpeedKernel::new(&kernels) {
+        Ok(k) => k,
+        Err(e) => {
+            hprintln!("error schedule {}", e);
+            fail()
+        }
+    };
+    let state = match SS::new(&schedule) {
+        Ok(s) => s,
+        Err(e) => {
+            hprintln!("error state {}", e);
+            fail()
+        }
+    };
+    let state = cortex_m::singleton!(: SS = state);
+    let Some(state) = state else { fail() };
+    let mut speeds = set.speeds_m_per_s();
+    let (v0, v1) = (speeds.next().unwrap_or(0.0), speeds.next().unwrap_or(0.0));
+    let dt = set.dt_s();
+    // midway between the first two speeds: both bracket tails live
+    let travelled = (0.5 * (v0 + v1) * dt) as f32;
+    hprintln!(
+        "railgreen-firmware speeds={} n={} m={} travelled_bits={:08x} state_bytes={}",
+        set.n_speeds(),
+        set.n_loads(),
+        M,
+        travelled.to_bits(),
+        core::mem::size_of::<SS>()
+    );
+    // One step outside the counted function: the two bracket tables enter
+    // their tail slots (a one-off zeroing of N·2·M values per slot, counted
+    // as 14,540 instead of 13,701 instructions on the paper set), so that the
+    // counted steps are the steady ones.
+    if let Err(e) = state.step(&schedule, [0.0; N], travelled) {
+        hprintln!("error step {}", e);
+        fail()
+    }
+    for n in 0..STEPS {
+        let p = scenario::loads::<N>(n, dt);
+        match railgreen_step(&schedule, state, p, travelled) {
+            Ok((w, _)) => hprintln!("step {}{}", n, hex_line(&[&p, &w])),
+            Err(e) => {
+                hprintln!("error step {} {}", n, e);
+                fail()
+            }
+        }
+    }
+    // the counted steps (the slot-filling step before them not included)
+    hprintln!("done {}", state.cursor().cursor().steps() - 1);
+    debug::exit(debug::EXIT_SUCCESS);
+    loop {
+        cortex_m::asm::wfi();
+    }
+}
+
 #[entry]
 fn main() -> ! {
+    #[cfg(feature = "speed")]
+    run_speed();
+    #[cfg(not(feature = "speed"))]
+    run_table()
+}
+
+#[cfg(not(feature = "speed"))]
+fn run_table() -> ! {
     let table = match Table::from_bytes(&TABLE.0) {
         Ok(t) => t,
         Err(e) => {
@@ -115,7 +216,7 @@ fn main() -> ! {
         core::mem::size_of::<S>()
     );
     let dt = table.dt_s();
-    #[cfg(not(feature = "estimator"))]
+    #[cfg(not(any(feature = "estimator", feature = "speed")))]
     {
         if let Err(e) = state.prefill(&kernel, [scenario::STATIC_N; N]) {
             hprintln!("error prefill {}", e);

@@ -147,6 +147,8 @@ enum Variant {
     Kernel,
     /// The onboard estimator (feature `estimator`).
     Estimator,
+    /// The speed-scheduled kernel on a table set (feature `speed`).
+    Speed,
 }
 
 /// Builds the firmware around `table` (default `tables/small.rgt`) running `steps` steps.
@@ -157,6 +159,7 @@ fn build_firmware_with(table: Option<&Path>, steps: u64, variant: Variant) -> Pa
         (Some(_), Variant::Kernel) => dir.join("target/test-table"),
         (None, Variant::Estimator) => dir.join("target/test-estimator"),
         (Some(_), Variant::Estimator) => dir.join("target/test-estimator-table"),
+        (_, Variant::Speed) => dir.join("target/test-speed"),
     };
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let status = Command::new(cargo)
@@ -166,6 +169,7 @@ fn build_firmware_with(table: Option<&Path>, steps: u64, variant: Variant) -> Pa
         .args(match variant {
             Variant::Kernel => &[][..],
             Variant::Estimator => &["--features", "estimator"][..],
+            Variant::Speed => &["--features", "speed"][..],
         })
         // Settings of the enclosing host build must not leak into the
         // cross build (firmware/.cargo/config.toml has its own).
@@ -611,4 +615,68 @@ fn firmware_estimator_matches_host_bit_for_bit() {
             "V = {speed}: {count} instructions per step"
         );
     }
+}
+
+/// The speed-scheduled kernel on the M7: a set of the two paper tables
+/// (20 and 80 m/s) in flash, stepped at 50 m/s (both bracket tails live,
+/// nearest-speed output), bit for bit with the host's `SpeedKernel`, and its
+/// fixed instruction count against the constant-speed step on the 20 m/s
+/// table (issue 14: within 1.2×).
+#[test]
+#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test -p railgreen-tests --test firmware -- --ignored`"]
+fn firmware_speed_kernel_matches_host_within_the_step_budget() {
+    use railgreen_core::{SpeedKernel, SpeedState, TableSet};
+    let (slow, _) = paper_table(20.0);
+    let (fast, _) = paper_table(80.0);
+    let set = railgreen_precompute::table::set::encode_table_set(&[slow.clone(), fast])
+        .expect("table set");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (set_path, slow_path) = (dir.path().join("paper.rgs"), dir.path().join("v20.rgt"));
+    std::fs::write(&set_path, &set).expect("write set");
+    std::fs::write(&slow_path, &slow).expect("write table");
+    let steps = 100;
+    let elf = build_firmware_with(Some(&set_path), steps, Variant::Speed);
+    let out = run_qemu(&elf, &[]);
+    let travelled = out
+        .split_whitespace()
+        .find_map(|w| w.strip_prefix("travelled_bits="))
+        .map(|h| f32::from_bits(u32::from_str_radix(h, 16).expect("hex")))
+        .expect("travelled_bits in the header");
+    let (_, lines) = parse_steps(&out, steps);
+    let aligned = railgreen_precompute::run::simulate::AlignedBytes::new(&set);
+    let set = TableSet::from_bytes(aligned.bytes()).expect("set reads back");
+    assert_eq!(travelled, (50.0 * set.dt_s()) as f32);
+    let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    let schedule = SpeedKernel::new(&kernels).expect("schedule");
+    let mut state: Box<SpeedState<N, 512, 128>> =
+        Box::new(SpeedState::new(&schedule).expect("state"));
+    state
+        .step(&schedule, [0.0; N], travelled)
+        .expect("slot-filling step");
+    let dt = set.dt_s();
+    for (n, line) in (0..steps).zip(&lines) {
+        let p = scenario::loads::<N>(n, dt);
+        assert_eq!(p.map(f32::to_bits), line.p.map(f32::to_bits), "step {n}");
+        let (w, _) = state.step(&schedule, p, travelled).expect("host step");
+        assert_eq!(
+            w.map(f32::to_bits),
+            line.w.map(f32::to_bits),
+            "step {n}: host {w:?}, firmware {:?}",
+            line.w
+        );
+    }
+    let speed = instructions_per_step(&elf, steps);
+    let constant = instructions_per_step(
+        &build_firmware_with(Some(&slow_path), steps, Variant::Kernel),
+        steps,
+    );
+    let ratio = speed as f64 / constant as f64;
+    eprintln!(
+        "firmware: speed-scheduled step {speed} instructions, constant-speed step {constant} \
+         ({ratio:.3}x), {steps} steps bit-identical to host"
+    );
+    assert!(
+        ratio <= 1.2,
+        "speed step {speed} vs constant {constant}: {ratio:.3}x"
+    );
 }
