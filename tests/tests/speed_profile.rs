@@ -221,7 +221,7 @@ fn ramp_20_to_30_in_half_a_second_500hz_n2_against_fe() {
 /// steep ramp: 20 elements per bay, dt/2. `--ignored` (several minutes).
 #[test]
 #[ignore]
-fn ramps_1067hz_n2_against_fe_full_size() {
+fn full_size_ramps_1067hz_n2_against_fe() {
     let set = set_of(&[20.0, 25.0, 30.0], 1067.0, 32.0);
     let dt = 1.0 / (32.0 * 1067.0);
     let constant = against_fe(
@@ -257,7 +257,7 @@ fn ramps_1067hz_n2_against_fe_full_size() {
 /// bay, dt/2. `--ignored` (tens of minutes: the FE rail is 100 m long).
 #[test]
 #[ignore]
-fn braking_1067hz_n2_against_fe_full_size() {
+fn full_size_braking_1067hz_n2_against_fe() {
     let set = set_of(&[60.0, 70.0, 80.0], 1067.0, 32.0);
     let dt = 1.0 / (32.0 * 1067.0);
     let constant = against_fe(
