@@ -224,6 +224,31 @@ pub(crate) struct Parts<'a> {
     pub(crate) cursor: Cursor,
 }
 
+/// Whether a state of `loads` rings of `ring_len` samples and `mode_capacity`
+/// modes per load fits a configuration of `[N, H, M]`; else the mismatch.
+pub(crate) fn fit_shape(
+    [table_loads, table_lags, table_modes]: [usize; 3],
+    loads: usize,
+    ring_len: usize,
+    mode_capacity: usize,
+) -> Result<(), KernelError> {
+    let fits = loads == table_loads
+        && table_lags.checked_mul(2).is_some_and(|r| r <= ring_len)
+        && table_modes <= mode_capacity;
+    if fits {
+        Ok(())
+    } else {
+        Err(KernelError::ShapeMismatch {
+            table_loads,
+            table_lags,
+            table_modes,
+            state_loads: loads,
+            ring_len,
+            mode_capacity,
+        })
+    }
+}
+
 impl<'t> Kernel<'t> {
     /// The configuration of `table`.
     ///
@@ -368,27 +393,18 @@ impl<'t> Kernel<'t> {
         cursor.phase as f32 * (self.bay_m / PHASE_ONE_F32)
     }
 
-    pub(crate) fn shape(
+    fn shape(
         &self,
         loads: usize,
         ring_len: usize,
         mode_capacity: usize,
     ) -> Result<(), KernelError> {
-        let fits = loads == self.n
-            && self.lags.checked_mul(2).is_some_and(|r| r <= ring_len)
-            && self.modes.len() <= mode_capacity;
-        if fits {
-            Ok(())
-        } else {
-            Err(KernelError::ShapeMismatch {
-                table_loads: self.n,
-                table_lags: self.lags,
-                table_modes: self.modes.len(),
-                state_loads: loads,
-                ring_len,
-                mode_capacity,
-            })
-        }
+        fit_shape(
+            [self.n, self.lags, self.modes.len()],
+            loads,
+            ring_len,
+            mode_capacity,
+        )
     }
 
     /// The two stored phases around phase `q` and the weight of the
@@ -408,7 +424,7 @@ impl<'t> Kernel<'t> {
 
     /// Index of row (p, k, i) in the payload (= its scale index).
     #[inline(always)]
-    pub(crate) fn row_index(&self, p: usize, k: usize, i: usize) -> usize {
+    fn row_index(&self, p: usize, k: usize, i: usize) -> usize {
         (p * self.n + k) * self.n + i
     }
 
@@ -441,7 +457,7 @@ impl<'t> Kernel<'t> {
 
     /// The lag-0 weight W_{k,i}(φ_p, 0) (m/N).
     #[inline(always)]
-    pub(crate) fn lag0(&self, p: usize, k: usize, i: usize) -> f32 {
+    fn lag0(&self, p: usize, k: usize, i: usize) -> f32 {
         let row = self.row_index(p, k, i);
         let r = row * self.lags;
         match self.table.payload() {
@@ -453,7 +469,7 @@ impl<'t> Kernel<'t> {
         }
     }
 
-    pub(crate) fn history_into(&self, s: &Parts<'_>, out: &mut [f32]) {
+    fn history_into(&self, s: &Parts<'_>, out: &mut [f32]) {
         let rows = self.phase_rows(s.cursor.phase);
         for (k, out_k) in out.iter_mut().enumerate() {
             *out_k = self.history_at(s, rows, k);
@@ -484,16 +500,23 @@ impl<'t> Kernel<'t> {
     /// The step's output under every load into `out` ([`Self::response_at`] for each k).
     #[inline]
     pub(crate) fn response_into(&self, s: &Parts<'_>, loads: &[f32], out: &mut [f32]) {
+        let rows = self.phase_rows(s.cursor.phase);
         for (k, w_k) in out.iter_mut().enumerate() {
-            *w_k = self.response_at(s, loads, k);
+            *w_k = self.response_at(s, rows, loads, k);
         }
     }
 
-    /// The step's output under load `k`: the history plus the lag-0 weights
+    /// The step's output under load `k` at the phase rows `rows` of
+    /// [`Self::phase_rows`]: the history plus the lag-0 weights
     /// times `loads` (the loads of this step, not yet pushed).
     #[inline]
-    pub(crate) fn response_at(&self, s: &Parts<'_>, loads: &[f32], k: usize) -> f32 {
-        let rows = self.phase_rows(s.cursor.phase);
+    pub(crate) fn response_at(
+        &self,
+        s: &Parts<'_>,
+        rows: (usize, usize, f32),
+        loads: &[f32],
+        k: usize,
+    ) -> f32 {
         let (p0, p1, f) = rows;
         let g = 1.0 - f;
         let history = self.history_at(s, rows, k);

@@ -29,7 +29,7 @@
 //! history running, so that the train can move off again.
 
 use crate::error::KernelError;
-use crate::kernel::{Cursor, Kernel, Parts};
+use crate::kernel::{Cursor, Kernel, Parts, fit_shape};
 use crate::table::PHASE_ONE_F32;
 
 /// How the output is taken from the two bracket tables.
@@ -613,21 +613,12 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         ring_len: usize,
         mode_capacity: usize,
     ) -> Result<(), KernelError> {
-        let fits = loads == self.n
-            && self.lags.checked_mul(2).is_some_and(|r| r <= ring_len)
-            && self.max_modes <= mode_capacity;
-        if fits {
-            Ok(())
-        } else {
-            Err(KernelError::ShapeMismatch {
-                table_loads: self.n,
-                table_lags: self.lags,
-                table_modes: self.max_modes,
-                state_loads: loads,
-                ring_len,
-                mode_capacity,
-            })
-        }
+        fit_shape(
+            [self.n, self.lags, self.max_modes],
+            loads,
+            ring_len,
+            mode_capacity,
+        )
     }
 
     fn phase_step(&self, s: usize) -> u32 {
@@ -710,8 +701,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         let hi = (lo + 1).min(last);
         let slots = self.assign_slots(state, lo, hi);
         let step = if standstill {
-            let k0 = self.kernels.first().copied();
-            if let Some(k0) = k0 {
+            if let Some(k0) = self.kernels.first() {
                 for (k, w_k) in out.iter_mut().enumerate() {
                     *w_k = k0.static_response_at(state.cursor.cursor.phase, loads, k);
                 }
@@ -849,8 +839,9 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         }
         if let (true, Some(kernel)) = (blend, k_hi) {
             let parts = state.parts(slot_hi);
+            let rows = kernel.phase_rows(parts.cursor.phase);
             for (k, w_k) in out.iter_mut().enumerate() {
-                *w_k = (1.0 - g) * *w_k + g * kernel.response_at(&parts, loads, k);
+                *w_k = (1.0 - g) * *w_k + g * kernel.response_at(&parts, rows, loads, k);
             }
         }
         let table_index = if use_hi { hi } else { lo };

@@ -112,13 +112,29 @@ fn time_step_longer_than_a_bay_per_step_is_rejected() {
     assert!(!out.exists());
 }
 
-/// A small table (N = 2 at 0 and 1.8 m, 2 phases, 2 ms memory): built in well under a second.
+/// The flags of the small scenario (N = 2 at 0 and 1.8 m, 2 phases, 2 ms
+/// memory) after the speed, up to `--out`.
+const TINY_SCENARIO: [&str; 12] = [
+    "--loads",
+    "0,1.8",
+    "--samples-per-period",
+    "16",
+    "--phases",
+    "2",
+    "--memory",
+    "0.002",
+    "--points-per-bay",
+    "8",
+    "--quiet",
+    "--out",
+];
+
+/// A small table of the small scenario at 20 m/s: built in well under a second.
 fn tiny_table(name: &str) -> PathBuf {
     let out = tmp(name);
     let o = railgreen()
-        .args(["precompute", "--speed", "20", "--loads", "0,1.8"])
-        .args(["--samples-per-period", "16", "--phases", "2", "--memory"])
-        .args(["0.002", "--points-per-bay", "8", "--quiet", "--out"])
+        .args(["precompute", "--speed", "20"])
+        .args(TINY_SCENARIO)
         .arg(&out)
         .output()
         .unwrap();
@@ -1162,9 +1178,8 @@ fn a_bad_batch_names_the_scenario_and_leaves_the_folder_empty() {
 fn tiny_set(name: &str) -> (PathBuf, String) {
     let out = tmp(name);
     let o = railgreen()
-        .args(["precompute", "--speeds", "20:30:5", "--loads", "0,1.8"])
-        .args(["--samples-per-period", "16", "--phases", "2", "--memory"])
-        .args(["0.002", "--points-per-bay", "8", "--quiet", "--out"])
+        .args(["precompute", "--speeds", "20:30:5"])
+        .args(TINY_SCENARIO)
         .arg(&out)
         .output()
         .unwrap();

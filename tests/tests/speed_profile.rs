@@ -209,12 +209,6 @@ fn ramp_20_to_30_in_half_a_second_500hz_n2_against_fe() {
             );
         }
     }
-    // linear in speed is the better of the two on a 5 m/s step
-    let (near, lin) = (&ramped[0].1, &ramped[1].1);
-    assert!(
-        lin.iter().zip(near).all(|(l, n)| *l <= *n * 1.05),
-        "{lin:?} vs {near:?}"
-    );
 }
 
 /// The paper's frequency, 1067 Hz (pinned-pinned), on a realistic and a

@@ -83,13 +83,16 @@ pub fn parse_speeds(text: &str) -> Result<Vec<f64>, String> {
 /// ```
 pub fn encode_table_set(tables: &[Vec<u8>]) -> Result<Vec<u8>, TableWriteError> {
     let invalid = TableWriteError::InvalidSet;
-    let mut speeds = Vec::with_capacity(tables.len());
-    for (s, t) in tables.iter().enumerate() {
-        let aligned = crate::run::simulate::AlignedBytes::new(t);
-        let table = Table::from_bytes(aligned.bytes())
-            .map_err(|e| invalid(format!("table {s} is not valid: {e}")))?;
-        speeds.push(table.speed_m_per_s());
-    }
+    // Each table's speed from its header (offset 40, `docs/TABLE_FORMAT.md`);
+    // the tables themselves are validated once, by reading the set back below.
+    let speeds: Vec<f64> = tables
+        .iter()
+        .map(|t| {
+            t.get(40..48)
+                .and_then(|b| b.try_into().ok())
+                .map_or(f64::NAN, f64::from_le_bytes)
+        })
+        .collect();
     let header_len = 32 + 16 * tables.len();
     let mut b =
         Vec::with_capacity(header_len + tables.iter().map(|t| t.len() + ALIGN).sum::<usize>());
