@@ -1,5 +1,7 @@
 //! Shared helpers of the railgreen integration tests: scenarios, table builds, kernel runs, error measures.
 
+pub mod qemu;
+
 use railgreen_precompute::Track;
 use railgreen_precompute::run::simulate::{AlignedBytes, KernelRun, run_kernel};
 use railgreen_precompute::table::build::{BuildReport, build_table};

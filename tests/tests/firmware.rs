@@ -21,15 +21,14 @@
 //! `cargo test -p railgreen-tests --test firmware -- --ignored` (`.ci/run`
 //! does). Run so without QEMU or the target, they fail saying what to install.
 
-use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
 
 use railgreen_core::{Kernel, State, Storage, Table};
 use railgreen_precompute::table::build::{BuildReport, build_table};
 use railgreen_precompute::table::scenario::Scenario;
 use railgreen_precompute::table::writer::{TableSpec, encode_table};
+use railgreen_tests::qemu::{QEMU, run_qemu};
 
 #[path = "../../firmware/src/scenario.rs"]
 #[allow(dead_code)]
@@ -47,8 +46,6 @@ const R: usize = 256;
 const STEPS: u64 = 300;
 
 const TARGET: &str = "thumbv7em-none-eabihf";
-const QEMU: &str = "qemu-system-arm";
-const QEMU_TIMEOUT: Duration = Duration::from_secs(120);
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -189,64 +186,6 @@ fn build_firmware_with(table: Option<&Path>, steps: u64, variant: Variant) -> Pa
          rustup target add {TARGET}"
     );
     target_dir.join(TARGET).join("release/railgreen-firmware")
-}
-
-fn run_qemu(elf: &Path, extra: &[&str]) -> String {
-    let mut child = match Command::new(QEMU)
-        .args(extra)
-        .args([
-            "-cpu",
-            "cortex-m7",
-            "-machine",
-            "mps2-an500",
-            "-nographic",
-            "-monitor",
-            "none",
-            "-serial",
-            "none",
-            "-semihosting-config",
-            "enable=on,target=native",
-            "-kernel",
-        ])
-        .arg(elf)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-    {
-        Ok(c) => c,
-        Err(e) => panic!(
-            "cannot run {QEMU} ({e}): QEMU is required for this test; \
-             install it with `apt-get install -y qemu-system-arm`"
-        ),
-    };
-    let mut stdout = child.stdout.take().expect("stdout");
-    let reader = std::thread::spawn(move || {
-        let mut s = String::new();
-        stdout.read_to_string(&mut s).map(|_| s)
-    });
-    let start = Instant::now();
-    let status = loop {
-        if let Some(st) = child.try_wait().expect("wait qemu") {
-            break st;
-        }
-        if start.elapsed() > QEMU_TIMEOUT {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("{QEMU} did not exit within {QEMU_TIMEOUT:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let out = reader.join().expect("reader").expect("read qemu stdout");
-    let mut err = String::new();
-    if let Some(mut e) = child.stderr.take() {
-        let _ = e.read_to_string(&mut err);
-    }
-    assert!(
-        status.success(),
-        "firmware exited with {status}\nstdout:\n{out}\nstderr:\n{err}"
-    );
-    out
 }
 
 fn parse(out: &str) -> (usize, Vec<StepLine>) {
