@@ -2,7 +2,8 @@
 
 use crate::CliError;
 use crate::table_file::TableFile;
-use railgreen_core::{Storage, Table, TableSet};
+use railgreen_core::TableSet;
+use railgreen_precompute::table::describe::table_json;
 use railgreen_precompute::table::set::speed_errors;
 use serde_json::json;
 use std::path::PathBuf;
@@ -84,36 +85,4 @@ fn inspect_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
         serde_json::to_string_pretty(&value).map_err(CliError::internal)?
     );
     Ok(())
-}
-
-/// Every header field of `table` (`bytes` long) as JSON.
-fn table_json(table: &Table<'_>, bytes: usize) -> serde_json::Value {
-    let h = table.header();
-    let positions: Vec<f64> = table.load_positions_m().collect();
-    json!({
-        "bytes": bytes,
-        "crc": "ok",
-        "version": h.version,
-        "storage": match h.storage { Storage::F32 => "f32", Storage::I16 => "i16" },
-        "quantity": "rail displacement under each load per unit hat load",
-        "unit": "m/N",
-        "header_len": h.header_len,
-        "n_loads": h.n_loads,
-        "n_phases": h.n_phases,
-        "n_lags": h.n_lags,
-        "n_modes": h.n_modes,
-        "memory_lags": h.memory_lags,
-        "phase_step_q32": h.phase_step,
-        "dt_s": h.dt_s,
-        "head_s": h.dt_s * h.n_lags as f64,
-        "memory_s": h.dt_s * h.memory_lags as f64,
-        "speed_m_per_s": h.speed_m_per_s,
-        "sleeper_bay_m": h.sleeper_bay_m,
-        "load_positions_m": positions,
-        "estimated_error": h.estimated_error,
-        "track_hash": format!("{:016x}", h.track_hash),
-        "scenario_hash": format!("{:016x}", h.scenario_hash),
-        "producer": h.producer_str(),
-        "payload_bytes": bytes - h.header_len as usize - 4,
-    })
 }

@@ -2,6 +2,7 @@
 
 pub mod build;
 pub mod cost;
+pub mod describe;
 pub mod scenario;
 pub mod set;
 pub mod tail;

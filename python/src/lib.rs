@@ -1,0 +1,820 @@
+//! Python bindings of railgreen (`railgreen._railgreen`; the package `railgreen` re-exports them).
+//!
+//! The long computations (receptance sweeps, table builds, kernel runs)
+//! release the GIL; every failure is a Python exception whose message is the
+//! Rust library's.
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+use num_complex::Complex64;
+use numpy::ndarray::Array2;
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyAttributeError, PyOSError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict, PyList};
+use railgreen_core::{HeapState, Storage};
+use railgreen_precompute::model::track::{ConfigError as TrackConfigError, PRESETS};
+use railgreen_precompute::model::track_info::{TrackInfo, decay_rates};
+use railgreen_precompute::receptance::{Method, solver, sweep};
+use railgreen_precompute::run::simulate::AlignedBytes;
+use railgreen_precompute::table::build::build_table;
+use railgreen_precompute::table::describe::table_json;
+use railgreen_precompute::table::scenario::{Scenario, TailKind};
+
+create_exception!(
+    railgreen,
+    RailgreenError,
+    PyValueError,
+    "Base of every railgreen error (a ValueError)."
+);
+create_exception!(
+    railgreen,
+    ConfigError,
+    RailgreenError,
+    "Bad track or scenario parameters (the field and what it must satisfy)."
+);
+create_exception!(
+    railgreen,
+    TableError,
+    RailgreenError,
+    "Bytes that are not a valid railgreen table (truncated, corrupt, wrong version)."
+);
+create_exception!(
+    railgreen,
+    KernelError,
+    RailgreenError,
+    "A kernel call refused (non-finite load, wrong number of loads); the state is unchanged."
+);
+create_exception!(
+    railgreen,
+    SolveError,
+    RailgreenError,
+    "The full solver failed at a frequency, or a table build failed."
+);
+
+fn config_error(e: impl std::fmt::Display) -> PyErr {
+    ConfigError::new_err(e.to_string())
+}
+
+/// A JSON value as Python objects (dict, list, float, int, str, bool, None).
+fn to_py(py: Python<'_>, v: &serde_json::Value) -> PyResult<Py<PyAny>> {
+    use serde_json::Value;
+    Ok(match v {
+        Value::Null => py.None(),
+        Value::Bool(b) => b.into_pyobject(py)?.to_owned().into_any().unbind(),
+        Value::Number(n) => match (n.as_i64(), n.as_f64()) {
+            (Some(i), _) if !n.is_f64() => i.into_pyobject(py)?.into_any().unbind(),
+            (_, Some(f)) => f.into_pyobject(py)?.into_any().unbind(),
+            _ => py.None(),
+        },
+        Value::String(s) => s.into_pyobject(py)?.into_any().unbind(),
+        Value::Array(a) => {
+            let items: Vec<Py<PyAny>> = a.iter().map(|x| to_py(py, x)).collect::<PyResult<_>>()?;
+            PyList::new(py, items)?.into_any().unbind()
+        }
+        Value::Object(o) => {
+            let d = PyDict::new(py);
+            for (k, x) in o {
+                d.set_item(k, to_py(py, x)?)?;
+            }
+            d.into_any().unbind()
+        }
+    })
+}
+
+/// Finite values or a `ConfigError` naming `what`.
+fn finite(what: &str, v: &[f64]) -> PyResult<()> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(config_error(format!(
+            "{what}: value {i} is {} (must be finite)",
+            v[i]
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// Track parameters: a Timoshenko rail on discrete supports every sleeper bay.
+///
+/// Parameters read as attributes in the file schema's names
+/// (`track.rail.E`, `track.support.d`); `replace({"rail.E": 2.0e11})` gives
+/// a changed, validated copy.
+#[pyclass(module = "railgreen", frozen, eq)]
+#[derive(Clone, PartialEq)]
+struct Track {
+    inner: railgreen_precompute::Track,
+}
+
+impl Track {
+    fn json(&self) -> serde_json::Value {
+        serde_json::to_value(&self.inner).unwrap_or_default()
+    }
+}
+
+#[pymethods]
+impl Track {
+    /// A built-in track: "paper", "pad-sleeper-ballast" or "one-layer".
+    #[staticmethod]
+    fn preset(name: &str) -> PyResult<Self> {
+        railgreen_precompute::Track::preset(name)
+            .map(|inner| Track { inner })
+            .ok_or_else(|| {
+                config_error(format!(
+                    "unknown track preset `{name}` (presets: {})",
+                    PRESETS.join(", ")
+                ))
+            })
+    }
+
+    /// A track from a TOML file (a path) or from TOML text (the schema of
+    /// `railgreen track-info --toml`), validated.
+    #[staticmethod]
+    fn from_toml(path_or_str: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let text_or_path: String = match path_or_str.extract::<String>() {
+            Ok(s) => s,
+            Err(_) => path_or_str
+                .extract::<PathBuf>()?
+                .to_string_lossy()
+                .into_owned(),
+        };
+        let is_file = !text_or_path.contains('\n') && std::path::Path::new(&text_or_path).is_file();
+        let inner = if is_file {
+            railgreen_precompute::Track::load(&text_or_path)
+        } else if text_or_path.contains('=') {
+            railgreen_precompute::Track::from_toml_str(&text_or_path)
+        } else {
+            Err(TrackConfigError {
+                field: String::new(),
+                message: format!("`{text_or_path}` is neither a readable file nor TOML text"),
+            })
+        }
+        .map_err(config_error)?;
+        Ok(Track { inner })
+    }
+
+    /// The parameters as TOML text (the file schema).
+    fn to_toml(&self) -> String {
+        self.inner.to_toml()
+    }
+
+    /// The parameters as a nested dict (the file schema's names).
+    fn to_dict(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_py(py, &self.json())
+    }
+
+    /// A copy with the parameters at dotted keys changed, validated
+    /// (e.g. `{"rail.E": 2.0e11, "support.d": 0.65}`).
+    fn replace(&self, changes: HashMap<String, f64>) -> PyResult<Self> {
+        let mut v = self.json();
+        for (key, value) in &changes {
+            let mut at = &mut v;
+            for part in key.split('.') {
+                at = at
+                    .get_mut(part)
+                    .ok_or_else(|| config_error(format!("{key}: no such track parameter")))?;
+            }
+            if !at.is_number() {
+                return Err(config_error(format!("{key}: not a numeric parameter")));
+            }
+            *at = serde_json::json!(value);
+        }
+        let inner: railgreen_precompute::Track = serde_json::from_value(v).map_err(config_error)?;
+        inner.validate().map_err(config_error)?;
+        Ok(Track { inner })
+    }
+
+    /// Sleeper spacing d, m.
+    #[getter]
+    fn sleeper_bay_m(&self) -> f64 {
+        self.inner.support.d
+    }
+
+    fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
+        attribute(py, &self.json(), "Track", name)
+    }
+
+    fn __dir__(&self) -> Vec<String> {
+        let mut names: Vec<String> = match self.json() {
+            serde_json::Value::Object(o) => o.keys().cloned().collect(),
+            _ => Vec::new(),
+        };
+        names.extend(
+            [
+                "preset",
+                "from_toml",
+                "to_toml",
+                "to_dict",
+                "replace",
+                "sleeper_bay_m",
+            ]
+            .map(String::from),
+        );
+        names
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Track(name={:?}, sleeper_bay_m={})",
+            self.inner.name, self.inner.support.d
+        )
+    }
+}
+
+/// A group of track parameters (`track.rail`, `track.support.pad`), read-only.
+#[pyclass(module = "railgreen", frozen)]
+struct Params {
+    path: String,
+    value: serde_json::Value,
+}
+
+#[pymethods]
+impl Params {
+    fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
+        attribute(py, &self.value, &self.path, name)
+    }
+
+    fn __dir__(&self) -> Vec<String> {
+        match &self.value {
+            serde_json::Value::Object(o) => o.keys().cloned().collect(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// The group as a dict.
+    fn to_dict(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_py(py, &self.value)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("{}({})", self.path, self.value)
+    }
+}
+
+fn attribute(py: Python<'_>, v: &serde_json::Value, path: &str, name: &str) -> PyResult<Py<PyAny>> {
+    match v.get(name) {
+        Some(x @ serde_json::Value::Object(_)) => Ok(Py::new(
+            py,
+            Params {
+                path: format!("{path}.{name}"),
+                value: x.clone(),
+            },
+        )?
+        .into_any()),
+        Some(x) => to_py(py, x),
+        None => Err(PyAttributeError::new_err(format!(
+            "{path} has no parameter `{name}`"
+        ))),
+    }
+}
+
+/// Cross receptances `G(x, ξ, f)` (m/N) of the rail for a unit force at
+/// `source_m` (from a sleeper) at `source_m + distances_m`: complex array
+/// `[distance, frequency]`. `method`: "periodic" (exact infinite periodic
+/// track) or "direct" (free rail plus `bays` bays of supports).
+#[pyfunction]
+#[pyo3(signature = (track, source_m, distances_m, frequencies_hz, method = "periodic", bays = 50))]
+fn receptance<'py>(
+    py: Python<'py>,
+    track: &Track,
+    source_m: f64,
+    distances_m: Vec<f64>,
+    frequencies_hz: Vec<f64>,
+    method: &str,
+    bays: usize,
+) -> PyResult<Bound<'py, PyArray2<Complex64>>> {
+    finite("source_m", &[source_m])?;
+    finite("distances_m", &distances_m)?;
+    finite("frequencies_hz", &frequencies_hz)?;
+    if let Some(f) = frequencies_hz.iter().find(|f| **f < 0.0) {
+        return Err(config_error(format!("frequencies_hz: {f} is negative")));
+    }
+    let method = match method {
+        "periodic" => Method::Periodic,
+        "direct" if bays >= 2 => Method::Direct { bays },
+        "direct" => return Err(config_error("bays: must be >= 2")),
+        m => {
+            return Err(config_error(format!(
+                "method: `{m}` is not periodic or direct"
+            )));
+        }
+    };
+    let xs: Vec<f64> = distances_m.iter().map(|r| source_m + r).collect();
+    let track = track.inner.clone();
+    let g = py
+        .detach(|| {
+            sweep(
+                solver(&track, method).as_ref(),
+                &frequencies_hz,
+                source_m,
+                &xs,
+            )
+        })
+        .map_err(|e| SolveError::new_err(e.to_string()))?;
+    let (nd, nf) = (xs.len(), frequencies_hz.len());
+    let mut out = Array2::<Complex64>::zeros((nd, nf));
+    for (f, row) in g.iter().enumerate() {
+        for (j, r) in row.iter().enumerate() {
+            out[(j, f)] = r[0];
+        }
+    }
+    Ok(out.into_pyarray(py))
+}
+
+/// Derived quantities of a track (static stiffness, pinned-pinned and
+/// cut-off frequencies, resonances, critical speed): what `railgreen
+/// track-info` prints, as a dict.
+#[pyfunction]
+fn track_info(py: Python<'_>, track: &Track) -> PyResult<Py<PyAny>> {
+    let t = track.inner.clone();
+    let info = py
+        .detach(|| TrackInfo::compute(&t))
+        .map_err(|e| SolveError::new_err(e.to_string()))?;
+    to_py(py, &serde_json::to_value(&info).unwrap_or_default())
+}
+
+/// Two 1-D float arrays.
+type ArrayPair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
+/// Track decay rate per one-third-octave band (EN 15461 definition):
+/// `(centre_hz, decay_rate_db_per_m)` as two arrays.
+#[pyfunction]
+#[pyo3(signature = (track, lines_per_band = 16))]
+fn decay_rate<'py>(
+    py: Python<'py>,
+    track: &Track,
+    lines_per_band: usize,
+) -> PyResult<ArrayPair<'py>> {
+    if lines_per_band == 0 {
+        return Err(config_error("lines_per_band: must be > 0"));
+    }
+    let t = track.inner.clone();
+    let bands = py
+        .detach(|| decay_rates(&t, lines_per_band))
+        .map_err(|e| SolveError::new_err(e.to_string()))?;
+    let centre: Vec<f64> = bands.iter().map(|b| b.centre_hz).collect();
+    let rate: Vec<f64> = bands.iter().map(|b| b.decay_rate_db_per_m).collect();
+    Ok((centre.into_pyarray(py), rate.into_pyarray(py)))
+}
+
+/// A Green's-matrix table: the bytes `railgreen precompute` writes, checked.
+#[pyclass(module = "railgreen", frozen)]
+struct Table {
+    aligned: Arc<AlignedBytes>,
+    py_bytes: Py<PyBytes>,
+    report: Option<serde_json::Value>,
+}
+
+impl Table {
+    fn from_vec(py: Python<'_>, bytes: &[u8], report: Option<serde_json::Value>) -> PyResult<Self> {
+        let aligned = AlignedBytes::new(bytes);
+        aligned
+            .table()
+            .map_err(|e| TableError::new_err(e.to_string()))?;
+        Ok(Table {
+            aligned: Arc::new(aligned),
+            py_bytes: PyBytes::new(py, bytes).unbind(),
+            report,
+        })
+    }
+
+    fn table(&self) -> railgreen_core::Table<'_> {
+        // checked when the Table was made; the bytes never change
+        self.aligned
+            .table()
+            .unwrap_or_else(|_| unreachable!("validated at construction"))
+    }
+}
+
+#[pymethods]
+impl Table {
+    /// Reads and checks a table file (magic, version, sizes, CRC-32).
+    #[staticmethod]
+    fn open(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        let bytes = std::fs::read(&path)
+            .map_err(|e| PyOSError::new_err(format!("{}: cannot read: {e}", path.display())))?;
+        Table::from_vec(py, &bytes, None)
+            .map_err(|e| TableError::new_err(format!("{}: {}", path.display(), e.value(py))))
+    }
+
+    /// Checks table bytes (e.g. read elsewhere) and wraps them.
+    #[staticmethod]
+    fn from_bytes(py: Python<'_>, data: &[u8]) -> PyResult<Self> {
+        Table::from_vec(py, data, None)
+    }
+
+    /// Writes the table to `path` atomically (a temporary file in the same
+    /// folder, renamed onto `path`; a folder is refused).
+    fn save(&self, path: PathBuf) -> PyResult<()> {
+        if path.is_dir() {
+            return Err(PyOSError::new_err(format!(
+                "{}: is a directory",
+                path.display()
+            )));
+        }
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+        let written =
+            std::fs::write(&tmp, self.aligned.bytes()).and_then(|_| std::fs::rename(&tmp, &path));
+        written.map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            PyOSError::new_err(format!("{}: cannot write: {e}", path.display()))
+        })
+    }
+
+    /// The table file's bytes.
+    fn to_bytes(&self, py: Python<'_>) -> Py<PyBytes> {
+        self.py_bytes.clone_ref(py)
+    }
+
+    /// Every header field (what `railgreen inspect` prints), as a dict.
+    #[getter]
+    fn header(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        to_py(py, &table_json(&self.table(), self.aligned.bytes().len()))
+    }
+
+    /// The build's report (memory, modes, each error term, build time) when
+    /// built by `precompute` in this process; None for an opened file.
+    #[getter]
+    fn report(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        match &self.report {
+            Some(r) => to_py(py, r),
+            None => Ok(py.None()),
+        }
+    }
+
+    /// The estimated relative RMS error stored in the table.
+    #[getter]
+    fn estimated_error(&self) -> f64 {
+        self.table().header().estimated_error
+    }
+
+    /// Number of loads N.
+    #[getter]
+    fn n_loads(&self) -> usize {
+        self.table().n_loads()
+    }
+
+    /// Full-rate lags H (the head).
+    #[getter]
+    fn n_lags(&self) -> usize {
+        self.table().n_lags()
+    }
+
+    /// Stored phases P per sleeper bay.
+    #[getter]
+    fn n_phases(&self) -> usize {
+        self.table().n_phases()
+    }
+
+    /// Tail modes M (0: full rate only).
+    #[getter]
+    fn n_modes(&self) -> usize {
+        self.table().n_modes()
+    }
+
+    /// Time step, s.
+    #[getter]
+    fn dt_s(&self) -> f64 {
+        self.table().dt_s()
+    }
+
+    /// Train speed, m/s.
+    #[getter]
+    fn speed_m_per_s(&self) -> f64 {
+        self.table().speed_m_per_s()
+    }
+
+    /// The head weights W[p, k, i, l] (m/N): phase p, receiver load k,
+    /// source load i, lag l; shape (P, N, N, H). For an f32 table a read-only
+    /// view of the table's bytes (no copy); for an i16 table the dequantised
+    /// weights (a copy).
+    fn weights<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let t = self.table();
+        let shape = (t.n_phases(), t.n_loads(), t.n_loads(), t.n_lags());
+        match t.payload() {
+            railgreen_core::Payload::F32(w) => {
+                let offset = w.as_ptr() as usize - self.aligned.bytes().as_ptr() as usize;
+                let np = py.import("numpy")?;
+                let kwargs = PyDict::new(py);
+                kwargs.set_item("dtype", "<f4")?;
+                kwargs.set_item("count", w.len())?;
+                kwargs.set_item("offset", offset)?;
+                np.call_method("frombuffer", (self.py_bytes.bind(py),), Some(&kwargs))?
+                    .call_method1("reshape", (shape,))
+            }
+            railgreen_core::Payload::I16 { scales, values } => {
+                let l = t.n_lags().max(1);
+                let w: Vec<f32> = values
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &c)| scales.get(j / l).copied().unwrap_or(0.0) * f32::from(c))
+                    .collect();
+                let a = numpy::ndarray::Array::from_shape_vec(shape, w)
+                    .map_err(|e| TableError::new_err(e.to_string()))?;
+                Ok(a.into_pyarray(py).into_any())
+            }
+        }
+    }
+
+    fn __len__(&self) -> usize {
+        self.aligned.bytes().len()
+    }
+
+    fn __repr__(&self) -> String {
+        let t = self.table();
+        format!(
+            "Table(n_loads={}, n_phases={}, n_lags={}, n_modes={}, dt_s={:e}, speed_m_per_s={}, storage={}, bytes={}, estimated_error={:.3e})",
+            t.n_loads(),
+            t.n_phases(),
+            t.n_lags(),
+            t.n_modes(),
+            t.dt_s(),
+            t.speed_m_per_s(),
+            match t.storage() {
+                Storage::F32 => "f32",
+                Storage::I16 => "i16",
+            },
+            self.aligned.bytes().len(),
+            t.header().estimated_error
+        )
+    }
+}
+
+/// Builds the table of a moving-load scenario (what `railgreen precompute`
+/// does). `progress(stage, done, total)` is called as the build goes
+/// (from worker threads, with the GIL); an exception it raises is raised
+/// after the build.
+#[pyfunction]
+#[pyo3(signature = (
+    track, speed_m_per_s, positions_m, *, dt_s = None, frequency_hz = None,
+    samples_per_period = None, accuracy = 1e-3, phases = None, memory_s = None,
+    storage = "f32", tail = "modal", points_per_bay = None, progress = None
+))]
+#[allow(clippy::too_many_arguments)]
+fn precompute(
+    py: Python<'_>,
+    track: &Track,
+    speed_m_per_s: f64,
+    positions_m: Vec<f64>,
+    dt_s: Option<f64>,
+    frequency_hz: Option<f64>,
+    samples_per_period: Option<f64>,
+    accuracy: f64,
+    phases: Option<usize>,
+    memory_s: Option<f64>,
+    storage: &str,
+    tail: &str,
+    points_per_bay: Option<usize>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Table> {
+    if dt_s.is_some() && samples_per_period.is_some() {
+        return Err(config_error(
+            "dt_s conflicts with samples_per_period: both set the time step; give one of them",
+        ));
+    }
+    let mut s = Scenario::paper(speed_m_per_s);
+    s.load_positions_m = positions_m;
+    if dt_s.is_some() {
+        s.samples_per_period = None;
+        s.dt_s = dt_s;
+    }
+    if let Some(f) = frequency_hz {
+        s.frequency_hz = Some(f);
+    }
+    if samples_per_period.is_some() {
+        s.samples_per_period = samples_per_period;
+    }
+    s.accuracy = accuracy;
+    s.phases = phases;
+    s.memory_s = memory_s;
+    s.storage = match storage {
+        "f32" => Storage::F32,
+        "i16" => Storage::I16,
+        other => {
+            return Err(config_error(format!(
+                "storage: `{other}` is not f32 or i16"
+            )));
+        }
+    };
+    s.tail = match tail {
+        "modal" => TailKind::Modal,
+        "none" => TailKind::None,
+        other => {
+            return Err(config_error(format!(
+                "tail: `{other}` is not modal or none"
+            )));
+        }
+    };
+    if let Some(p) = points_per_bay {
+        s.points_per_bay = p;
+    }
+    s.validate_for(&track.inner).map_err(config_error)?;
+    let t = track.inner.clone();
+    let callback_error: Mutex<Option<PyErr>> = Mutex::new(None);
+    let report_progress = |stage: &str, done: usize, total: usize| {
+        if let Some(cb) = &progress {
+            Python::attach(|py| {
+                if let Err(e) = cb.call1(py, (stage, done, total)) {
+                    let mut slot = callback_error.lock().unwrap_or_else(|p| p.into_inner());
+                    slot.get_or_insert(e);
+                }
+            });
+        }
+    };
+    let built = py.detach(|| build_table(&t, &s, &report_progress));
+    if let Some(e) = callback_error
+        .into_inner()
+        .unwrap_or_else(|p| p.into_inner())
+    {
+        return Err(e);
+    }
+    let (bytes, report) = built.map_err(|e| SolveError::new_err(e.to_string()))?;
+    let report = serde_json::to_value(&report).ok();
+    Table::from_vec(py, &bytes, report)
+}
+
+/// The table kernel: one state (ring buffer, tail) on a table; several
+/// kernels may share a table. `step` is one loop tick; `run` many, in Rust,
+/// without the GIL.
+#[pyclass(module = "railgreen")]
+struct Kernel {
+    table: Py<Table>,
+    // `config` reads `bytes`' heap buffer, which this struct keeps alive and never changes.
+    config: railgreen_core::Kernel<'static>,
+    bytes: Arc<AlignedBytes>,
+    state: HeapState,
+}
+
+fn kernel_error(e: railgreen_core::KernelError) -> PyErr {
+    KernelError::new_err(e.to_string())
+}
+
+impl Kernel {
+    fn loads_f32(&self, loads: &[f64]) -> PyResult<Vec<f32>> {
+        let n = self.config.n_loads();
+        if loads.len() != n {
+            return Err(KernelError::new_err(format!(
+                "{} loads given, the table has {n}",
+                loads.len()
+            )));
+        }
+        Ok(loads.iter().map(|&x| x as f32).collect())
+    }
+}
+
+#[pymethods]
+impl Kernel {
+    /// A kernel state on `table`: the unloaded track at phase 0, step 0.
+    #[new]
+    fn new(py: Python<'_>, table: Py<Table>) -> Self {
+        let bytes = Arc::clone(&table.bind(py).get().aligned);
+        let config = railgreen_core::Kernel::new(
+            &bytes
+                .table()
+                .unwrap_or_else(|_| unreachable!("validated at construction")),
+        );
+        // SAFETY: `config` borrows the heap buffer of `bytes` (an Arc kept in
+        // the same struct, never mutated or moved); it never outlives it.
+        let config: railgreen_core::Kernel<'static> = unsafe { std::mem::transmute(config) };
+        let state = HeapState::new(&config);
+        Kernel {
+            table,
+            config,
+            bytes,
+            state,
+        }
+    }
+
+    /// One step: the rail displacement under each load (m) for this step's
+    /// loads (N, one per table load), then the loads enter the history.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        loads_n: PyArrayLike1<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let p = self.loads_f32(loads_n.as_slice()?)?;
+        let mut w = vec![0f32; p.len()];
+        let mut view = self.state.view();
+        self.config
+            .step(&mut view, &p, &mut w)
+            .map_err(kernel_error)?;
+        Ok(w.iter()
+            .map(|&x| f64::from(x))
+            .collect::<Vec<_>>()
+            .into_pyarray(py))
+    }
+
+    /// Many steps: `loads_n[step, load]` (N) in, displacements `[step, load]`
+    /// (m) out. The loop runs in Rust without the GIL; a non-finite load
+    /// stops it with a KernelError naming the step (the steps before it are
+    /// kept in the state).
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        loads_n: PyArrayLike2<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let a = loads_n.as_array();
+        let (steps, n) = a.dim();
+        if n != self.config.n_loads() {
+            return Err(KernelError::new_err(format!(
+                "loads have {n} columns, the table has {} loads",
+                self.config.n_loads()
+            )));
+        }
+        let p: Vec<f32> = a.iter().map(|&x| x as f32).collect();
+        let config = &self.config;
+        let state = &mut self.state;
+        let result = py.detach(|| {
+            let mut out = vec![0f32; steps * n];
+            let mut view = state.view();
+            for (k, (pk, wk)) in p
+                .chunks_exact(n.max(1))
+                .zip(out.chunks_exact_mut(n.max(1)))
+                .enumerate()
+            {
+                config
+                    .step(&mut view, pk, wk)
+                    .map_err(|e| format!("step {k}: {e}"))?;
+            }
+            Ok::<_, String>(out)
+        });
+        let out = result.map_err(KernelError::new_err)?;
+        let out: Vec<f64> = out.iter().map(|&x| f64::from(x)).collect();
+        let a = Array2::from_shape_vec((steps, n), out)
+            .map_err(|e| KernelError::new_err(e.to_string()))?;
+        Ok(a.into_pyarray(py))
+    }
+
+    /// Pushes the loads (N) without computing the displacement.
+    fn push(&mut self, loads_n: PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<()> {
+        let p = self.loads_f32(loads_n.as_slice()?)?;
+        let mut view = self.state.view();
+        self.config.push(&mut view, &p).map_err(kernel_error)
+    }
+
+    /// Fills the history with constant loads (N), as if acting forever (the
+    /// static wheel loads); phase and step count are kept.
+    fn prefill(&mut self, loads_n: PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<()> {
+        let p = self.loads_f32(loads_n.as_slice()?)?;
+        let mut view = self.state.view();
+        self.config.prefill(&mut view, &p).map_err(kernel_error)
+    }
+
+    /// Back to the unloaded track at phase 0 and step 0.
+    fn reset(&mut self) {
+        self.state.view().reset();
+    }
+
+    /// Steps pushed since construction or reset.
+    #[getter]
+    fn steps(&mut self) -> u64 {
+        self.state.view().cursor().steps()
+    }
+
+    /// The table this kernel reads.
+    #[getter]
+    fn table(&self, py: Python<'_>) -> Py<Table> {
+        self.table.clone_ref(py)
+    }
+
+    fn __repr__(&mut self) -> String {
+        format!(
+            "Kernel(n_loads={}, n_lags={}, n_modes={}, steps={}, table_bytes={})",
+            self.config.n_loads(),
+            self.config.n_lags(),
+            self.config.n_modes(),
+            self.steps(),
+            self.bytes.bytes().len()
+        )
+    }
+}
+
+/// The extension module.
+#[pymodule]
+fn _railgreen(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add_class::<Track>()?;
+    m.add_class::<Params>()?;
+    m.add_class::<Table>()?;
+    m.add_class::<Kernel>()?;
+    m.add_function(wrap_pyfunction!(receptance, m)?)?;
+    m.add_function(wrap_pyfunction!(track_info, m)?)?;
+    m.add_function(wrap_pyfunction!(decay_rate, m)?)?;
+    m.add_function(wrap_pyfunction!(precompute, m)?)?;
+    m.add("RailgreenError", py.get_type::<RailgreenError>())?;
+    m.add("ConfigError", py.get_type::<ConfigError>())?;
+    m.add("TableError", py.get_type::<TableError>())?;
+    m.add("KernelError", py.get_type::<KernelError>())?;
+    m.add("SolveError", py.get_type::<SolveError>())?;
+    m.add("PRESETS", PRESETS.to_vec())?;
+    Ok(())
+}
