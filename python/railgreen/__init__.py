@@ -26,6 +26,8 @@ from ._railgreen import (
     TableError,
     Track,
     decay_rate,
+    estimate,
+    interact,
     receptance,
     track_info,
 )
@@ -44,7 +46,9 @@ __all__ = [
     "TableError",
     "Track",
     "decay_rate",
+    "estimate",
     "fleet",
+    "interact",
     "precompute",
     "receptance",
     "sweep",

@@ -12,6 +12,8 @@ from ._railgreen import (
     TableError as TableError,
     Track as Track,
     decay_rate as decay_rate,
+    estimate as estimate,
+    interact as interact,
     receptance as receptance,
     track_info as track_info,
 )

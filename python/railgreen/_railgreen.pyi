@@ -102,3 +102,16 @@ def precompute(
     points_per_bay: Optional[int] = None,
     progress: Optional[Callable[[str, int, int], None]] = None,
 ) -> Table: ...
+def interact(
+    table: Table,
+    roughness: str,
+    steps: int,
+    wheels: Optional[Sequence[dict[str, float]]] = None,
+) -> dict[str, Any]: ...
+def estimate(
+    table: Table,
+    accel_m_per_s2: npt.ArrayLike,
+    wheels: Optional[Sequence[dict[str, float]]] = None,
+    highpass_wavelength_m: float = 1.0,
+    suspension_force_n: Optional[npt.ArrayLike] = None,
+) -> dict[str, npt.NDArray[Any]]: ...

@@ -798,6 +798,176 @@ impl Kernel {
     }
 }
 
+/// The wheels of a run: one default wheel per load, or a list of dicts
+/// `{"unsprung_mass_kg", "static_load_n", "hertz_n_per_m1_5"}`.
+fn wheels_of(
+    wheels: Option<Vec<HashMap<String, f64>>>,
+    n: usize,
+) -> PyResult<Vec<railgreen_core::Wheel>> {
+    let Some(list) = wheels else {
+        return Ok(vec![railgreen_precompute::model::wheel::default_wheel(); n]);
+    };
+    list.iter()
+        .enumerate()
+        .map(|(k, w)| {
+            let get = |key: &str| {
+                w.get(key)
+                    .copied()
+                    .ok_or_else(|| config_error(format!("wheels[{k}]: `{key}` missing")))
+            };
+            let wheel = railgreen_core::Wheel {
+                unsprung_mass_kg: get("unsprung_mass_kg")? as f32,
+                static_load_n: get("static_load_n")? as f32,
+                hertz_n_per_m1_5: get("hertz_n_per_m1_5")? as f32,
+            };
+            let ok = [
+                wheel.unsprung_mass_kg,
+                wheel.static_load_n,
+                wheel.hertz_n_per_m1_5,
+            ]
+            .iter()
+            .all(|x| x.is_finite() && *x > 0.0);
+            if ok {
+                Ok(wheel)
+            } else {
+                Err(config_error(format!(
+                    "wheels[{k}]: every value must be finite and > 0"
+                )))
+            }
+        })
+        .collect()
+}
+
+/// `rows[step][wheel]` as an array `[step, wheel]`.
+fn rows_array<'py, T: numpy::Element + Copy>(
+    py: Python<'py>,
+    rows: &[Vec<T>],
+    n: usize,
+) -> PyResult<Bound<'py, PyArray2<T>>> {
+    let flat: Vec<T> = rows.iter().flat_map(|r| r.iter().copied()).collect();
+    Array2::from_shape_vec((rows.len(), n), flat)
+        .map(|a| a.into_pyarray(py))
+        .map_err(|e| KernelError::new_err(e.to_string()))
+}
+
+/// The coupled wheel–rail run of `railgreen interact`: one wheel on a Hertz
+/// spring per table load riding the kernel over `roughness` (the CLI's
+/// `--roughness` spec, e.g. "sine:wavelength=0.05,amplitude=20e-6" or
+/// "random:..."), from static equilibrium, for `steps` steps. Returns a dict
+/// of arrays `[step, wheel]`: time_s (per step), position_m, roughness_m,
+/// contact_force_n, wheel_displacement_m, wheel_acceleration_m_per_s2,
+/// rail_displacement_m, in_contact (bool); plus `notes`.
+#[pyfunction]
+#[pyo3(signature = (table, roughness, steps, wheels = None))]
+fn interact(
+    py: Python<'_>,
+    table: &Table,
+    roughness: &str,
+    steps: usize,
+    wheels: Option<Vec<HashMap<String, f64>>>,
+) -> PyResult<Py<PyAny>> {
+    use railgreen_precompute::run::interact::{prepare_roughness, run_coupled};
+    let t = table.table();
+    let n = t.n_loads();
+    if steps < 2 {
+        return Err(config_error("steps: must be >= 2"));
+    }
+    let wheels = wheels_of(wheels, n)?;
+    let mut profile = railgreen_precompute::model::roughness::Roughness::parse(roughness)
+        .map_err(|e| config_error(format!("roughness: {e}")))?;
+    let notes = prepare_roughness(&mut profile, &t, steps)
+        .map_err(|e| config_error(format!("roughness: {e}")))?;
+    let run = py
+        .detach(|| run_coupled(&t, &wheels, &|x| profile.at_m(x), steps - 1))
+        .map_err(|e| KernelError::new_err(format!("coupled run: {e}")))?;
+    let pick = |f: &dyn Fn(&railgreen_precompute::run::interact::WheelSample) -> f64| {
+        run.samples
+            .iter()
+            .map(|row| row.iter().map(f).collect::<Vec<f64>>())
+            .collect::<Vec<_>>()
+    };
+    let d = PyDict::new(py);
+    let time: Vec<f64> = (0..run.samples.len())
+        .map(|k| k as f64 * run.dt_s)
+        .collect();
+    d.set_item("time_s", time.into_pyarray(py))?;
+    d.set_item("position_m", rows_array(py, &pick(&|s| s.position_m), n)?)?;
+    d.set_item("roughness_m", rows_array(py, &pick(&|s| s.roughness_m), n)?)?;
+    d.set_item(
+        "contact_force_n",
+        rows_array(py, &pick(&|s| s.contact_force_n), n)?,
+    )?;
+    d.set_item(
+        "wheel_displacement_m",
+        rows_array(py, &pick(&|s| s.wheel_displacement_m), n)?,
+    )?;
+    d.set_item(
+        "wheel_acceleration_m_per_s2",
+        rows_array(py, &pick(&|s| s.wheel_acceleration_m_per_s2), n)?,
+    )?;
+    d.set_item(
+        "rail_displacement_m",
+        rows_array(py, &pick(&|s| s.rail_displacement_m), n)?,
+    )?;
+    let contact: Vec<Vec<bool>> = run
+        .samples
+        .iter()
+        .map(|row| row.iter().map(|s| s.in_contact).collect())
+        .collect();
+    d.set_item("in_contact", rows_array(py, &contact, n)?)?;
+    d.set_item("notes", notes)?;
+    Ok(d.into_any().unbind())
+}
+
+/// The onboard estimator of `railgreen estimate` over recorded axle-box
+/// accelerations `accel_m_per_s2[step, wheel]` (one row per table step, the
+/// first at the table's load positions), optionally with the suspension
+/// forces `suspension_force_n[step, wheel]` (N). Returns a dict of arrays
+/// `[step, wheel]`: contact_force_n, rail_displacement_m, roughness_m,
+/// in_contact.
+#[pyfunction]
+#[pyo3(signature = (table, accel_m_per_s2, wheels = None, highpass_wavelength_m = 1.0, suspension_force_n = None))]
+fn estimate<'py>(
+    py: Python<'py>,
+    table: &Table,
+    accel_m_per_s2: PyArrayLike2<'py, f64, AllowTypeChange>,
+    wheels: Option<Vec<HashMap<String, f64>>>,
+    highpass_wavelength_m: f64,
+    suspension_force_n: Option<PyArrayLike2<'py, f64, AllowTypeChange>>,
+) -> PyResult<Py<PyAny>> {
+    use railgreen_precompute::run::estimate::run_estimator;
+    let t = table.table();
+    let n = t.n_loads();
+    let wheels = wheels_of(wheels, n)?;
+    if !(highpass_wavelength_m.is_finite() && highpass_wavelength_m > 0.0) {
+        return Err(config_error(
+            "highpass_wavelength_m: must be finite and > 0",
+        ));
+    }
+    let rows = |a: &PyArrayLike2<'py, f64, AllowTypeChange>| -> Vec<Vec<f64>> {
+        a.as_array()
+            .rows()
+            .into_iter()
+            .map(|r| r.to_vec())
+            .collect()
+    };
+    let accel = rows(&accel_m_per_s2);
+    let force = suspension_force_n.as_ref().map(rows);
+    let config = railgreen_core::EstimatorConfig::for_speed(
+        t.speed_m_per_s() as f32,
+        highpass_wavelength_m as f32,
+    );
+    let run = py
+        .detach(|| run_estimator(&t, &wheels, config, &accel, force.as_deref()))
+        .map_err(|e| KernelError::new_err(format!("estimate: {e}")))?;
+    let d = PyDict::new(py);
+    d.set_item("contact_force_n", rows_array(py, &run.contact_force_n, n)?)?;
+    d.set_item("rail_displacement_m", rows_array(py, &run.rail_m, n)?)?;
+    d.set_item("roughness_m", rows_array(py, &run.roughness_m, n)?)?;
+    d.set_item("in_contact", rows_array(py, &run.in_contact, n)?)?;
+    Ok(d.into_any().unbind())
+}
+
 /// The extension module.
 #[pymodule]
 fn _railgreen(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -810,6 +980,8 @@ fn _railgreen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(track_info, m)?)?;
     m.add_function(wrap_pyfunction!(decay_rate, m)?)?;
     m.add_function(wrap_pyfunction!(precompute, m)?)?;
+    m.add_function(wrap_pyfunction!(interact, m)?)?;
+    m.add_function(wrap_pyfunction!(estimate, m)?)?;
     m.add("RailgreenError", py.get_type::<RailgreenError>())?;
     m.add("ConfigError", py.get_type::<ConfigError>())?;
     m.add("TableError", py.get_type::<TableError>())?;

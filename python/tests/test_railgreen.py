@@ -280,3 +280,49 @@ def test_sweep_on_a_local_dask_cluster(paper, tmp_path):
         assert t.n_loads == len(e["load_positions_m"])
         assert t.header["track_hash"] == e["header"]["track_hash"]
     assert not (tmp_path / "other").exists()
+
+
+# --- coupled runs and the onboard estimator ------------------------------------------
+
+
+def test_interact_and_estimate_are_the_cli(tiny, cli, tmp_path):
+    path = tmp_path / "t.rgt"
+    tiny.save(path)
+    spec = "dip:depth=2e-4,length=0.3,at=0.5"
+    out = tmp_path / "interact.csv"
+    subprocess.run(
+        [cli, "interact", "--table", str(path), "--roughness", spec,
+         "--duration", "0.02", "--out", str(out)],
+        check=True, capture_output=True,
+    )
+    rows = read_csv(out)
+    steps = len(rows) // 2
+    run = railgreen.interact(tiny, spec, steps)
+    assert run["contact_force_n"].shape == (steps, 2)
+    for k, r in enumerate(rows):
+        s, j = k // 2, int(r["wheel"])
+        assert run["contact_force_n"][s, j] == float(r["contact_force_n"])
+        assert run["rail_displacement_m"][s, j] == float(r["rail_displacement_m"])
+        assert run["in_contact"][s, j] == (r["in_contact"] == "1")
+    assert run["contact_force_n"].max() > run["contact_force_n"].min()  # the dip is felt
+    # the estimator on the coupled run's axle-box accelerations, as `estimate` on the same file
+    accel = run["wheel_acceleration_m_per_s2"]
+    meas = tmp_path / "meas.csv"
+    with open(meas, "w") as f:
+        f.write("time_s,accel_0_m_per_s2,accel_1_m_per_s2\n")
+        for s in range(steps):
+            f.write(f"{float(run['time_s'][s])!r},{float(accel[s, 0])!r},{float(accel[s, 1])!r}\n")
+    est_csv = tmp_path / "est.csv"
+    subprocess.run(
+        [cli, "estimate", "--table", str(path), "--measurements", str(meas), "--out", str(est_csv)],
+        check=True, capture_output=True,
+    )
+    est = railgreen.estimate(tiny, accel)
+    for k, r in enumerate(read_csv(est_csv)):
+        assert est["contact_force_n"][k // 2, int(r["wheel"])] == float(r["contact_force_n"])
+    with pytest.raises(railgreen.ConfigError, match="roughness"):
+        railgreen.interact(tiny, "dip:depth=2e-4,length=-1,at=0", steps)
+    with pytest.raises(railgreen.ConfigError, match="wheels\\[0\\]: `static_load_n` missing"):
+        railgreen.interact(tiny, spec, steps, wheels=[{"unsprung_mass_kg": 600.0}] * 2)
+    with pytest.raises(railgreen.KernelError, match="estimate"):
+        railgreen.estimate(tiny, np.full((10, 2), np.nan))

@@ -6,7 +6,7 @@ use crate::plot::{Axes, Series, line_plot};
 use crate::table_file::TableFile;
 use railgreen_precompute::model::roughness::Roughness;
 use railgreen_precompute::model::wheel::load_wheels;
-use railgreen_precompute::run::interact::{CoupledRun, run_coupled};
+use railgreen_precompute::run::interact::{CoupledRun, prepare_roughness, run_coupled};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `interact`.
@@ -68,35 +68,15 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     check_outputs(&outputs, &inputs)?;
     let file = TableFile::read(&a.table)?;
     let table = file.table(&a.table)?;
-    let (dt, v) = (table.dt_s(), table.speed_m_per_s());
+    let dt = table.dt_s();
     let n = table.n_loads();
     let steps = super::simulate::steps_for(a.duration, dt, n)?;
     let wheels =
         load_wheels(&a.wheels, n).map_err(|e| CliError::input(format!("--wheels: {e}")))?;
     let mut roughness =
         Roughness::parse(&a.roughness).map_err(|e| CliError::input(format!("--roughness: {e}")))?;
-    let positions: Vec<f64> = table.load_positions_m().collect();
-    let t_end = (steps - 1) as f64 * dt;
-    let from = positions.iter().fold(f64::INFINITY, |m, x| m.min(*x));
-    let to = positions.iter().fold(f64::NEG_INFINITY, |m, x| m.max(*x)) + v * t_end;
-    roughness
-        .covers(from, to)
+    let notes = prepare_roughness(&mut roughness, &table, steps)
         .map_err(|e| CliError::input(format!("--roughness: {e}")))?;
-    let mut notes = Vec::new();
-    if let Roughness::Random(p) = &mut roughness {
-        // Fewer than 4 steps per wavelength: not resolved by the table's time step.
-        let shortest = 4.0 * v * dt;
-        let dropped = p.keep_longer_than(shortest);
-        if !dropped.is_empty() {
-            notes.push(format!(
-                "random roughness: {} band(s) from {:.3} cm down left out, shorter than 4 steps \
-                 of travel ({:.3} cm at {v} m/s)",
-                dropped.len(),
-                dropped[0].0 * 100.0,
-                shortest * 100.0
-            ));
-        }
-    }
     let run = run_coupled(&table, &wheels, &|x| roughness.at_m(x), steps - 1)
         .map_err(|e| CliError::input(format!("coupled run: {e}")))?;
     if let Some(p) = &a.plot {

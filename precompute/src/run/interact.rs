@@ -83,6 +83,39 @@ impl CoupledRun {
     }
 }
 
+/// Readies `roughness` for a coupled run of `steps` steps on `table`: checks
+/// that it covers every wheel's travel (from the first load's position to
+/// the last one's plus V·(steps − 1)·dt) and drops the bands of a random
+/// profile shorter than 4 steps of travel (not resolved by the time step);
+/// what was dropped, as notes for the user.
+pub fn prepare_roughness(
+    roughness: &mut crate::model::roughness::Roughness,
+    table: &Table<'_>,
+    steps: usize,
+) -> Result<Vec<String>, crate::model::track::ConfigError> {
+    let (dt, v) = (table.dt_s(), table.speed_m_per_s());
+    let t_end = steps.saturating_sub(1) as f64 * dt;
+    let positions: Vec<f64> = table.load_positions_m().collect();
+    let from = positions.iter().fold(f64::INFINITY, |m, x| m.min(*x));
+    let to = positions.iter().fold(f64::NEG_INFINITY, |m, x| m.max(*x)) + v * t_end;
+    roughness.covers(from, to)?;
+    let mut notes = Vec::new();
+    if let crate::model::roughness::Roughness::Random(p) = roughness {
+        let shortest = 4.0 * v * dt;
+        let dropped = p.keep_longer_than(shortest);
+        if let Some(first) = dropped.first() {
+            notes.push(format!(
+                "random roughness: {} band(s) from {:.3} cm down left out, shorter than 4 steps \
+                 of travel ({:.3} cm at {v} m/s)",
+                dropped.len(),
+                first.0 * 100.0,
+                shortest * 100.0
+            ));
+        }
+    }
+    Ok(notes)
+}
+
 /// Runs `wheels` (one per table load, in its order) over `roughness(x)` (m at
 /// track position x m) for `steps` steps after the static start, on the
 /// table's kernel: wheel k at `a_k + V·t_n`.
