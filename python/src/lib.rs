@@ -361,6 +361,8 @@ fn decay_rate<'py>(
 /// A Green's-matrix table: the bytes `railgreen precompute` writes, checked.
 #[pyclass(module = "railgreen", frozen)]
 struct Table {
+    // `view` reads `aligned`'s heap buffer, which this struct keeps alive and never changes.
+    view: railgreen_core::Table<'static>,
     aligned: Arc<AlignedBytes>,
     py_bytes: Py<PyBytes>,
     report: Option<serde_json::Value>,
@@ -368,22 +370,24 @@ struct Table {
 
 impl Table {
     fn from_vec(py: Python<'_>, bytes: &[u8], report: Option<serde_json::Value>) -> PyResult<Self> {
-        let aligned = AlignedBytes::new(bytes);
-        aligned
+        let aligned = Arc::new(AlignedBytes::new(bytes));
+        let view = aligned
             .table()
             .map_err(|e| TableError::new_err(e.to_string()))?;
+        // SAFETY: `view` borrows the heap buffer of `aligned` (an Arc kept in
+        // the same struct, never mutated or moved); it never outlives it.
+        let view: railgreen_core::Table<'static> = unsafe { std::mem::transmute(view) };
         Ok(Table {
-            aligned: Arc::new(aligned),
+            view,
+            aligned,
             py_bytes: PyBytes::new(py, bytes).unbind(),
             report,
         })
     }
 
+    /// The parsed table (checked once, when the Table was made).
     fn table(&self) -> railgreen_core::Table<'_> {
-        // checked when the Table was made; the bytes never change
-        self.aligned
-            .table()
-            .unwrap_or_else(|_| unreachable!("validated at construction"))
+        self.view
     }
 }
 
@@ -648,7 +652,7 @@ fn precompute(
 #[pyclass(module = "railgreen")]
 struct Kernel {
     table: Py<Table>,
-    // `config` reads `bytes`' heap buffer, which this struct keeps alive and never changes.
+    // reads `bytes`' heap buffer (the Table's, shared), kept alive by this struct
     config: railgreen_core::Kernel<'static>,
     bytes: Arc<AlignedBytes>,
     state: HeapState,
@@ -676,15 +680,9 @@ impl Kernel {
     /// A kernel state on `table`: the unloaded track at phase 0, step 0.
     #[new]
     fn new(py: Python<'_>, table: Py<Table>) -> Self {
-        let bytes = Arc::clone(&table.bind(py).get().aligned);
-        let config = railgreen_core::Kernel::new(
-            &bytes
-                .table()
-                .unwrap_or_else(|_| unreachable!("validated at construction")),
-        );
-        // SAFETY: `config` borrows the heap buffer of `bytes` (an Arc kept in
-        // the same struct, never mutated or moved); it never outlives it.
-        let config: railgreen_core::Kernel<'static> = unsafe { std::mem::transmute(config) };
+        let t = table.bind(py).get();
+        // a Kernel<'static> on the Table's view; `bytes` keeps its buffer alive here too
+        let (config, bytes) = (railgreen_core::Kernel::new(&t.view), Arc::clone(&t.aligned));
         let state = HeapState::new(&config);
         Kernel {
             table,

@@ -175,6 +175,14 @@ fn state_floats(kernel: &Kernel<'_>) -> Option<usize> {
     kernel.n_loads().checked_mul(per_load)
 }
 
+/// Bytes of a state block for `kernel` (0 if it overflows).
+fn state_bytes(kernel: &Kernel<'_>) -> usize {
+    state_floats(kernel)
+        .and_then(|n| n.checked_mul(size_of::<f32>()))
+        .and_then(|n| n.checked_add(RG_KERNEL_STATE_HEADER_BYTES))
+        .unwrap_or(0)
+}
+
 /// A view of an initialised state block for `kernel`.
 ///
 /// # Safety
@@ -241,6 +249,27 @@ unsafe fn floats<'a>(p: *const f32, n: usize) -> Result<&'a [f32], rg_status> {
     }
     // SAFETY: by the contract.
     Ok(unsafe { core::slice::from_raw_parts(p, n) })
+}
+
+/// The table's kernel, the state's view and the `n` loads of a call, then `op` on them.
+///
+/// # Safety
+/// As [`rg_kernel_push`]; `op` may rely on the same contract for its own pointers.
+unsafe fn with_loads(
+    table: *const rg_table,
+    kernel: *mut rg_kernel,
+    loads_n: *const f32,
+    n: usize,
+    op: impl FnOnce(&Kernel<'static>, &mut StateView<'_>, &[f32]) -> Result<(), KernelError>,
+) -> rg_status {
+    // SAFETY: by the contract.
+    let parts = unsafe { (kernel_of(table), view_of(kernel), floats(loads_n, n)) };
+    match parts {
+        (Ok(config), Ok(mut view), Ok(loads)) => {
+            status(op(config, &mut view, loads).map_err(kernel_status))
+        }
+        (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => e,
+    }
 }
 
 /// Opens the table in `bytes` (`len` bytes, 4-byte aligned; the whole file
@@ -349,13 +378,7 @@ pub unsafe extern "C" fn rg_table_speed_m_per_s(table: *const rg_table) -> f64 {
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn rg_kernel_state_bytes(table: *const rg_table) -> usize {
     // SAFETY: by the contract.
-    let Ok(kernel) = (unsafe { kernel_of(table) }) else {
-        return 0;
-    };
-    state_floats(kernel)
-        .and_then(|n| n.checked_mul(size_of::<f32>()))
-        .and_then(|n| n.checked_add(RG_KERNEL_STATE_HEADER_BYTES))
-        .unwrap_or(0)
+    unsafe { kernel_of(table) }.map_or(0, state_bytes)
 }
 
 /// Initialises a kernel state for `table` in `storage` (`storage_bytes`
@@ -394,8 +417,7 @@ unsafe fn init(
     }
     // SAFETY: by the contract.
     let config = unsafe { kernel_of(table) }?;
-    // SAFETY: by the contract.
-    let needed = unsafe { rg_kernel_state_bytes(table) };
+    let needed = state_bytes(config);
     if storage.align_offset(RG_KERNEL_STATE_ALIGN) != 0 {
         return Err(rg_status::RG_ERR_STORAGE_MISALIGNED);
     }
@@ -445,17 +467,16 @@ pub unsafe extern "C" fn rg_kernel_step(
     displacement_m: *mut f32,
     n: usize,
 ) -> rg_status {
-    status((|| {
-        // SAFETY: by the contract.
-        let (config, mut view, loads) =
-            unsafe { (kernel_of(table)?, view_of(kernel)?, floats(loads_n, n)?) };
-        if displacement_m.is_null() {
-            return Err(rg_status::RG_ERR_NULL_POINTER);
-        }
-        // SAFETY: `n` writable floats by the contract.
-        let out = unsafe { core::slice::from_raw_parts_mut(displacement_m, n) };
-        config.step(&mut view, loads, out).map_err(kernel_status)
-    })())
+    if displacement_m.is_null() {
+        return rg_status::RG_ERR_NULL_POINTER;
+    }
+    // SAFETY: by the contract (`n` writable floats at `displacement_m`).
+    unsafe {
+        with_loads(table, kernel, loads_n, n, |config, view, loads| {
+            let out = core::slice::from_raw_parts_mut(displacement_m, n);
+            config.step(view, loads, out)
+        })
+    }
 }
 
 /// Pushes `loads_n[0..n]` (N) into the history without computing the
@@ -470,12 +491,12 @@ pub unsafe extern "C" fn rg_kernel_push(
     loads_n: *const f32,
     n: usize,
 ) -> rg_status {
-    status((|| {
-        // SAFETY: by the contract.
-        let (config, mut view, loads) =
-            unsafe { (kernel_of(table)?, view_of(kernel)?, floats(loads_n, n)?) };
-        config.push(&mut view, loads).map_err(kernel_status)
-    })())
+    // SAFETY: by the contract.
+    unsafe {
+        with_loads(table, kernel, loads_n, n, |config, view, loads| {
+            config.push(view, loads)
+        })
+    }
 }
 
 /// Fills the whole history with constant loads `loads_n[0..n]` (N), as if
@@ -491,12 +512,12 @@ pub unsafe extern "C" fn rg_kernel_prefill(
     loads_n: *const f32,
     n: usize,
 ) -> rg_status {
-    status((|| {
-        // SAFETY: by the contract.
-        let (config, mut view, loads) =
-            unsafe { (kernel_of(table)?, view_of(kernel)?, floats(loads_n, n)?) };
-        config.prefill(&mut view, loads).map_err(kernel_status)
-    })())
+    // SAFETY: by the contract.
+    unsafe {
+        with_loads(table, kernel, loads_n, n, |config, view, loads| {
+            config.prefill(view, loads)
+        })
+    }
 }
 
 /// Back to the unloaded track at phase 0 and step 0.
