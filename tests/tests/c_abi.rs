@@ -7,8 +7,8 @@
 //! On the host (`cc`, the system C compiler) the test runs in `cargo test
 //! --workspace`. The Cortex-M7 build (`arm-none-eabi-gcc`, Debian package
 //! `gcc-arm-none-eabi`; the `thumbv7em-none-eabihf` target; QEMU) is
-//! ignored there and runs with `cargo test -p railgreen-tests --test c_abi
-//! -- --ignored` (`.ci/run` does); without those tools it fails saying what
+//! ignored there and runs with `cargo test --workspace --test integration --
+//! --ignored c_abi::` (`.ci/run` does); without those tools it fails saying what
 //! to install.
 
 use std::path::{Path, PathBuf};
@@ -214,7 +214,7 @@ fn c_example_on_the_host_matches_the_rust_kernel_bit_for_bit() {
 }
 
 #[test]
-#[ignore = "needs arm-none-eabi-gcc, the thumbv7em-none-eabihf target and qemu-system-arm: run with `cargo test -p railgreen-tests --test c_abi -- --ignored`"]
+#[ignore = "needs arm-none-eabi-gcc, the thumbv7em-none-eabihf target and qemu-system-arm: run with `cargo test --workspace --test integration -- --ignored c_abi::`"]
 fn firmware_c_example_under_qemu_matches_the_rust_kernel_bit_for_bit() {
     let dir = tempfile::tempdir().expect("temp dir");
     let (table, bytes) = paper_table(dir.path());

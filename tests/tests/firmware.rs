@@ -18,7 +18,7 @@
 //!
 //! The two QEMU tests need `qemu-system-arm` and the `thumbv7em-none-eabihf`
 //! target, so `cargo test --workspace` lists them as ignored; run them with
-//! `cargo test -p railgreen-tests --test firmware -- --ignored` (`.ci/run`
+//! `cargo test --workspace --test integration -- --ignored firmware::` (`.ci/run`
 //! does). Run so without QEMU or the target, they fail saying what to install.
 
 use std::path::{Path, PathBuf};
@@ -117,7 +117,7 @@ fn small_table_is_reproducible() {
     assert!(
         committed == bytes,
         "firmware/tables/small.rgt differs from the generator; regenerate with \
-         RAILGREEN_WRITE_FIRMWARE_TABLE=1 cargo test -p railgreen-tests --test firmware"
+         RAILGREEN_WRITE_FIRMWARE_TABLE=1 cargo test --workspace --test integration firmware::small_table"
     );
 }
 
@@ -148,16 +148,23 @@ enum Variant {
     Speed,
 }
 
-/// Builds the firmware around `table` (default `tables/small.rgt`) running `steps` steps.
+/// Builds the firmware around `table` (default `tables/small.rgt`) running `steps` steps and
+/// returns a copy of its ELF that no later build overwrites.
+///
+/// Every variant builds in `firmware/target`, so the dependencies are compiled once (each
+/// variant used to have its own target directory, and its own fat-LTO build of them); builds
+/// are serialised by a lock, since parallel tests would otherwise replace each other's ELF
+/// between build and run.
 fn build_firmware_with(table: Option<&Path>, steps: u64, variant: Variant) -> PathBuf {
+    use std::sync::Mutex;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    static BUILD: Mutex<()> = Mutex::new(());
+    static COPIES: AtomicUsize = AtomicUsize::new(0);
     let dir = firmware_dir();
-    let target_dir = match (table, variant) {
-        (None, Variant::Kernel) => dir.join("target"),
-        (Some(_), Variant::Kernel) => dir.join("target/test-table"),
-        (None, Variant::Estimator) => dir.join("target/test-estimator"),
-        (Some(_), Variant::Estimator) => dir.join("target/test-estimator-table"),
-        (_, Variant::Speed) => dir.join("target/test-speed"),
-    };
+    let target_dir = dir.join("target");
+    let _build = BUILD
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let status = Command::new(cargo)
         .current_dir(&dir)
@@ -185,7 +192,14 @@ fn build_firmware_with(table: Option<&Path>, steps: u64, variant: Variant) -> Pa
         "firmware build failed ({status}); is the target installed? \
          rustup target add {TARGET}"
     );
-    target_dir.join(TARGET).join("release/railgreen-firmware")
+    let release = target_dir.join(TARGET).join("release");
+    // Numbered per test run (so the next run overwrites them instead of piling up).
+    let copy = release.join(format!(
+        "railgreen-firmware-test-{}",
+        COPIES.fetch_add(1, Ordering::Relaxed)
+    ));
+    std::fs::copy(release.join("railgreen-firmware"), &copy).expect("copy the firmware ELF");
+    copy
 }
 
 fn parse(out: &str) -> (usize, Vec<StepLine>) {
@@ -218,7 +232,7 @@ fn parse_steps(out: &str, expected_steps: u64) -> (usize, Vec<StepLine>) {
 }
 
 #[test]
-#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test -p railgreen-tests --test firmware -- --ignored`"]
+#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test --workspace --test integration -- --ignored firmware::`"]
 fn firmware_under_qemu_matches_host_kernel_bit_for_bit() {
     let elf = build_firmware();
     let out = run_qemu(&elf, &[]);
@@ -283,7 +297,7 @@ fn firmware_under_qemu_matches_host_kernel_bit_for_bit() {
 /// a step within the ≈ 14,000 cycles that dt = 29.3 µs leaves at 480 MHz
 /// (counted as instructions; measured 11,525 for both speeds).
 #[test]
-#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test -p railgreen-tests --test firmware -- --ignored`"]
+#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test --workspace --test integration -- --ignored firmware::`"]
 fn firmware_runs_the_paper_tables_bit_for_bit_within_the_m7_budget() {
     for speed in [20.0, 80.0] {
         let (bytes, report) = paper_table(speed);
@@ -382,7 +396,7 @@ fn elf32_symbol(elf: &[u8], name: &str) -> Option<(u32, u32)> {
 /// out-of-line `railgreen_step` (one instruction per translation block, no
 /// chaining); the log is split at the function's entry address.
 #[test]
-#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test -p railgreen-tests --test firmware -- --ignored`"]
+#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test --workspace --test integration -- --ignored firmware::`"]
 fn firmware_step_has_a_fixed_instruction_count() {
     let first = instructions_per_step(&build_firmware(), STEPS);
     eprintln!("firmware: {first} instructions per State::<2, 256, 0>::step (N = 2, L = 128)");
@@ -533,7 +547,7 @@ fn estimator_matches_host(table_bytes: &[u8], path: Option<&Path>, steps: u64) -
 /// The estimator on the M7: bit-exact with the host on the small table and on the paper
 /// tables (V = 20 and 80 m/s, `--accuracy 1e-2`), with its fixed instruction count.
 #[test]
-#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test -p railgreen-tests --test firmware -- --ignored`"]
+#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test --workspace --test integration -- --ignored firmware::`"]
 fn firmware_estimator_matches_host_bit_for_bit() {
     let small = estimator_matches_host(&TABLE.0, None, 100);
     eprintln!(
@@ -562,7 +576,7 @@ fn firmware_estimator_matches_host_bit_for_bit() {
 /// fixed instruction count against the constant-speed step on the 20 m/s
 /// table (issue 14: within 1.2×).
 #[test]
-#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test -p railgreen-tests --test firmware -- --ignored`"]
+#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test --workspace --test integration -- --ignored firmware::`"]
 fn firmware_speed_kernel_matches_host_within_the_step_budget() {
     use railgreen_core::{SpeedKernel, SpeedState, TableSet};
     let (slow, _) = paper_table(20.0);

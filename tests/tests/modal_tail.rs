@@ -145,8 +145,8 @@ fn n2_v80_spp16_p16_accuracy_1e2_vs_250ms() {
 
 /// Full size (the paper's dt, phases chosen by the build) against the
 /// direct solver with a 0.3 s memory; one test per case so that one can be
-/// run alone (`cargo test --release -p railgreen-tests --test modal_tail --
-/// --ignored full_size_n2_v80`). The direct solver needs d/(V·dt) phases:
+/// run alone (`cargo test --release --workspace --test integration --
+/// --ignored modal_tail::full_size_n2_v80`). The direct solver needs d/(V·dt) phases:
 /// 256 at 80 m/s, 1024 at 20 m/s (hours).
 macro_rules! full_size {
     ($($name:ident: $n:expr, $v:expr;)*) => {$(
