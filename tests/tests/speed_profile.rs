@@ -1,11 +1,14 @@
-//! Speed-scheduled kernel on a table set against the FE model along the same speed profile V(t).
+//! Speed-scheduled kernel on a table set against the FE model and the direct convolution along the same speed profile V(t).
 //!
-//! The FE model moves the loads by the profile's exact travelled distance;
-//! the kernel gets the same distance per tick (odometry) and takes its
-//! output from the set's tables around the current speed (nearest, or
-//! linear in speed). The difference measures the quasi-static use of
-//! nearby speeds' tables plus the tables' and the FE's own errors, which
-//! the constant-speed comparison at the first speed shows alone.
+//! The FE model and the direct convolution
+//! ([`direct_convolution_along`]: f64, hat fields of the standing track on
+//! a fine grid of source positions, a memory longer than the tables') move
+//! the loads by the profile's exact travelled distance; the kernel gets the
+//! same distance per tick (odometry) and takes its output from the set's
+//! tables around the current speed (nearest, or linear in speed). The
+//! difference measures the quasi-static use of nearby speeds' tables plus
+//! the tables' own errors (and the FE's mesh error against FE), which the
+//! constant-speed comparison at the first speed shows alone.
 
 use railgreen_core::{SpeedBlend, TableSet};
 use railgreen_precompute::Track;
@@ -14,6 +17,8 @@ use railgreen_precompute::run::speed::{SpeedProfile, run_speed_kernel};
 use railgreen_precompute::table::build::build_table;
 use railgreen_precompute::table::scenario::Scenario;
 use railgreen_precompute::table::set::encode_table_set;
+use railgreen_precompute::verify::along::direct_convolution_along;
+use railgreen_precompute::verify::convolution::direct_options;
 use railgreen_precompute::verify::fe::{FeConfig, FeModel};
 use railgreen_tests::positions;
 use std::f64::consts::PI;
@@ -119,23 +124,91 @@ fn against_fe(
         "FE {epb} el/bay, dt/{r}: {:.1} s",
         t_fe.elapsed().as_secs_f64()
     );
+    let fe_at_steps: Vec<Vec<f64>> = fe.w_m.iter().step_by(r).take(steps).cloned().collect();
     [SpeedBlend::Nearest, SpeedBlend::Linear]
         .into_iter()
         .map(|blend| {
             let run =
                 run_speed_kernel(&set, blend, None, profile, steps, load).expect("kernel run");
-            let err = (0..2)
-                .map(|k| {
-                    let (mut num, mut den) = (0.0, 0.0);
-                    for n in n0..steps {
-                        let (wk, wf) = (run.run.w_m[n][k], fe.w_m[n * r][k]);
-                        num += (wk - wf).powi(2);
-                        den += wf * wf;
-                    }
-                    (num / den).sqrt()
+            (blend, rel_rms_window(&run.run.w_m, &fe_at_steps, n0))
+        })
+        .collect()
+}
+
+/// Relative RMS per load over `[t0, t1]` s of `w[n][k]` against `reference[n][k]`.
+fn rel_rms_window(w: &[Vec<f64>], reference: &[Vec<f64>], n0: usize) -> Vec<f64> {
+    (0..2)
+        .map(|k| {
+            let (mut num, mut den) = (0.0, 0.0);
+            for (wk, rk) in w.iter().zip(reference).skip(n0) {
+                num += (wk[k] - rk[k]).powi(2);
+                den += rk[k] * rk[k];
+            }
+            (num / den).sqrt()
+        })
+        .collect()
+}
+
+/// The direct convolution along `profile` (memory `memory_s`, `sources_per_bay` grid
+/// sources) for every load history, over `steps` steps of the set's dt.
+fn direct_along(
+    set: &AlignedBytes,
+    profile: &SpeedProfile,
+    loads: &[&dyn Fn(usize, usize) -> f64],
+    memory_s: f64,
+    sources_per_bay: usize,
+    steps: usize,
+) -> Vec<Vec<Vec<f64>>> {
+    let set = TableSet::from_bytes(set.bytes()).expect("set reads back");
+    let dt = set.dt_s();
+    let s: Vec<f64> = (0..steps)
+        .map(|n| profile.distance_m(n as f64 * dt))
+        .collect();
+    let runs = direct_convolution_along(
+        &Track::paper(),
+        &positions(2),
+        &s,
+        dt,
+        memory_s,
+        loads,
+        &direct_options(),
+        sources_per_bay,
+    )
+    .expect("direct convolution along the profile");
+    eprintln!(
+        "direct along the profile: {memory_s} s memory, {sources_per_bay} sources per bay, {:.1} s",
+        runs[0].elapsed_s
+    );
+    runs.into_iter().map(|r| r.w_m).collect()
+}
+
+/// The kernel (both blends) against the direct convolution along `profile` over
+/// `[t0, t1]` s, for every load history: `[history][blend] -> (blend, error per load)`.
+fn against_direct(
+    set: &AlignedBytes,
+    profile: &SpeedProfile,
+    loads: &[&dyn Fn(usize, usize) -> f64],
+    memory_s: f64,
+    sources_per_bay: usize,
+    (t0, t1): (f64, f64),
+) -> Vec<Vec<(SpeedBlend, Vec<f64>)>> {
+    let dt = TableSet::from_bytes(set.bytes()).expect("set").dt_s();
+    let steps = (t1 / dt).ceil() as usize;
+    let n0 = (t0 / dt).ceil() as usize;
+    let direct = direct_along(set, profile, loads, memory_s, sources_per_bay, steps);
+    let table_set = TableSet::from_bytes(set.bytes()).expect("set reads back");
+    loads
+        .iter()
+        .zip(&direct)
+        .map(|(load, reference)| {
+            [SpeedBlend::Nearest, SpeedBlend::Linear]
+                .into_iter()
+                .map(|blend| {
+                    let run = run_speed_kernel(&table_set, blend, None, profile, steps, *load)
+                        .expect("kernel run");
+                    (blend, rel_rms_window(&run.run.w_m, reference, n0))
                 })
-                .collect();
-            (blend, err)
+                .collect()
         })
         .collect()
 }
@@ -143,7 +216,7 @@ fn against_fe(
 fn report(tag: &str, errors: &[(SpeedBlend, Vec<f64>)]) {
     for (blend, e) in errors {
         eprintln!(
-            "{tag}: {blend:?} vs FE rel RMS {:?}",
+            "{tag}: {blend:?} rel RMS {:?}",
             e.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>()
         );
     }
@@ -166,14 +239,14 @@ fn ramp_20_to_30_in_half_a_second_500hz_n2_against_fe() {
         2,
         window,
     );
-    report("constant 20 m/s", &constant);
+    report("constant 20 m/s vs FE", &constant);
     let ramp = SpeedProfile::Ramp {
         from: 20.0,
         to: 30.0,
         accel: 20.0,
     };
     let ramped = against_fe(&set, &ramp, &harmonic(500.0, dt), 10, 2, window);
-    report("ramp 20 -> 30 m/s at 20 m/s^2", &ramped);
+    report("ramp 20 -> 30 m/s at 20 m/s^2 vs FE", &ramped);
     for ((_, base), (blend, e)) in constant.iter().zip(&ramped) {
         for k in 0..2 {
             assert!(base[k] < 5e-3, "constant speed: {base:?}");
@@ -191,10 +264,10 @@ fn ramp_20_to_30_in_half_a_second_500hz_n2_against_fe() {
         2,
         window,
     );
-    report("constant 20 m/s, random loads 50..1200 Hz", &base);
+    report("constant 20 m/s, random loads 50..1200 Hz vs FE", &base);
     let ramped_random = against_fe(&set, &ramp, &random, 10, 2, window);
     report(
-        "ramp 20 -> 30 m/s, random loads 50..1200 Hz",
+        "ramp 20 -> 30 m/s, random loads 50..1200 Hz vs FE",
         &ramped_random,
     );
     // At constant speed this comparison already differs by 1.4-1.5 % (the
@@ -207,6 +280,48 @@ fn ramp_20_to_30_in_half_a_second_500hz_n2_against_fe() {
                 e[k] < b[k] + 3e-3,
                 "{blend:?}: {e:?} vs constant speed {b:?}"
             );
+        }
+    }
+}
+
+/// The paper's frequency, 1067 Hz (pinned-pinned), against the direct
+/// convolution along the steep acceleration 20 -> 30 m/s in 0.5 s (set of
+/// 20, 25, 30 m/s, 16 steps per period; reference memory 0.25 s, 64 grid
+/// sources per bay), harmonic and seeded random loads (50..1200 Hz). The
+/// direct convolution has no mesh error, so unlike the FE comparisons this
+/// one reaches the random loads: measured linear 3.5e-3 / 6.8e-3 (harmonic)
+/// and 6.8e-3 / 7.2e-3 (random), nearest 4.9e-3 / 1.00e-2 and 9.7e-3 /
+/// 1.02e-2; at a constant 20 m/s the same comparison gives 2.0e-3 / 2.3e-3
+/// and 1.3e-3 / 1.5e-3 (the full-size test repeats it), so the ramp adds
+/// the quasi-static use of the nearby speeds' tables. Linear blending meets
+/// the 1 % target; nearest misses it by 2 % of itself on the trailing load
+/// (guarded at 1.2 % against regressions).
+#[test]
+fn steep_ramp_20_to_30_1067hz_n2_against_direct() {
+    let set = set_of(&[20.0, 25.0, 30.0], 1067.0, 16.0);
+    let dt = 1.0 / (16.0 * 1067.0);
+    let (h, random) = (harmonic(1067.0, dt), random_band(dt, 7));
+    let loads: [&dyn Fn(usize, usize) -> f64; 2] = [&h, &random];
+    let ramp = SpeedProfile::Ramp {
+        from: 20.0,
+        to: 30.0,
+        accel: 20.0,
+    };
+    let ramped = against_direct(&set, &ramp, &loads, 0.25, 64, (0.1, 0.6));
+    for (name, errors) in ["harmonic 1067 Hz", "random 50..1200 Hz"]
+        .iter()
+        .zip(&ramped)
+    {
+        report(
+            &format!("{name}, ramp 20 -> 30 m/s in 0.5 s, vs direct"),
+            errors,
+        );
+        for (blend, e) in errors {
+            let bound = match blend {
+                SpeedBlend::Linear => 1e-2,
+                _ => 1.2e-2,
+            };
+            assert!(e.iter().all(|&x| x < bound), "{name}, {blend:?}: {e:?}");
         }
     }
 }
@@ -226,21 +341,21 @@ fn full_size_ramps_1067hz_n2_against_fe() {
         2,
         (0.2, 0.6),
     );
-    report("1067 Hz constant 20 m/s", &constant);
+    report("1067 Hz constant 20 m/s vs FE", &constant);
     let realistic = SpeedProfile::Ramp {
         from: 20.0,
         to: 30.0,
         accel: 1.0,
     };
     let r = against_fe(&set, &realistic, &harmonic(1067.0, dt), 20, 2, (0.2, 1.2));
-    report("1067 Hz ramp 20 m/s + 1 m/s^2", &r);
+    report("1067 Hz ramp 20 m/s + 1 m/s^2 vs FE", &r);
     let steep = SpeedProfile::Ramp {
         from: 20.0,
         to: 30.0,
         accel: 20.0,
     };
     let s = against_fe(&set, &steep, &harmonic(1067.0, dt), 20, 2, (0.2, 0.6));
-    report("1067 Hz ramp 20 -> 30 m/s in 0.5 s", &s);
+    report("1067 Hz ramp 20 -> 30 m/s in 0.5 s vs FE", &s);
     for (_, e) in r.iter().chain(&s) {
         assert!(e.iter().all(|x| x.is_finite()));
     }
@@ -262,22 +377,88 @@ fn full_size_braking_1067hz_n2_against_fe() {
         2,
         (0.2, 0.6),
     );
-    report("1067 Hz constant 80 m/s", &constant);
+    report("1067 Hz constant 80 m/s vs FE", &constant);
     let realistic = SpeedProfile::Ramp {
         from: 80.0,
         to: 60.0,
         accel: 1.5,
     };
     let r = against_fe(&set, &realistic, &harmonic(1067.0, dt), 20, 2, (0.2, 1.2));
-    report("1067 Hz braking 80 m/s - 1.5 m/s^2", &r);
+    report("1067 Hz braking 80 m/s - 1.5 m/s^2 vs FE", &r);
     let steep = SpeedProfile::Ramp {
         from: 80.0,
         to: 60.0,
         accel: 40.0,
     };
     let s = against_fe(&set, &steep, &harmonic(1067.0, dt), 20, 2, (0.2, 0.6));
-    report("1067 Hz braking 80 -> 60 m/s in 0.5 s", &s);
+    report("1067 Hz braking 80 -> 60 m/s in 0.5 s vs FE", &s);
     for (_, e) in r.iter().chain(&s) {
         assert!(e.iter().all(|x| x.is_finite()));
+    }
+}
+
+/// Full size against the direct convolution (32 steps per period, reference
+/// memory 0.3 s, 128 grid sources per bay): the four ramps of issue 14 at
+/// 1067 Hz, harmonic and seeded random loads, with the constant-speed
+/// baselines, the realistic ramps over 1.2 s. `--ignored` (about an hour).
+#[test]
+#[ignore = "full size against the direct convolution along the profiles: about an hour"]
+fn full_size_ramps_1067hz_n2_against_direct() {
+    let dt = 1.0 / (32.0 * 1067.0);
+    let (h, random) = (harmonic(1067.0, dt), random_band(dt, 7));
+    let loads: [&dyn Fn(usize, usize) -> f64; 2] = [&h, &random];
+    let names = ["harmonic 1067 Hz", "random 50..1200 Hz"];
+    let ramp = |from: f64, to: f64, accel: f64| SpeedProfile::Ramp { from, to, accel };
+    let cases: [(&[f64], &str, SpeedProfile, f64); 6] = [
+        (
+            &[20.0, 25.0, 30.0],
+            "constant 20 m/s",
+            SpeedProfile::Points(vec![(0.0, 20.0)]),
+            0.6,
+        ),
+        (
+            &[20.0, 25.0, 30.0],
+            "20 m/s + 1 m/s^2",
+            ramp(20.0, 30.0, 1.0),
+            1.2,
+        ),
+        (
+            &[20.0, 25.0, 30.0],
+            "20 -> 30 m/s in 0.5 s",
+            ramp(20.0, 30.0, 20.0),
+            0.6,
+        ),
+        (
+            &[60.0, 70.0, 80.0],
+            "constant 80 m/s",
+            SpeedProfile::Points(vec![(0.0, 80.0)]),
+            0.6,
+        ),
+        (
+            &[60.0, 70.0, 80.0],
+            "80 m/s - 1.5 m/s^2",
+            ramp(80.0, 60.0, 1.5),
+            1.2,
+        ),
+        (
+            &[60.0, 70.0, 80.0],
+            "80 -> 60 m/s in 0.5 s",
+            ramp(80.0, 60.0, 40.0),
+            0.6,
+        ),
+    ];
+    let mut sets: Vec<(&[f64], AlignedBytes)> = Vec::new();
+    for (speeds, tag, profile, t1) in &cases {
+        if !sets.iter().any(|(s, _)| s == speeds) {
+            sets.push((speeds, set_of(speeds, 1067.0, 32.0)));
+        }
+        let set = &sets.iter().find(|(s, _)| s == speeds).expect("built").1;
+        let errors = against_direct(set, profile, &loads, 0.3, 128, (0.1, *t1));
+        for (name, e) in names.iter().zip(&errors) {
+            report(&format!("full size, {name}, {tag}, vs direct"), e);
+            for (blend, x) in e {
+                assert!(x.iter().all(|v| v.is_finite()), "{tag} {blend:?}: {x:?}");
+            }
+        }
     }
 }

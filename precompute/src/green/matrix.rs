@@ -258,7 +258,8 @@ pub fn green_matrices_with(
     })
 }
 
-fn merge(mut ranges: Vec<Range<i64>>) -> Vec<Range<i64>> {
+/// Sorted ranges, overlapping or touching ones merged.
+pub(crate) fn merge(mut ranges: Vec<Range<i64>>) -> Vec<Range<i64>> {
     ranges.sort_by_key(|r| r.start);
     let mut out: Vec<Range<i64>> = Vec::new();
     for r in ranges {

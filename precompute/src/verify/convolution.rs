@@ -100,7 +100,27 @@ pub fn commensurate_dt(speed_m_per_s: f64, dt_s: f64, bay_m: f64) -> (f64, usize
     (bay_m / (speed_m_per_s * m), m as usize)
 }
 
-fn bad(message: &str) -> SolveError {
+/// The load histories sampled, `[history j][load i][step n]` (N); an error names a non-finite one.
+pub(super) fn sampled_loads(
+    loads: &[&dyn Fn(usize, usize) -> f64],
+    n_loads: usize,
+    steps: usize,
+) -> Result<Vec<Vec<Vec<f64>>>, SolveError> {
+    let mut p = vec![vec![vec![0.0; steps]; n_loads]; loads.len()];
+    for (pj, load) in p.iter_mut().zip(loads) {
+        for (i, row) in pj.iter_mut().enumerate() {
+            for (n, v) in row.iter_mut().enumerate() {
+                *v = load(i, n);
+                if !v.is_finite() {
+                    return Err(bad(&format!("load {i} is {v} at step {n}")));
+                }
+            }
+        }
+    }
+    Ok(p)
+}
+
+pub(super) fn bad(message: &str) -> SolveError {
     SolveError {
         omega: f64::NAN,
         message: message.into(),
@@ -165,18 +185,7 @@ pub fn direct_convolution_many(
     }
     let n_loads = positions_m.len();
     let lags = ((memory_s / dt).ceil() as usize).max(2);
-    // Loads, [j][i][n].
-    let mut p = vec![vec![vec![0.0; steps]; n_loads]; loads.len()];
-    for (pj, load) in p.iter_mut().zip(loads) {
-        for (i, row) in pj.iter_mut().enumerate() {
-            for (n, v) in row.iter_mut().enumerate() {
-                *v = load(i, n);
-                if !v.is_finite() {
-                    return Err(bad(&format!("load {i} is {v} at step {n}")));
-                }
-            }
-        }
-    }
+    let p = sampled_loads(loads, n_loads, steps)?;
     // Steps grouped by phase.
     let mut groups: BTreeMap<i64, (f64, Vec<usize>)> = BTreeMap::new();
     for n in 0..steps {
