@@ -58,6 +58,7 @@ use nalgebra::{SMatrix, SVector};
 
 use crate::error::ContactError;
 use crate::kernel::{Kernel, StateView};
+use crate::schedule::{SpeedKernel, SpeedStateView, SpeedStep};
 
 /// Maximum number of Newton iterations per step (fixed bound on the cost).
 ///
@@ -229,6 +230,15 @@ pub struct ContactStep<const N: usize> {
 pub struct Coupling<'t, 's, const N: usize> {
     kernel: Kernel<'t>,
     state: StateView<'s>,
+    dynamics: WheelDynamics<N>,
+}
+
+/// The wheels on their Hertz springs (Newmark average acceleration): what
+/// [`Coupling`] and [`SpeedCoupling`] share, the configuration (wheels,
+/// dt) with the wheels' state (displacement, velocity, acceleration, last
+/// forces and rail displacements).
+#[derive(Clone, Copy, Debug)]
+struct WheelDynamics<const N: usize> {
     wheels: [Wheel; N],
     dt_s: f32,
     /// Newmark wheel compliance per step β = dt²/(4m) (m/N).
@@ -318,30 +328,18 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
         if let Some(wheel) = roughness_m.iter().position(|r| !r.is_finite()) {
             return Err(ContactError::NonFiniteRoughness { wheel });
         }
-        let static_load = SVector::<f32, N>::from(wheels.map(|w| w.static_load_n));
+        let static_load = wheels.map(|w| w.static_load_n);
         state.reset();
-        kernel.prefill(&mut state, static_load.as_slice())?;
-        let dt_s = kernel.dt_s() as f32;
-        let (history, a_mat) = rail_terms(&kernel, &state)?;
-        let w0 = history + a_mat * static_load;
-        let delta0 = SVector::<f32, N>::from(wheels.map(|w| w.static_compression_m()));
-        let hertz = SVector::<f32, N>::from(wheels.map(|w| w.hertz_n_per_m1_5));
+        kernel.prefill(&mut state, &static_load)?;
+        let terms = rail_terms(&kernel, &state)?;
+        let dynamics = WheelDynamics::at_rest(wheels, kernel.dt_s() as f32, terms, roughness_m);
         // t_0 is the equilibrium instant with P = Q: record it, so that the
         // first step computes t_1.
-        kernel.push(&mut state, static_load.as_slice())?;
+        kernel.push(&mut state, &static_load)?;
         Ok(Self {
             kernel,
             state,
-            wheels,
-            dt_s,
-            beta: SVector::<f32, N>::from(wheels.map(|w| dt_s * dt_s / (4.0 * w.unsprung_mass_kg))),
-            hertz,
-            static_load,
-            z: w0 + SVector::from(roughness_m) + delta0,
-            v: SVector::zeros(),
-            a: SVector::zeros(),
-            force: static_load,
-            rail: w0,
+            dynamics,
         })
     }
 
@@ -427,7 +425,7 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn wheels(&self) -> &[Wheel; N] {
-        &self.wheels
+        &self.dynamics.wheels
     }
 
     /// Contact forces of the last step (N); the static loads before the first.
@@ -449,7 +447,7 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn forces_n(&self) -> [f32; N] {
-        self.force.into()
+        self.dynamics.force.into()
     }
 
     /// Wheel displacements z_k (m, downward).
@@ -473,7 +471,7 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn wheel_displacement_m(&self) -> [f32; N] {
-        self.z.into()
+        self.dynamics.z.into()
     }
 
     /// Rail displacements under the wheels w_k of the last step (m, downward);
@@ -497,7 +495,7 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn rail_displacement_m(&self) -> [f32; N] {
-        self.rail.into()
+        self.dynamics.rail.into()
     }
 
     /// Wheel accelerations z_k'' of the last step (m/s², downward); 0 before the first.
@@ -520,7 +518,7 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn wheel_acceleration_m_per_s2(&self) -> [f32; N] {
-        self.a.into()
+        self.dynamics.a.into()
     }
 
     /// Wheel velocities z_k' (m/s, downward).
@@ -542,7 +540,7 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn wheel_velocity_m_per_s(&self) -> [f32; N] {
-        self.v.into()
+        self.dynamics.v.into()
     }
 
     /// Advances one time step, to t_n = n·dt with n = `state().steps()`
@@ -574,11 +572,256 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn step(&mut self, roughness_m: [f32; N]) -> Result<ContactStep<N>, ContactError> {
-        if let Some(wheel) = roughness_m.iter().position(|r| !r.is_finite()) {
-            return Err(ContactError::NonFiniteRoughness { wheel });
+        check_roughness(&roughness_m)?;
+        let terms = rail_terms(&self.kernel, &self.state)?;
+        let (step, next) = self.dynamics.solve(terms, roughness_m)?;
+        self.kernel.push(&mut self.state, &step.force_n)?;
+        self.dynamics = next;
+        Ok(step)
+    }
+}
+
+/// N wheels on Hertz springs coupled to a [`SpeedKernel`]: [`Coupling`] for
+/// a train that brakes or accelerates. Each step is given, with the
+/// roughness under each wheel, the distance the train travelled during the
+/// tick (odometry); the rail terms come from the table(s) around the
+/// current speed ([`SpeedKernel::rail_terms`]), the forces are solved as in
+/// [`Coupling::step`] and pushed with [`SpeedKernel::advance`]. At a table's
+/// own speed it is that table's [`Coupling`] bit for bit.
+///
+/// ```
+/// # #[repr(C, align(4))]
+/// # struct Aligned<B: ?Sized>(B);
+/// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+/// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+/// use railgreen_core::{Kernel, SpeedCoupling, SpeedKernel, SpeedState, TableSet, Wheel};
+/// // tests/data/speeds_f32.rgs: N = 1, H = 2, M = 1 at 10 and 20 m/s, dt = 0.1 ms
+/// let set = TableSet::from_bytes(&SET.0)?;
+/// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+/// let schedule = SpeedKernel::new(&kernels)?;
+/// let mut storage = SpeedState::<1, 4, 1>::new(&schedule)?;
+/// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
+/// // in static equilibrium at 12 m/s (1.2 mm per tick)
+/// let mut c = SpeedCoupling::new(schedule, storage.view(), [wheel], [0.0], 1.2e-3)?;
+/// assert_eq!(c.forces_n(), [75e3]);
+/// let (s, info) = c.step([1e-5], 1.3e-3)?; // a 10 µm dip, at 13 m/s
+/// assert!(s.converged && s.force_n[0] < 75e3 && info.table_index == 0);
+/// # Ok::<(), Box<dyn core::error::Error>>(())
+/// ```
+#[derive(Debug)]
+pub struct SpeedCoupling<'k, 't, 's, const N: usize> {
+    schedule: SpeedKernel<'k, 't>,
+    state: SpeedStateView<'s>,
+    dynamics: WheelDynamics<N>,
+}
+
+/// [`rail_terms`] of a speed-scheduled tick, and the tick's [`SpeedStep`].
+type SpeedRailTerms<const N: usize> = ((SVector<f32, N>, SMatrix<f32, N, N>), SpeedStep);
+
+fn speed_rail_terms<const N: usize>(
+    schedule: &SpeedKernel<'_, '_>,
+    state: &mut SpeedStateView<'_>,
+    travelled_m: f32,
+) -> Result<SpeedRailTerms<N>, ContactError> {
+    let mut history = SVector::<f32, N>::zeros();
+    let mut rows = [[0.0f32; N]; N];
+    let info = schedule.rail_terms(
+        state,
+        travelled_m,
+        history.as_mut_slice(),
+        rows.as_flattened_mut(),
+    )?;
+    // `rows[k][i]` is row-major; nalgebra reads arrays by columns
+    Ok((
+        (history, SMatrix::<f32, N, N>::from(rows).transpose()),
+        info,
+    ))
+}
+
+impl<'k, 't, 's, const N: usize> SpeedCoupling<'k, 't, 's, N> {
+    /// Couples `wheels` to `schedule` in static equilibrium at the speed of
+    /// `travelled_m` (m per tick): prefills `state` with the static loads
+    /// ([`SpeedKernel::prefill`]) and puts each wheel at rest as
+    /// [`Coupling::new`] does; t_0 is pushed.
+    ///
+    /// Errors: those of [`Coupling::new`], and [`ContactError::Kernel`] with
+    /// [`KernelError::SpeedOutOfRange`](crate::KernelError::SpeedOutOfRange)
+    /// or [`KernelError::BadTravelledDistance`](crate::KernelError::BadTravelledDistance).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{ContactError, KernelError, Kernel, SpeedCoupling, SpeedKernel};
+    /// use railgreen_core::{SpeedState, TableSet, Wheel};
+    /// let set = TableSet::from_bytes(&SET.0)?; // 10 and 20 m/s, dt = 0.1 ms
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// let mut storage = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
+    /// // 30 m/s is outside the set
+    /// let e = SpeedCoupling::new(schedule, storage.view(), [wheel], [0.0], 3e-3).err();
+    /// assert!(matches!(e, Some(ContactError::Kernel(KernelError::SpeedOutOfRange { .. }))));
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn new(
+        schedule: SpeedKernel<'k, 't>,
+        mut state: SpeedStateView<'s>,
+        wheels: [Wheel; N],
+        roughness_m: [f32; N],
+        travelled_m: f32,
+    ) -> Result<Self, ContactError> {
+        for (k, w) in wheels.iter().enumerate() {
+            w.validate(k)?;
         }
+        check_roughness(&roughness_m)?;
+        let static_load = wheels.map(|w| w.static_load_n);
+        schedule.prefill(&mut state, &static_load, travelled_m)?;
+        let (terms, _) = speed_rail_terms::<N>(&schedule, &mut state, travelled_m)?;
+        let dt_s = schedule.kernels().first().map_or(0.0, |k| k.dt_s() as f32);
+        let dynamics = WheelDynamics::at_rest(wheels, dt_s, terms, roughness_m);
+        schedule.advance(&mut state, &static_load, travelled_m)?;
+        Ok(Self {
+            schedule,
+            state,
+            dynamics,
+        })
+    }
+
+    /// The speed-scheduled kernel (the table set).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// # use railgreen_core::{Kernel, SpeedCoupling, SpeedKernel, SpeedState, TableSet, Wheel};
+    /// # let set = TableSet::from_bytes(&SET.0)?;
+    /// # let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// # let mut storage = SpeedState::<1, 4, 1>::new(&SpeedKernel::new(&kernels)?)?;
+    /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
+    /// let c = SpeedCoupling::new(SpeedKernel::new(&kernels)?, storage.view(), [wheel], [0.0], 1.2e-3)?;
+    /// assert_eq!(c.schedule().kernels().len(), 2);
+    /// assert_eq!(c.state().cursor().cursor().steps(), 1); // t_0
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn schedule(&self) -> &SpeedKernel<'k, 't> {
+        &self.schedule
+    }
+
+    /// The kernel state (load history, tails, phase, step count).
+    ///
+    /// See [`Self::schedule`] for an example.
+    pub fn state(&self) -> &SpeedStateView<'s> {
+        &self.state
+    }
+
+    /// The last contact forces P_k (N); the static loads after [`Self::new`].
+    ///
+    /// See [`SpeedCoupling`] for an example.
+    pub fn forces_n(&self) -> [f32; N] {
+        self.dynamics.force.into()
+    }
+
+    /// The wheel displacements z_k (m, downward).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// # use railgreen_core::{Kernel, SpeedCoupling, SpeedKernel, SpeedState, TableSet, Wheel};
+    /// # let set = TableSet::from_bytes(&SET.0)?;
+    /// # let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// # let mut storage = SpeedState::<1, 4, 1>::new(&SpeedKernel::new(&kernels)?)?;
+    /// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
+    /// let c = SpeedCoupling::new(SpeedKernel::new(&kernels)?, storage.view(), [wheel], [0.0], 1.2e-3)?;
+    /// // at rest: the rail's static deflection plus the Hertz compression
+    /// let z = c.rail_displacement_m()[0] + wheel.static_compression_m();
+    /// assert!((c.wheel_displacement_m()[0] - z).abs() <= 1e-6 * z);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn wheel_displacement_m(&self) -> [f32; N] {
+        self.dynamics.z.into()
+    }
+
+    /// The rail displacements under the wheels w_k (m, downward).
+    ///
+    /// See [`Self::wheel_displacement_m`] for an example.
+    pub fn rail_displacement_m(&self) -> [f32; N] {
+        self.dynamics.rail.into()
+    }
+
+    /// One step: the wheels move on by `travelled_m` (m, odometry of this
+    /// tick) over `roughness_m` (m, one per wheel); returns the contact
+    /// step and the kernel's [`SpeedStep`] (table used, tail warm,
+    /// standstill).
+    ///
+    /// Errors (state unchanged but for the bracket's tail slots):
+    /// [`ContactError::NonFiniteRoughness`], [`ContactError::NonFiniteForce`],
+    /// and [`ContactError::Kernel`] for a bad distance or a speed outside the set.
+    ///
+    /// See [`SpeedCoupling`] for an example.
+    pub fn step(
+        &mut self,
+        roughness_m: [f32; N],
+        travelled_m: f32,
+    ) -> Result<(ContactStep<N>, SpeedStep), ContactError> {
+        check_roughness(&roughness_m)?;
+        let (terms, info) = speed_rail_terms::<N>(&self.schedule, &mut self.state, travelled_m)?;
+        let (step, next) = self.dynamics.solve(terms, roughness_m)?;
+        self.schedule
+            .advance(&mut self.state, &step.force_n, travelled_m)?;
+        self.dynamics = next;
+        Ok((step, info))
+    }
+}
+
+fn check_roughness<const N: usize>(roughness_m: &[f32; N]) -> Result<(), ContactError> {
+    match roughness_m.iter().position(|r| !r.is_finite()) {
+        Some(wheel) => Err(ContactError::NonFiniteRoughness { wheel }),
+        None => Ok(()),
+    }
+}
+
+impl<const N: usize> WheelDynamics<N> {
+    /// Wheels at rest in static equilibrium on a rail prefilled with their
+    /// static loads, whose rail terms are `(history, A)`: each wheel at
+    /// `w0_k + r0_k + δ0_k` with `w0 = history + A·Q`.
+    fn at_rest(
+        wheels: [Wheel; N],
+        dt_s: f32,
+        (history, a_mat): (SVector<f32, N>, SMatrix<f32, N, N>),
+        roughness_m: [f32; N],
+    ) -> Self {
+        let static_load = SVector::<f32, N>::from(wheels.map(|w| w.static_load_n));
+        let w0 = history + a_mat * static_load;
+        let delta0 = SVector::<f32, N>::from(wheels.map(|w| w.static_compression_m()));
+        Self {
+            wheels,
+            dt_s,
+            beta: SVector::<f32, N>::from(wheels.map(|w| dt_s * dt_s / (4.0 * w.unsprung_mass_kg))),
+            hertz: SVector::<f32, N>::from(wheels.map(|w| w.hertz_n_per_m1_5)),
+            static_load,
+            z: w0 + SVector::from(roughness_m) + delta0,
+            v: SVector::zeros(),
+            a: SVector::zeros(),
+            force: static_load,
+            rail: w0,
+        }
+    }
+
+    /// One step's contact forces for the rail terms `(history, A)` of this
+    /// tick (`w = history + A·P`) and the roughness under each wheel: the
+    /// step and the wheels' next state (the caller commits it once the
+    /// forces are pushed to its kernel).
+    fn solve(
+        &self,
+        (history, a_mat): (SVector<f32, N>, SMatrix<f32, N, N>),
+        roughness_m: [f32; N],
+    ) -> Result<(ContactStep<N>, Self), ContactError> {
         let dt = self.dt_s;
-        let (history, a_mat) = rail_terms(&self.kernel, &self.state)?;
         let m_mat = a_mat + SMatrix::from_diagonal(&self.beta);
         let z_pred = self.z
             + self.v * dt
@@ -635,13 +878,7 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
         if let Some(wheel) = bad(&force).or(bad(&z)).or(bad(&v)).or(bad(&rail)) {
             return Err(ContactError::NonFiniteForce { wheel });
         }
-        self.kernel.push(&mut self.state, force.as_slice())?;
-        self.force = force;
-        self.z = z;
-        self.v = v;
-        self.a = a;
-        self.rail = rail;
-        Ok(ContactStep {
+        let step = ContactStep {
             force_n: force.into(),
             rail_m: rail.into(),
             wheel_m: z.into(),
@@ -649,7 +886,16 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
             compression_m: (z - rail - SVector::from(roughness_m)).into(),
             iterations,
             converged,
-        })
+        };
+        let next = Self {
+            z,
+            v,
+            a,
+            force,
+            rail,
+            ..*self
+        };
+        Ok((step, next))
     }
 }
 

@@ -457,7 +457,7 @@ impl<'t> Kernel<'t> {
 
     /// The lag-0 weight W_{k,i}(φ_p, 0) (m/N).
     #[inline(always)]
-    fn lag0(&self, p: usize, k: usize, i: usize) -> f32 {
+    pub(crate) fn lag0(&self, p: usize, k: usize, i: usize) -> f32 {
         let row = self.row_index(p, k, i);
         let r = row * self.lags;
         match self.table.payload() {
@@ -469,7 +469,7 @@ impl<'t> Kernel<'t> {
         }
     }
 
-    fn history_into(&self, s: &Parts<'_>, out: &mut [f32]) {
+    pub(crate) fn history_into(&self, s: &Parts<'_>, out: &mut [f32]) {
         let rows = self.phase_rows(s.cursor.phase);
         for (k, out_k) in out.iter_mut().enumerate() {
             *out_k = self.history_at(s, rows, k);
@@ -479,7 +479,12 @@ impl<'t> Kernel<'t> {
     /// Displacement under load `k` due to the past loads, at the phase rows
     /// `(p0, p1, f)` of [`Self::phase_rows`].
     #[inline]
-    fn history_at(&self, s: &Parts<'_>, (p0, p1, f): (usize, usize, f32), k: usize) -> f32 {
+    pub(crate) fn history_at(
+        &self,
+        s: &Parts<'_>,
+        (p0, p1, f): (usize, usize, f32),
+        k: usize,
+    ) -> f32 {
         let g = 1.0 - f;
         let past_len = self.lags - 1;
         let tail_len = 2 * self.modes.len();
@@ -572,12 +577,24 @@ impl<'t> Kernel<'t> {
         head + tail
     }
 
-    fn instant_into(&self, cursor: &Cursor, out: &mut [f32]) {
+    pub(crate) fn instant_into(&self, cursor: &Cursor, out: &mut [f32]) {
         let (p0, p1, f) = self.phase_rows(cursor.phase);
         let g = 1.0 - f;
         for (r, a) in out.iter_mut().enumerate() {
             let (k, i) = (r / self.n.max(1), r % self.n.max(1));
             *a = g * self.lag0(p0, k, i) + f * self.lag0(p1, k, i);
+        }
+    }
+
+    /// The static compliance at phase `q` into `out` (N·N, row-major, m/N):
+    /// [`Self::static_response_at`] is `Σ_i out[k·N + i] · P_i`.
+    pub(crate) fn static_instant_into(&self, q: u32, out: &mut [f32]) {
+        let (p0, p1, f) = self.phase_rows(q);
+        let g = 1.0 - f;
+        for (r, a) in out.iter_mut().enumerate() {
+            let (k, i) = (r / self.n.max(1), r % self.n.max(1));
+            let (r0, r1) = (self.row_index(p0, k, i), self.row_index(p1, k, i));
+            *a = g * self.row_sum(r0) + f * self.row_sum(r1);
         }
     }
 
@@ -832,7 +849,16 @@ impl<'t> Kernel<'t> {
             {
                 ring.fill(x);
             }
-            let (re, im) = self.tail_mut(state.modes, i, state.mode_capacity);
+        }
+        self.prefill_tails(state.modes, state.mode_capacity, loads);
+        Ok(())
+    }
+
+    /// This table's tail recursions in `modes` (`mode_capacity` per load) in
+    /// the steady state of the constant `loads`: `x / (1 − z)` per mode.
+    pub(crate) fn prefill_tails(&self, modes: &mut [f32], mode_capacity: usize, loads: &[f32]) {
+        for (i, &x) in loads.iter().enumerate() {
+            let (re, im) = self.tail_mut(modes, i, mode_capacity);
             let poles = self.modes.poles_re.iter().zip(self.modes.poles_im);
             for ((re, im), (&zr, &zi)) in re.iter_mut().zip(im.iter_mut()).zip(poles) {
                 // x / (1 − z) = x (1 − z̄) / |1 − z|²
@@ -842,7 +868,6 @@ impl<'t> Kernel<'t> {
                 *im = x * v / den;
             }
         }
-        Ok(())
     }
 }
 

@@ -23,7 +23,7 @@ pub mod table_set;
 #[cfg(test)]
 mod test_table;
 
-pub use contact::{ContactStep, Coupling, Wheel};
+pub use contact::{ContactStep, Coupling, SpeedCoupling, Wheel};
 pub use error::{ContactError, EstimateError, KernelError, TableError, TableSetError};
 pub use estimate::{EstimateStep, Estimator, EstimatorConfig};
 #[cfg(feature = "std")]

@@ -116,6 +116,9 @@ pub struct SpeedCursor {
     tables: [Option<u16>; 2],
     /// Steps each slot's tail has run since its table entered it (saturating).
     warm_steps: [u32; 2],
+    /// Set by [`SpeedKernel::prefill`]: the ring holds a history from before
+    /// step 0, so a table entering the bracket early has not seen it.
+    prefilled: bool,
 }
 
 impl SpeedCursor {
@@ -674,6 +677,198 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
         self.shape(out.len(), state.ring_len, state.mode_capacity)?;
         Kernel::check(loads)?;
+        let plan = self.plan(state, travelled_m)?;
+        let step = self.output(state, loads, &plan, out);
+        self.advance_with(state, loads, &plan);
+        Ok(step)
+    }
+
+    /// The two parts of the output of a tick in which the train moves
+    /// `travelled_m` (m): into `history` (N, m) the displacement under each
+    /// load due to the past loads, into `instant` (N·N, row-major, m/N) the
+    /// weights of the current loads, from the table(s) [`Self::step`] would
+    /// use, so that its output is `history + instant · loads` (up to
+    /// rounding; at standstill the history is 0 and `instant` the static
+    /// compliance). For a coupled step ([`SpeedCoupling`](crate::SpeedCoupling)):
+    /// solve for the loads, then [`Self::advance`] with them. Like a step it
+    /// may put the bracket's tables in the tail slots; the history and phase
+    /// are unchanged.
+    ///
+    /// Errors (state unchanged): [`KernelError::ShapeMismatch`] (also for
+    /// `history.len() ≠ N` or `instant.len() ≠ N²`),
+    /// [`KernelError::BadTravelledDistance`], [`KernelError::SpeedOutOfRange`].
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, SpeedState, TableSet};
+    /// // tests/data/speeds_f32.rgs: N = 1, H = 2, M = 1 at 10 and 20 m/s, dt = 0.1 ms
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// let mut view = state.view();
+    /// let (mut h, mut a) = ([0.0f32; 1], [0.0f32; 1]);
+    /// schedule.rail_terms(&mut view, 1.2e-3, &mut h, &mut a)?; // 12 m/s
+    /// assert_eq!((h[0], a[0]), (0.0, 2e-9)); // unloaded; lag 0 of the 10 m/s table
+    /// schedule.advance(&mut view, &[1e5], 1.2e-3)?;
+    /// schedule.rail_terms(&mut view, 1.2e-3, &mut h, &mut a)?;
+    /// let w = h[0] + a[0] * 5e4; // what a step with 50 kN outputs:
+    /// let (w_step, _) = state.clone().step(&schedule, [5e4], 1.2e-3)?;
+    /// assert!((w - w_step[0]).abs() <= 1e-6 * w_step[0].abs());
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn rail_terms(
+        &self,
+        state: &mut SpeedStateView<'_>,
+        travelled_m: f32,
+        history: &mut [f32],
+        instant: &mut [f32],
+    ) -> Result<SpeedStep, KernelError> {
+        self.shape(state.loads, state.ring_len, state.mode_capacity)?;
+        self.shape(history.len(), state.ring_len, state.mode_capacity)?;
+        if instant.len() != self.n * self.n {
+            return Err(KernelError::ShapeMismatch {
+                table_loads: self.n,
+                table_lags: self.lags,
+                table_modes: self.max_modes,
+                state_loads: instant.len(),
+                ring_len: state.ring_len,
+                mode_capacity: state.mode_capacity,
+            });
+        }
+        let plan = self.plan(state, travelled_m)?;
+        if plan.standstill {
+            history.fill(0.0);
+            if let Some(k0) = self.kernels.first() {
+                k0.static_instant_into(state.cursor.cursor.phase, instant);
+            }
+            return Ok(STANDSTILL);
+        }
+        let choice = self.choose(state, &plan);
+        if let Some((kernel, slot)) = choice.first {
+            let parts = state.parts(slot);
+            kernel.history_into(&parts, history);
+            kernel.instant_into(&parts.cursor, instant);
+        }
+        if let Some((kernel, slot, g)) = choice.second {
+            let parts = state.parts(slot);
+            let rows = kernel.phase_rows(parts.cursor.phase);
+            for (k, h) in history.iter_mut().enumerate() {
+                *h = (1.0 - g) * *h + g * kernel.history_at(&parts, rows, k);
+            }
+            let (p0, p1, f) = rows;
+            for (r, a) in instant.iter_mut().enumerate() {
+                let (k, i) = (r / self.n.max(1), r % self.n.max(1));
+                let a2 = (1.0 - f) * kernel.lag0(p0, k, i) + f * kernel.lag0(p1, k, i);
+                *a = (1.0 - g) * *a + g * a2;
+            }
+        }
+        Ok(choice.step)
+    }
+
+    /// The second half of a coupled tick (after [`Self::rail_terms`] with the
+    /// same `travelled_m`): pushes the tick's `loads` (N), feeds the bracket
+    /// tables' tails, advances the phase by `travelled_m` (m).
+    ///
+    /// Errors (state unchanged): those of [`Self::step`].
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, KernelError, SpeedKernel, SpeedState, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// let mut view = state.view();
+    /// schedule.advance(&mut view, &[1e5], 1.2e-3)?;
+    /// assert_eq!(view.cursor().cursor().steps(), 1);
+    /// let e = schedule.advance(&mut view, &[f32::NAN], 1.2e-3).err();
+    /// assert_eq!(e, Some(KernelError::NonFiniteLoad { load: 0 }));
+    /// assert_eq!(view.cursor().cursor().steps(), 1);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn advance(
+        &self,
+        state: &mut SpeedStateView<'_>,
+        loads: &[f32],
+        travelled_m: f32,
+    ) -> Result<(), KernelError> {
+        self.shape(state.loads, state.ring_len, state.mode_capacity)?;
+        self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
+        Kernel::check(loads)?;
+        let plan = self.plan(state, travelled_m)?;
+        self.advance_with(state, loads, &plan);
+        Ok(())
+    }
+
+    /// Resets `state` to the steady state of the constant `loads` (N) acting
+    /// forever at the speed of `travelled_m` (m per tick): every ring sample
+    /// is `loads`, and the tails of the bracket's two tables are in their
+    /// steady state (warm). Step count and phase start at 0.
+    ///
+    /// Errors (state unchanged): those of [`Self::step`].
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, SpeedState, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// let mut view = state.view();
+    /// schedule.prefill(&mut view, &[1e5], 1.0e-3)?; // 100 kN forever at 10 m/s
+    /// let (mut h, mut a) = ([0.0f32; 1], [0.0f32; 1]);
+    /// schedule.rail_terms(&mut view, 1.0e-3, &mut h, &mut a)?;
+    /// // lags ≥ 1 of the 10 m/s table: 1e-9 + 1e-9/(1 − 0.5) m/N, times 100 kN
+    /// assert!((h[0] - 3e-4).abs() < 1e-10);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn prefill(
+        &self,
+        state: &mut SpeedStateView<'_>,
+        loads: &[f32],
+        travelled_m: f32,
+    ) -> Result<(), KernelError> {
+        self.shape(state.loads, state.ring_len, state.mode_capacity)?;
+        self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
+        Kernel::check(loads)?;
+        // Checked on a fresh cursor first, so that a refusal leaves the state as it was.
+        self.check_speed(travelled_m)?;
+        state.reset();
+        state.cursor.prefilled = true;
+        let plan = self.plan(state, travelled_m)?;
+        for (i, &x) in loads.iter().enumerate() {
+            if let Some(ring) = state
+                .ring
+                .get_mut(i * state.ring_len..(i + 1) * state.ring_len)
+            {
+                ring.fill(x);
+            }
+        }
+        let len = state.slot_len();
+        for (&j, t) in plan.slots.iter().zip([plan.lo, plan.hi]) {
+            if let (Some(kernel), Some(slot)) = (
+                self.kernels.get(t),
+                state.tails.get_mut(j * len..(j + 1) * len),
+            ) {
+                kernel.prefill_tails(slot, state.mode_capacity, loads);
+            }
+        }
+        Ok(())
+    }
+
+    /// The phase advance of `travelled_m` and whether it is a standstill;
+    /// refuses a bad distance or a speed outside the set.
+    fn check_speed(&self, travelled_m: f32) -> Result<(u32, bool), KernelError> {
         if !(travelled_m.is_finite() && travelled_m >= 0.0) {
             return Err(KernelError::BadTravelledDistance);
         }
@@ -693,6 +888,13 @@ impl<'k, 't> SpeedKernel<'k, 't> {
                 max_mm_per_s: self.speed_mm_per_s(self.phase_step(last)),
             });
         }
+        Ok((q, standstill))
+    }
+
+    /// A tick's phase advance and bracket, its tables put in the tail slots.
+    fn plan(&self, state: &mut SpeedStateView<'_>, travelled_m: f32) -> Result<Plan, KernelError> {
+        let (q, standstill) = self.check_speed(travelled_m)?;
+        let last = self.kernels.len().saturating_sub(1);
         // The bracket V_lo ≤ v ≤ V_hi (standstill: the lowest one).
         let above = self
             .kernels
@@ -700,21 +902,17 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         let lo = above.saturating_sub(1).min(last.saturating_sub(1));
         let hi = (lo + 1).min(last);
         let slots = self.assign_slots(state, lo, hi);
-        let step = if standstill {
-            if let Some(k0) = self.kernels.first() {
-                for (k, w_k) in out.iter_mut().enumerate() {
-                    *w_k = k0.static_response_at(state.cursor.cursor.phase, loads, k);
-                }
-            }
-            SpeedStep {
-                table_index: 0,
-                tail_warm: true,
-                standstill: true,
-            }
-        } else {
-            self.output(state, loads, q, (lo, hi), slots, out)
-        };
-        // Push the loads once, feed both slots' tails, advance by odometry.
+        Ok(Plan {
+            q,
+            standstill,
+            lo,
+            hi,
+            slots,
+        })
+    }
+
+    /// Pushes the loads once, feeds both slots' tails, advances by odometry.
+    fn advance_with(&self, state: &mut SpeedStateView<'_>, loads: &[f32], plan: &Plan) {
         let pos = Kernel::push_ring(
             self.lags,
             state.ring,
@@ -733,9 +931,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             }
         }
         let c = &mut state.cursor.cursor;
-        c.phase = c.phase.wrapping_add(q);
+        c.phase = c.phase.wrapping_add(plan.q);
         c.steps = c.steps.wrapping_add(1);
-        Ok(step)
     }
 
     /// Phase advance of `travelled_m` in Q0.32 bays (whole bays dropped).
@@ -783,7 +980,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             ) {
                 *table = u16::try_from(t).ok();
                 // Before any load has reached the tail an empty tail is exact.
-                let untouched = steps.saturating_add(1) < self.lags as u64;
+                let untouched =
+                    !state.cursor.prefilled && steps.saturating_add(1) < self.lags as u64;
                 *warm = if untouched { u32::MAX } else { 0 };
             }
         }
@@ -803,15 +1001,11 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             .is_some_and(|&w| w as usize >= need)
     }
 
-    fn output(
-        &self,
-        state: &SpeedStateView<'_>,
-        loads: &[f32],
-        q: u32,
-        (lo, hi): (usize, usize),
-        [slot_lo, slot_hi]: [usize; 2],
-        out: &mut [f32],
-    ) -> SpeedStep {
+    /// The tables a (moving) tick's output comes from: the first with its
+    /// slot, and the second with its slot and weight when blending.
+    fn choose(&self, state: &SpeedStateView<'_>, plan: &Plan) -> Choice<'k, 't> {
+        let (q, lo, hi) = (plan.q, plan.lo, plan.hi);
+        let [slot_lo, slot_hi] = plan.slots;
         let (q_lo, q_hi) = (self.phase_step(lo), self.phase_step(hi));
         let g = if q_hi > q_lo {
             (q.saturating_sub(q_lo) as f32 / (q_hi - q_lo) as f32).min(1.0)
@@ -826,32 +1020,85 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         } else {
             warm_hi
         };
-        let (k_lo, k_hi) = (self.kernels.get(lo), self.kernels.get(hi));
+        let kernels: &'k [Kernel<'t>] = self.kernels;
+        let (k_lo, k_hi) = (kernels.get(lo), kernels.get(hi));
         let blend = self.blend == SpeedBlend::Linear && warm_lo && warm_hi && hi != lo;
         // One kernel's loop over the outputs, as the constant-speed step runs it.
-        let (first, slot) = if use_hi && !blend {
-            (k_hi, slot_hi)
+        let first = if use_hi && !blend {
+            k_hi.map(|k| (k, slot_hi))
         } else {
-            (k_lo, slot_lo)
+            k_lo.map(|k| (k, slot_lo))
         };
-        if let Some(kernel) = first {
+        let second = if blend {
+            k_hi.map(|k| (k, slot_hi, g))
+        } else {
+            None
+        };
+        Choice {
+            first,
+            second,
+            step: SpeedStep {
+                table_index: if use_hi { hi } else { lo },
+                tail_warm: if use_hi { warm_hi } else { warm_lo },
+                standstill: false,
+            },
+        }
+    }
+
+    fn output(
+        &self,
+        state: &SpeedStateView<'_>,
+        loads: &[f32],
+        plan: &Plan,
+        out: &mut [f32],
+    ) -> SpeedStep {
+        if plan.standstill {
+            if let Some(k0) = self.kernels.first() {
+                for (k, w_k) in out.iter_mut().enumerate() {
+                    *w_k = k0.static_response_at(state.cursor.cursor.phase, loads, k);
+                }
+            }
+            return STANDSTILL;
+        }
+        let choice = self.choose(state, plan);
+        if let Some((kernel, slot)) = choice.first {
             kernel.response_into(&state.parts(slot), loads, out);
         }
-        if let (true, Some(kernel)) = (blend, k_hi) {
-            let parts = state.parts(slot_hi);
+        if let Some((kernel, slot, g)) = choice.second {
+            let parts = state.parts(slot);
             let rows = kernel.phase_rows(parts.cursor.phase);
             for (k, w_k) in out.iter_mut().enumerate() {
                 *w_k = (1.0 - g) * *w_k + g * kernel.response_at(&parts, rows, loads, k);
             }
         }
-        let table_index = if use_hi { hi } else { lo };
-        SpeedStep {
-            table_index,
-            tail_warm: if use_hi { warm_hi } else { warm_lo },
-            standstill: false,
-        }
+        choice.step
     }
 }
+
+/// What a tick does before its output: the phase advance, whether it is a
+/// standstill, the bracket and the tail slot of each of its tables.
+#[derive(Clone, Copy, Debug)]
+struct Plan {
+    q: u32,
+    standstill: bool,
+    lo: usize,
+    hi: usize,
+    slots: [usize; 2],
+}
+
+/// The table(s) a moving tick's output comes from.
+struct Choice<'k, 't> {
+    first: Option<(&'k Kernel<'t>, usize)>,
+    second: Option<(&'k Kernel<'t>, usize, f32)>,
+    step: SpeedStep,
+}
+
+/// The [`SpeedStep`] of a standstill tick (the lowest table's static response).
+const STANDSTILL: SpeedStep = SpeedStep {
+    table_index: 0,
+    tail_warm: true,
+    standstill: true,
+};
 
 #[cfg(test)]
 #[allow(
@@ -915,6 +1162,102 @@ mod tests {
             x = if got < q { x.next_up() } else { x.next_down() };
         }
         panic!("no f32 distance gives q = {q}")
+    }
+
+    /// Wheels on a speed kernel at a table's own speed are that table's
+    /// [`Coupling`](crate::Coupling) bit for bit (same prefill, same rail terms).
+    #[test]
+    fn coupled_at_a_table_speed_it_is_that_tables_coupling_bit_for_bit() {
+        use crate::{Coupling, SpeedCoupling, Wheel};
+        let bytes = three_tables();
+        let tables = views(&bytes);
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let schedule = SpeedKernel::new(&kernels).unwrap();
+        let wheel = Wheel {
+            unsprung_mass_kg: 600.0,
+            static_load_n: 75e3,
+            hertz_n_per_m1_5: 9.4e10,
+        };
+        let rough = |n: usize, k: usize| 2e-5 * ((n as f32) * 0.05 + k as f32).sin();
+        for kernel in &kernels {
+            let travelled = travelled_for(&schedule, kernel.table().phase_step());
+            let mut fixed = State::<2, 12, 2>::new(kernel).unwrap();
+            let mut moving = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+            let mut c = Coupling::new(*kernel, fixed.view(), [wheel; 2], [0.0; 2]).unwrap();
+            let mut sc =
+                SpeedCoupling::new(schedule, moving.view(), [wheel; 2], [0.0; 2], travelled)
+                    .unwrap();
+            assert_eq!(c.wheel_displacement_m(), sc.wheel_displacement_m());
+            for n in 0..200 {
+                let r = [rough(n, 0), rough(n, 1)];
+                let a = c.step(r).unwrap();
+                let (b, _) = sc.step(r, travelled).unwrap();
+                assert_eq!(a, b, "step {n}");
+            }
+        }
+    }
+
+    /// Along a varying speed, `rail_terms` then `advance` is `step`: the
+    /// output `history + instant · P` equals the step's (to f32 rounding),
+    /// with both blends, and the two states stay identical.
+    #[test]
+    fn rail_terms_and_advance_are_a_step_along_a_ramp() {
+        let bytes = three_tables();
+        let tables = views(&bytes);
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        for blend in [SpeedBlend::Nearest, SpeedBlend::Linear] {
+            let schedule = SpeedKernel::new(&kernels).unwrap().with_blend(blend);
+            let mut stepped = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+            let mut split = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+            for n in 0..300 {
+                // 10 -> 30 m/s over the run, 0.1 ms ticks; a standstill tick at n = 50
+                let v = if n == 50 {
+                    0.0
+                } else {
+                    10.0 + 20.0 * n as f32 / 300.0
+                };
+                let travelled = v * 1e-4;
+                let loads = [(n as f32 * 0.37).sin() * 1e4, 5e3];
+                let (w, _) = stepped.step(&schedule, loads, travelled).unwrap();
+                let mut view = split.view();
+                let (mut h, mut a) = ([0.0f32; 2], [0.0f32; 4]);
+                schedule
+                    .rail_terms(&mut view, travelled, &mut h, &mut a)
+                    .unwrap();
+                for k in 0..2 {
+                    let wk = h[k] + a[2 * k] * loads[0] + a[2 * k + 1] * loads[1];
+                    let scale = w[k].abs().max(1e-6);
+                    assert!(
+                        (wk - w[k]).abs() <= 1e-5 * scale,
+                        "{blend:?} step {n}, load {k}: {wk} vs {}",
+                        w[k]
+                    );
+                }
+                schedule.advance(&mut view, &loads, travelled).unwrap();
+                assert_eq!(split.cursor(), stepped.cursor(), "step {n}");
+            }
+        }
+    }
+
+    /// `prefill` refuses what `step` refuses and then leaves the state as it was.
+    #[test]
+    fn prefill_refusals_leave_the_state() {
+        let bytes = three_tables();
+        let tables = views(&bytes);
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let schedule = SpeedKernel::new(&kernels).unwrap();
+        let mut state = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+        state.step(&schedule, [1e4, 1e4], 1.5e-3).unwrap();
+        let before = state.clone();
+        let mut view = state.view();
+        for (loads, travelled) in [
+            ([f32::NAN, 0.0], 1.5e-3),
+            ([1.0, 1.0], 5e-3),
+            ([1.0, 1.0], -1.0),
+        ] {
+            assert!(schedule.prefill(&mut view, &loads, travelled).is_err());
+        }
+        assert_eq!(state.cursor(), before.cursor());
     }
 
     #[test]

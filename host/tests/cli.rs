@@ -1,6 +1,6 @@
 //! The command line's contract: exact CSV header, exit code 2 with a message naming the problem, no partial output.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn railgreen() -> Command {
@@ -1371,4 +1371,99 @@ fn a_closed_or_full_stdout_is_not_a_panic() {
         err.starts_with("railgreen: error: standard output:"),
         "{err}"
     );
+}
+
+/// `interact` on a table set along a speed profile: at a constant 20 m/s it
+/// is `interact` on the 20 m/s table (to f32 rounding of the odometry); on a
+/// ramp the wheels' positions follow the travelled distance; a profile on a
+/// single table or outside the set is refused, nothing written.
+#[test]
+fn interact_runs_a_table_set_along_a_speed_profile() {
+    let (set, _) = tiny_set("interact_set.rgs");
+    let single = tiny_table("interact_single.rgt");
+    let rough = "harmonic:wavelength=0.05,amplitude=2e-6";
+    let run = |table: &Path, extra: &[String], out: &Path| {
+        let o = railgreen()
+            .args(["interact", "--table"])
+            .arg(table)
+            .args(["--roughness", rough, "--duration", "0.2"])
+            .args(extra)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = std::fs::read_to_string(out).unwrap();
+        let rows: Vec<Vec<f64>> = text
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect();
+        rows
+    };
+    let constant = tmp("interact_constant.csv");
+    let fixed = run(&single, &[], &constant);
+    let profile = tmp("interact_profile.csv");
+    std::fs::write(&profile, "time_s,speed_m_per_s\n0,20\n").unwrap();
+    let along = tmp("interact_along.csv");
+    let scheduled = run(
+        &set,
+        &[
+            "--speed-profile".into(),
+            format!("csv:{}", profile.display()),
+        ],
+        &along,
+    );
+    assert_eq!(fixed.len(), scheduled.len());
+    let force = |r: &Vec<f64>| r[4];
+    let dynamic: f64 = fixed
+        .iter()
+        .map(|r| (force(r) - 75e3).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        dynamic > 10.0,
+        "the roughness must excite the wheels: {dynamic} N"
+    );
+    for (a, b) in fixed.iter().zip(&scheduled) {
+        assert!((a[2] - b[2]).abs() < 1e-9, "position {a:?} vs {b:?}");
+        assert!(
+            (force(a) - force(b)).abs() <= 1e-3 * dynamic,
+            "{a:?} vs {b:?}"
+        );
+    }
+    // a ramp 20 -> 30 m/s at 50 m/s^2: 0.2 s of ramp, 5 m travelled
+    let ramp = tmp("interact_ramp.csv");
+    let rows = run(
+        &set,
+        &[
+            "--speed-profile".into(),
+            "ramp:from=20,to=30,accel=50".into(),
+            "--blend".into(),
+            "linear".into(),
+        ],
+        &ramp,
+    );
+    let last = rows.iter().rev().find(|r| r[1] == 0.0).unwrap();
+    assert!((last[2] - 5.0).abs() < 0.01, "{last:?}");
+    assert!(rows.iter().all(|r| force(r).is_finite() && force(r) > 0.0));
+    let (s, o) = (set.display(), tmp("interact_never.csv"));
+    let o = o.display();
+    fails_with(
+        &format!(
+            "interact --table {s} --roughness {rough} --duration 0.2 --speed-profile ramp:from=20,to=40,accel=50 --out {o}"
+        ),
+        "outside the set's 20..30 m/s",
+    );
+    fails_with(
+        &format!("interact --table {s} --roughness {rough} --duration 0.2 --out {o}"),
+        "give --speed-profile",
+    );
+    fails_with(
+        &format!(
+            "interact --table {} --roughness {rough} --duration 0.2 --speed-profile ramp:from=20,to=30,accel=5 --out {o}",
+            single.display()
+        ),
+        "needs a table set",
+    );
+    assert!(!Path::new(&o.to_string()).exists());
 }

@@ -6,15 +6,27 @@ use crate::plot::{Axes, Series, line_plot};
 use crate::table_file::TableFile;
 use railgreen_precompute::model::roughness::Roughness;
 use railgreen_precompute::model::wheel::load_wheels;
-use railgreen_precompute::run::interact::{CoupledRun, prepare_roughness, run_coupled};
+use railgreen_precompute::run::interact::{
+    CoupledRun, prepare_roughness, prepare_roughness_for, run_coupled, run_coupled_along,
+};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `interact`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The table (.rgt); its loads are the wheels.
+    /// The table (.rgt), or a speed-scheduled table set (.rgs, from
+    /// `precompute --speeds`) run along --speed-profile; its loads are the wheels.
     #[arg(long)]
     table: PathBuf,
+    /// Speed history of a table set's run: `ramp:from=V0,to=V1,accel=A`
+    /// (m/s, m/s, m/s²) or `csv:FILE` with columns `time_s,speed_m_per_s`;
+    /// the run starts in static equilibrium at the first speed.
+    #[arg(long)]
+    speed_profile: Option<String>,
+    /// How a table set's kernel takes the rail response from the two tables
+    /// around the current speed: `nearest` or `linear` (in speed).
+    #[arg(long, default_value = "nearest")]
+    blend: String,
     /// Wheels: a TOML file with one `[[wheel]]` per table load (`unsprung_mass_kg`,
     /// `static_load_n`, and `hertz_n_per_m1_5` or `wheel_radius_m` + `rail_head_radius_m`),
     /// or `default` (600 kg, 75 kN, 0.46 m wheel on a 0.3 m rail head: C = 9.43e10 N/m^1.5).
@@ -28,7 +40,8 @@ pub struct Args {
     /// Simulated time, s.
     #[arg(long)]
     duration: f64,
-    /// CSV output, one row per step and wheel: `time_s,wheel,position_m,roughness_m,
+    /// CSV output, one row per step and wheel (position along the speed
+    /// profile for a table set): `time_s,wheel,position_m,roughness_m,
     /// contact_force_n,wheel_displacement_m,wheel_acceleration_m_per_s2,rail_displacement_m,
     /// in_contact` (displacements, accelerations and roughness positive downward; in_contact 1/0).
     #[arg(long)]
@@ -65,20 +78,37 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             .into_iter()
             .map(|p| ("--roughness", p)),
     );
+    if let Some(spec) = &a.speed_profile {
+        inputs.extend(
+            spec.strip_prefix("csv:")
+                .map(|f| ("--speed-profile", Path::new(f))),
+        );
+    }
     check_outputs(&outputs, &inputs)?;
     let file = TableFile::read(&a.table)?;
-    let table = file.table(&a.table)?;
-    let dt = table.dt_s();
-    let n = table.n_loads();
-    let steps = super::simulate::steps_for(a.duration, dt, n)?;
-    let wheels =
-        load_wheels(&a.wheels, n).map_err(|e| CliError::input(format!("--wheels: {e}")))?;
-    let mut roughness =
-        Roughness::parse(&a.roughness).map_err(|e| CliError::input(format!("--roughness: {e}")))?;
-    let notes = prepare_roughness(&mut roughness, &table, steps)
-        .map_err(|e| CliError::input(format!("--roughness: {e}")))?;
-    let run = run_coupled(&table, &wheels, &|x| roughness.at_m(x), steps - 1)
-        .map_err(|e| CliError::input(format!("coupled run: {e}")))?;
+    let is_set = file
+        .bytes()
+        .starts_with(&railgreen_core::table_set::SET_MAGIC);
+    let (run, wheels, notes) = if is_set {
+        run_along(a, &file)?
+    } else {
+        if a.speed_profile.is_some() {
+            return Err(CliError::input(format!(
+                "--speed-profile: {} is a single-speed table; a speed profile needs a table set \
+                 (.rgs, from `railgreen precompute --speeds`)",
+                a.table.display()
+            )));
+        }
+        let table = file.table(&a.table)?;
+        let steps = super::simulate::steps_for(a.duration, table.dt_s(), table.n_loads())?;
+        let (wheels, mut roughness) = wheels_and_roughness(a, table.n_loads())?;
+        let notes = prepare_roughness(&mut roughness, &table, steps)
+            .map_err(|e| CliError::input(format!("--roughness: {e}")))?;
+        let run = run_coupled(&table, &wheels, &|x| roughness.at_m(x), steps - 1)
+            .map_err(|e| CliError::input(format!("coupled run: {e}")))?;
+        (run, wheels, notes)
+    };
+    let dt = run.dt_s;
     if let Some(p) = &a.plot {
         plot(p, &run)?;
     }
@@ -112,6 +142,59 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     csv.save(&a.out)?;
     print!("{}", summary(&run, &wheels, &notes));
     Ok(())
+}
+
+/// `--wheels` for `n` loads and `--roughness`, parsed.
+fn wheels_and_roughness(
+    a: &Args,
+    n: usize,
+) -> Result<(Vec<railgreen_core::Wheel>, Roughness), CliError> {
+    let wheels =
+        load_wheels(&a.wheels, n).map_err(|e| CliError::input(format!("--wheels: {e}")))?;
+    let roughness =
+        Roughness::parse(&a.roughness).map_err(|e| CliError::input(format!("--roughness: {e}")))?;
+    Ok((wheels, roughness))
+}
+
+/// The coupled run on a table set along `--speed-profile`: the run, the wheels, notes.
+fn run_along(
+    a: &Args,
+    file: &TableFile,
+) -> Result<(CoupledRun, Vec<railgreen_core::Wheel>, Vec<String>), CliError> {
+    let sr = super::simulate::open_set_run(
+        file,
+        &a.table,
+        a.speed_profile.as_deref(),
+        &a.blend,
+        None,
+        a.duration,
+    )?;
+    let (n, dt) = (sr.set.n_loads(), sr.set.dt_s());
+    let (wheels, mut roughness) = wheels_and_roughness(a, n)?;
+    let positions: Vec<f64> = sr
+        .set
+        .table(0)
+        .map(|t| t.load_positions_m().collect())
+        .unwrap_or_default();
+    let t_end = (sr.steps - 1) as f64 * dt;
+    let (_, v_max) = sr.profile.speed_range_m_per_s(t_end);
+    let notes = prepare_roughness_for(
+        &mut roughness,
+        &positions,
+        sr.profile.distance_m(t_end),
+        v_max * dt,
+    )
+    .map_err(|e| CliError::input(format!("--roughness: {e}")))?;
+    let run = run_coupled_along(
+        &sr.set,
+        &wheels,
+        &|x| roughness.at_m(x),
+        &sr.profile,
+        sr.blend,
+        sr.steps - 1,
+    )
+    .map_err(|e| CliError::input(format!("coupled run: {e}")))?;
+    Ok((run, wheels, notes))
 }
 
 /// Per wheel: force range, mean and dynamic RMS; losses of contact; solver notes.

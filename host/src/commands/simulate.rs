@@ -470,35 +470,82 @@ pub fn parse_blend(text: &str) -> Result<SpeedBlend, CliError> {
     }
 }
 
-/// `simulate` on a table set along a speed profile.
-fn run_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
+/// A table set, the speed profile of its run (checked to stay within the
+/// set's speeds) and the run's blend and step count.
+pub struct SetRun<'a> {
+    /// The set.
+    pub set: TableSet<'a>,
+    /// The speed history.
+    pub profile: SpeedProfile,
+    /// How the output is taken from the tables around the current speed.
+    pub blend: SpeedBlend,
+    /// Steps of the run.
+    pub steps: usize,
+}
+
+/// Opens the table set in `file` (read from `path`) for a run of `duration`
+/// s along `--speed-profile` (required) with `--blend`; speeds below
+/// `standstill_below` (m/s) may leave the set's range. Errors name the flag.
+pub fn open_set_run<'a>(
+    file: &'a TableFile,
+    path: &Path,
+    speed_profile: Option<&str>,
+    blend: &str,
+    standstill_below: Option<f32>,
+    duration: f64,
+) -> Result<SetRun<'a>, CliError> {
     let set = TableSet::from_bytes(file.bytes()).map_err(|e| {
         CliError::input(format!(
             "{}: not a valid railgreen table set: {e}",
-            a.table.display()
+            path.display()
         ))
     })?;
-    let spec = a.speed_profile.as_deref().ok_or_else(|| {
+    let spec = speed_profile.ok_or_else(|| {
         CliError::input(format!(
             "{} is a table set: give --speed-profile (ramp:from=V0,to=V1,accel=A or csv:FILE)",
-            a.table.display()
+            path.display()
         ))
     })?;
     let profile = parse_speed_profile(spec)?;
-    let blend = parse_blend(&a.blend)?;
+    let blend = parse_blend(blend)?;
     let dt = set.dt_s();
-    let n = set.n_loads();
-    let steps = steps_for(a.duration, dt, n)?;
+    let steps = steps_for(duration, dt, set.n_loads())?;
     let (lo, hi) = profile.speed_range_m_per_s(steps as f64 * dt);
     let speeds: Vec<f64> = set.speeds_m_per_s().collect();
     let (v_min, v_max) = (speeds[0], speeds[speeds.len() - 1]);
-    let standstill = a.standstill_below.map_or(0.0, f64::from);
+    let standstill = standstill_below.map_or(0.0, f64::from);
     if hi > v_max * (1.0 + 1e-5) || (lo < v_min * (1.0 - 1e-5) && lo > standstill) {
         return Err(CliError::input(format!(
             "--speed-profile reaches {lo}..{hi} m/s, outside the set's {v_min}..{v_max} m/s \
              (build the set over the whole range, or set --standstill-below for the crawl)"
         )));
     }
+    Ok(SetRun {
+        set,
+        profile,
+        blend,
+        steps,
+    })
+}
+
+/// `simulate` on a table set along a speed profile.
+fn run_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
+    let SetRun {
+        set,
+        profile,
+        blend,
+        steps,
+    } = open_set_run(
+        file,
+        &a.table,
+        a.speed_profile.as_deref(),
+        &a.blend,
+        a.standstill_below,
+        a.duration,
+    )?;
+    let dt = set.dt_s();
+    let n = set.n_loads();
+    let speeds: Vec<f64> = set.speeds_m_per_s().collect();
     let loads = parse_loads(&a.load, n, a.duration)?;
     let run = run_speed_kernel(&set, blend, a.standstill_below, &profile, steps, &|k, s| {
         loads[k].at(s as f64 * dt)

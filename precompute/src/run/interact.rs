@@ -1,6 +1,11 @@
 //! The wheel–rail coupled run on a table: wheels on Hertz springs riding the kernel over a roughness.
 
-use railgreen_core::{ContactError, Coupling, HeapState, Kernel, Table, Wheel};
+use railgreen_core::{
+    ContactError, ContactStep, Coupling, HeapSpeedState, HeapState, Kernel, SpeedBlend,
+    SpeedCoupling, SpeedKernel, Table, TableSet, Wheel,
+};
+
+use super::speed::SpeedProfile;
 
 /// Most wheels a coupled run takes (the Newton system is fixed-size per N).
 pub const MAX_WHEELS: usize = 8;
@@ -94,19 +99,30 @@ pub fn prepare_roughness(
     steps: usize,
 ) -> Result<Vec<String>, crate::model::track::ConfigError> {
     let (dt, v) = (table.dt_s(), table.speed_m_per_s());
-    let t_end = steps.saturating_sub(1) as f64 * dt;
     let positions: Vec<f64> = table.load_positions_m().collect();
-    let from = positions.iter().fold(f64::INFINITY, |m, x| m.min(*x));
-    let to = positions.iter().fold(f64::NEG_INFINITY, |m, x| m.max(*x)) + v * t_end;
+    let travel_m = v * steps.saturating_sub(1) as f64 * dt;
+    prepare_roughness_for(roughness, &positions, travel_m, v * dt)
+}
+
+/// [`prepare_roughness`] for wheels at `positions_m` that travel `travel_m`
+/// (m) in all and at most `step_m` (m) per step.
+pub fn prepare_roughness_for(
+    roughness: &mut crate::model::roughness::Roughness,
+    positions_m: &[f64],
+    travel_m: f64,
+    step_m: f64,
+) -> Result<Vec<String>, crate::model::track::ConfigError> {
+    let from = positions_m.iter().fold(f64::INFINITY, |m, x| m.min(*x));
+    let to = positions_m.iter().fold(f64::NEG_INFINITY, |m, x| m.max(*x)) + travel_m;
     roughness.covers(from, to)?;
     let mut notes = Vec::new();
     if let crate::model::roughness::Roughness::Random(p) = roughness {
-        let shortest = 4.0 * v * dt;
+        let shortest = 4.0 * step_m;
         let dropped = p.keep_longer_than(shortest);
         if let Some(first) = dropped.first() {
             notes.push(format!(
                 "random roughness: {} band(s) from {:.3} cm down left out, shorter than 4 steps \
-                 of travel ({:.3} cm at {v} m/s)",
+                 of travel ({:.3} cm)",
                 dropped.len(),
                 first.0 * 100.0,
                 shortest * 100.0
@@ -114,6 +130,24 @@ pub fn prepare_roughness(
         }
     }
     Ok(notes)
+}
+
+/// `$run::<N>($args)` for the wheel count `$n` (the Newton system is an
+/// `SMatrix<N, N>`: one instance per count), or `$none` beyond [`MAX_WHEELS`].
+macro_rules! by_wheel_count {
+    ($n:expr, $none:expr, $run:ident($($arg:expr),*)) => {
+        match $n {
+            1 => $run::<1>($($arg),*),
+            2 => $run::<2>($($arg),*),
+            3 => $run::<3>($($arg),*),
+            4 => $run::<4>($($arg),*),
+            5 => $run::<5>($($arg),*),
+            6 => $run::<6>($($arg),*),
+            7 => $run::<7>($($arg),*),
+            8 => $run::<8>($($arg),*),
+            _ => Err($none),
+        }
+    };
 }
 
 /// Runs `wheels` (one per table load, in its order) over `roughness(x)` (m at
@@ -132,18 +166,111 @@ pub fn run_coupled(
     if wheels.len() != table.n_loads() {
         return Err(count);
     }
-    // The Newton system is an SMatrix<N, N>: one instance per wheel count.
-    match wheels.len() {
-        1 => run_n::<1>(table, wheels, roughness, steps),
-        2 => run_n::<2>(table, wheels, roughness, steps),
-        3 => run_n::<3>(table, wheels, roughness, steps),
-        4 => run_n::<4>(table, wheels, roughness, steps),
-        5 => run_n::<5>(table, wheels, roughness, steps),
-        6 => run_n::<6>(table, wheels, roughness, steps),
-        7 => run_n::<7>(table, wheels, roughness, steps),
-        8 => run_n::<8>(table, wheels, roughness, steps),
-        _ => Err(count),
+    by_wheel_count!(wheels.len(), count, run_n(table, wheels, roughness, steps))
+}
+
+/// [`run_coupled`] on a table set along a speed profile: wheel k at
+/// `a_k + s(t_n)` with `s` the profile's travelled distance, the kernel
+/// given the distance of every tick (`s(t_{n+1}) − s(t_n)`) and its output
+/// taken from the set's tables around the current speed by `blend`
+/// ([`SpeedCoupling`]). Starts in static equilibrium at the speed of the
+/// first tick.
+pub fn run_coupled_along(
+    set: &TableSet<'_>,
+    wheels: &[Wheel],
+    roughness: &dyn Fn(f64) -> f64,
+    profile: &SpeedProfile,
+    blend: SpeedBlend,
+    steps: usize,
+) -> Result<CoupledRun, InteractError> {
+    let count = InteractError::WheelCount {
+        wheels: wheels.len(),
+        loads: set.n_loads(),
+    };
+    if wheels.len() != set.n_loads() {
+        return Err(count);
     }
+    by_wheel_count!(
+        wheels.len(),
+        count,
+        run_along_n(set, wheels, roughness, profile, blend, steps)
+    )
+}
+
+/// A coupling that one run drives: constant-speed or speed-scheduled.
+trait Drive<const N: usize> {
+    /// Forces, wheel and rail displacements of the static start.
+    fn start(&self) -> ([f32; N], [f32; N], [f32; N]);
+    /// Step `n` (≥ 1) over `roughness_m`.
+    fn step_to(&mut self, n: usize, roughness_m: [f32; N]) -> Result<ContactStep<N>, ContactError>;
+}
+
+impl<const N: usize> Drive<N> for Coupling<'_, '_, N> {
+    fn start(&self) -> ([f32; N], [f32; N], [f32; N]) {
+        (
+            self.forces_n(),
+            self.wheel_displacement_m(),
+            self.rail_displacement_m(),
+        )
+    }
+    fn step_to(&mut self, _: usize, roughness_m: [f32; N]) -> Result<ContactStep<N>, ContactError> {
+        self.step(roughness_m)
+    }
+}
+
+/// A [`SpeedCoupling`] with the distance of every tick.
+struct Along<'c, 'k, 't, 's, const N: usize> {
+    coupling: SpeedCoupling<'k, 't, 's, N>,
+    travelled_m: &'c dyn Fn(usize) -> f32,
+}
+
+impl<const N: usize> Drive<N> for Along<'_, '_, '_, '_, N> {
+    fn start(&self) -> ([f32; N], [f32; N], [f32; N]) {
+        let c = &self.coupling;
+        (
+            c.forces_n(),
+            c.wheel_displacement_m(),
+            c.rail_displacement_m(),
+        )
+    }
+    fn step_to(&mut self, n: usize, roughness_m: [f32; N]) -> Result<ContactStep<N>, ContactError> {
+        let travelled = (self.travelled_m)(n);
+        self.coupling.step(roughness_m, travelled).map(|(s, _)| s)
+    }
+}
+
+fn run_along_n<const N: usize>(
+    set: &TableSet<'_>,
+    wheels: &[Wheel],
+    roughness: &dyn Fn(f64) -> f64,
+    profile: &SpeedProfile,
+    blend: SpeedBlend,
+    steps: usize,
+) -> Result<CoupledRun, InteractError> {
+    let fail = |step: usize| move |error| InteractError::Contact { step, error };
+    let kernels: Vec<Kernel<'_>> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    let schedule = SpeedKernel::new(&kernels)
+        .map_err(|e| fail(0)(ContactError::Kernel(e)))?
+        .with_blend(blend);
+    let mut storage = HeapSpeedState::new(&schedule);
+    let wheels: [Wheel; N] = std::array::from_fn(|k| wheels[k]);
+    let dt = set.dt_s();
+    let a: Vec<f64> = set
+        .table(0)
+        .map(|t| t.load_positions_m().collect())
+        .unwrap_or_default();
+    let s = |n: usize| profile.distance_m(n as f64 * dt);
+    // the tick from t_n to t_{n+1}: the step at t_n moves the train on by it
+    let travelled = |n: usize| (s(n + 1) - s(n)) as f32;
+    let at = |n: usize| -> [f64; N] { std::array::from_fn(|k| a[k] + s(n)) };
+    let r0 = at(0).map(|x| roughness(x) as f32);
+    let coupling =
+        SpeedCoupling::new(schedule, storage.view(), wheels, r0, travelled(0)).map_err(fail(0))?;
+    let mut drive = Along {
+        coupling,
+        travelled_m: &travelled,
+    };
+    run_drive(&mut drive, dt, &at, roughness, steps)
 }
 
 fn run_n<const N: usize>(
@@ -158,10 +285,23 @@ fn run_n<const N: usize>(
     let (dt, v) = (table.dt_s(), table.speed_m_per_s());
     let a: Vec<f64> = table.load_positions_m().collect();
     let at = |n: usize| -> [f64; N] { std::array::from_fn(|k| a[k] + v * n as f64 * dt) };
+    let r0 = at(0).map(|x| roughness(x) as f32);
+    let mut c = Coupling::new(kernel, storage.view(), wheels, r0)
+        .map_err(|error| InteractError::Contact { step: 0, error })?;
+    run_drive(&mut c, dt, &at, roughness, steps)
+}
+
+/// Steps 1..=steps of a coupling with the wheels at `at(n)` (m) over
+/// `roughness(x)`; the samples from the static start on.
+fn run_drive<const N: usize>(
+    c: &mut dyn Drive<N>,
+    dt: f64,
+    at: &dyn Fn(usize) -> [f64; N],
+    roughness: &dyn Fn(f64) -> f64,
+    steps: usize,
+) -> Result<CoupledRun, InteractError> {
     let under = |x: &[f64; N]| -> [f32; N] { x.map(|x| roughness(x) as f32) };
     let fail = |step: usize| move |error| InteractError::Contact { step, error };
-    let x0 = at(0);
-    let mut c = Coupling::new(kernel, storage.view(), wheels, under(&x0)).map_err(fail(0))?;
     let sample = |x: f64, r: f32, p: f32, z: f32, acc: f32, w: f32| WheelSample {
         position_m: x,
         roughness_m: f64::from(r),
@@ -171,6 +311,7 @@ fn run_n<const N: usize>(
         rail_displacement_m: f64::from(w),
         in_contact: p > 0.0,
     };
+    let x0 = at(0);
     let r0 = under(&x0);
     let mut run = CoupledRun {
         dt_s: dt,
@@ -178,11 +319,7 @@ fn run_n<const N: usize>(
         unconverged_steps: 0,
         max_iterations: 0,
     };
-    let (p0, z0, w0) = (
-        c.forces_n(),
-        c.wheel_displacement_m(),
-        c.rail_displacement_m(),
-    );
+    let (p0, z0, w0) = c.start();
     run.samples.push(
         (0..N)
             .map(|k| sample(x0[k], r0[k], p0[k], z0[k], 0.0, w0[k]))
@@ -191,7 +328,7 @@ fn run_n<const N: usize>(
     for n in 1..=steps {
         let x = at(n);
         let r = under(&x);
-        let s = c.step(r).map_err(fail(n))?;
+        let s = c.step_to(n, r).map_err(fail(n))?;
         run.unconverged_steps += usize::from(!s.converged);
         run.max_iterations = run.max_iterations.max(s.iterations);
         run.samples.push(
