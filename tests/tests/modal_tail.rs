@@ -18,10 +18,12 @@
 //! white, estimate 1.42e-2), so CI isolates the tail: head, fit and what
 //! the fitted memory cuts off. Full size (`#[ignore]`): N = 1, 2, 4 at
 //! V = 20 and 80 m/s, 32 steps per period, phases chosen by the build (one test each),
-//! against the direct solver with a 0.3 s memory.
+//! against a direct convolution with a 0.3 s memory (exact phases at 80 m/s,
+//! the source-grid solver at 20 m/s).
 
 use railgreen_precompute::Track;
 use railgreen_precompute::table::scenario::{Scenario, TailKind};
+use railgreen_precompute::verify::along::{ALONG_SOURCES_PER_BAY, direct_convolution_along};
 use railgreen_precompute::verify::convolution::{
     commensurate_dt, direct_convolution_many, direct_options,
 };
@@ -35,6 +37,12 @@ type LoadFn<'a> = &'a dyn Fn(usize, usize) -> f64;
 enum Reference {
     /// The direct convolution (exact phases, f64) with this memory, s.
     Direct(f64),
+    /// The direct convolution from hat fields on a grid of
+    /// [`ALONG_SOURCES_PER_BAY`] source positions per bay (f64, 4-point
+    /// interpolation between them: 3.4e-5 from the exact phases, measured in
+    /// `precompute::verify::along`) with this memory, s: 128 fields where
+    /// the exact phases need d/(V·dt) = 1024 at 20 m/s.
+    Along(f64),
     /// The same table at full rate (no tail, same phases) with this memory, s.
     FullRate(f64),
 }
@@ -75,7 +83,7 @@ fn modal_vs_long_reference(
     let fns: Vec<LoadFn> = loads.iter().map(|(_, f)| *f).collect();
     // Against the full-rate table only the tail differs: its share of the estimate bounds it.
     let bound = match reference {
-        Reference::Direct(_) => est,
+        Reference::Direct(_) | Reference::Along(_) => est,
         Reference::FullRate(_) => r.memory_error + r.tail_fit_error + r.tail_beyond_memory,
     };
     let (label, reference_runs): (String, Vec<Vec<Vec<f64>>>) = match reference {
@@ -92,6 +100,25 @@ fn modal_vs_long_reference(
             )
             .expect("direct convolution");
             let label = format!("direct ({memory_s} s, {:.1} s)", runs[0].elapsed_s);
+            (label, runs.into_iter().map(|r| r.w_m).collect())
+        }
+        Reference::Along(memory_s) => {
+            let travelled: Vec<f64> = (0..steps).map(|n| speed * dt * n as f64).collect();
+            let runs = direct_convolution_along(
+                &t,
+                &a,
+                &travelled,
+                dt,
+                memory_s,
+                &fns,
+                &direct_options(),
+                ALONG_SOURCES_PER_BAY,
+            )
+            .expect("direct convolution on the source grid");
+            let label = format!(
+                "direct on {ALONG_SOURCES_PER_BAY} sources per bay ({memory_s} s, {:.1} s)",
+                runs[0].elapsed_s
+            );
             (label, runs.into_iter().map(|r| r.w_m).collect())
         }
         Reference::FullRate(memory_s) => {
@@ -143,26 +170,28 @@ fn n2_v80_spp16_p16_accuracy_1e2_vs_250ms() {
     modal_vs_long_reference(2, 80.0, 16.0, Some(16), Reference::FullRate(0.25));
 }
 
-/// Full size (the paper's dt, phases chosen by the build) against the
-/// direct solver with a 0.3 s memory; one test per case so that one can be
+/// Full size (the paper's dt, phases chosen by the build) against a direct
+/// convolution with a 0.3 s memory; one test per case so that one can be
 /// run alone (`cargo test --release --workspace --test integration --
-/// --ignored modal_tail::full_size_n2_v80`). The direct solver needs d/(V·dt) phases:
-/// 256 at 80 m/s, 1024 at 20 m/s (hours).
+/// --ignored modal_tail::full_size_n2_v80`). The exact-phase solver needs
+/// d/(V·dt) phases: 256 at 80 m/s (tens of minutes); at 20 m/s its 1024
+/// took hours (one run stopped unfinished after 1 h 39 min), so the 20 m/s
+/// cases use the source-grid solver (128 fields, minutes).
 macro_rules! full_size {
-    ($($name:ident: $n:expr, $v:expr;)*) => {$(
+    ($($name:ident: $n:expr, $v:expr, $reference:expr;)*) => {$(
         #[test]
-        #[ignore = "full size against the direct solver with a 0.3 s memory: tens of minutes (V = 80) to hours (V = 20)"]
+        #[ignore = "full size against a direct convolution with a 0.3 s memory: minutes to tens of minutes"]
         fn $name() {
-            modal_vs_long_reference($n, $v, 32.0, None, Reference::Direct(0.3));
+            modal_vs_long_reference($n, $v, 32.0, None, $reference);
         }
     )*};
 }
 
 full_size! {
-    full_size_n1_v80: 1, 80.0;
-    full_size_n2_v80: 2, 80.0;
-    full_size_n4_v80: 4, 80.0;
-    full_size_n1_v20: 1, 20.0;
-    full_size_n2_v20: 2, 20.0;
-    full_size_n4_v20: 4, 20.0;
+    full_size_n1_v80: 1, 80.0, Reference::Direct(0.3);
+    full_size_n2_v80: 2, 80.0, Reference::Direct(0.3);
+    full_size_n4_v80: 4, 80.0, Reference::Direct(0.3);
+    full_size_n1_v20: 1, 20.0, Reference::Along(0.3);
+    full_size_n2_v20: 2, 20.0, Reference::Along(0.3);
+    full_size_n4_v20: 4, 20.0, Reference::Along(0.3);
 }

@@ -93,11 +93,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         run_along(a, &file)?
     } else {
         if a.speed_profile.is_some() {
-            return Err(CliError::input(format!(
-                "--speed-profile: {} is a single-speed table; a speed profile needs a table set \
-                 (.rgs, from `railgreen precompute --speeds`)",
-                a.table.display()
-            )));
+            return Err(super::simulate::profile_needs_a_set(&a.table));
         }
         let table = file.table(&a.table)?;
         let steps = super::simulate::steps_for(a.duration, table.dt_s(), table.n_loads())?;

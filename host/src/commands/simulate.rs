@@ -339,11 +339,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         return run_set(a, &file);
     }
     if a.speed_profile.is_some() {
-        return Err(CliError::input(format!(
-            "--speed-profile: {} is a single-speed table; a speed profile needs a table set \
-             (.rgs, from `railgreen precompute --speeds`)",
-            a.table.display()
-        )));
+        return Err(profile_needs_a_set(&a.table));
     }
     let table = file.table(&a.table)?;
     let dt = table.dt_s();
@@ -468,6 +464,15 @@ pub fn parse_blend(text: &str) -> Result<SpeedBlend, CliError> {
             "--blend: `{other}` is not `nearest` or `linear`"
         ))),
     }
+}
+
+/// The refusal of `--speed-profile` on the single-speed table at `path`.
+pub fn profile_needs_a_set(path: &Path) -> CliError {
+    CliError::input(format!(
+        "--speed-profile: {} is a single-speed table; a speed profile needs a table set \
+         (.rgs, from `railgreen precompute --speeds`)",
+        path.display()
+    ))
 }
 
 /// A table set, the speed profile of its run (checked to stay within the

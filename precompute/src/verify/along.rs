@@ -236,14 +236,10 @@ pub fn direct_convolution_along(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::verify::convolution::{commensurate_dt, direct_convolution_many, direct_options};
+    use crate::verify::convolution::{
+        commensurate_dt, direct_convolution_many, direct_options, rel_rms,
+    };
     use std::f64::consts::PI;
-
-    fn rel_rms(a: &[Vec<f64>], b: &[Vec<f64>], k: usize) -> f64 {
-        let num: f64 = a.iter().zip(b).map(|(x, y)| (x[k] - y[k]).powi(2)).sum();
-        let den: f64 = b.iter().map(|y| y[k] * y[k]).sum();
-        (num / den).sqrt()
-    }
 
     /// The stencil's weights reproduce cubics exactly (so they sum to one), on a node, just
     /// off one, and across the bay's end where the indices wrap.

@@ -120,6 +120,14 @@ pub(super) fn sampled_loads(
     Ok(p)
 }
 
+/// Relative RMS of `a[n][k]` against `b[n][k]` over all steps (tests).
+#[cfg(test)]
+pub(super) fn rel_rms(a: &[Vec<f64>], b: &[Vec<f64>], k: usize) -> f64 {
+    let num: f64 = a.iter().zip(b).map(|(x, y)| (x[k] - y[k]).powi(2)).sum();
+    let den: f64 = b.iter().map(|y| y[k] * y[k]).sum();
+    (num / den).sqrt()
+}
+
 pub(super) fn bad(message: &str) -> SolveError {
     SolveError {
         omega: f64::NAN,
@@ -265,12 +273,6 @@ mod tests {
     use crate::table::build::build_table;
     use crate::table::scenario::Scenario;
     use std::f64::consts::PI;
-
-    fn rel_rms(a: &[Vec<f64>], b: &[Vec<f64>], k: usize) -> f64 {
-        let num: f64 = a.iter().zip(b).map(|(x, y)| (x[k] - y[k]).powi(2)).sum();
-        let den: f64 = b.iter().map(|y| y[k] * y[k]).sum();
-        (num / den).sqrt()
-    }
 
     fn harmonic(dt: f64) -> impl Fn(usize, usize) -> f64 {
         move |_, n| (2.0 * PI * 1067.0 * n as f64 * dt).cos()
