@@ -159,13 +159,7 @@ pub fn run_coupled(
     roughness: &dyn Fn(f64) -> f64,
     steps: usize,
 ) -> Result<CoupledRun, InteractError> {
-    let count = InteractError::WheelCount {
-        wheels: wheels.len(),
-        loads: table.n_loads(),
-    };
-    if wheels.len() != table.n_loads() {
-        return Err(count);
-    }
+    let count = counted(wheels, table.n_loads())?;
     by_wheel_count!(wheels.len(), count, run_n(table, wheels, roughness, steps))
 }
 
@@ -183,18 +177,25 @@ pub fn run_coupled_along(
     blend: SpeedBlend,
     steps: usize,
 ) -> Result<CoupledRun, InteractError> {
-    let count = InteractError::WheelCount {
-        wheels: wheels.len(),
-        loads: set.n_loads(),
-    };
-    if wheels.len() != set.n_loads() {
-        return Err(count);
-    }
+    let count = counted(wheels, set.n_loads())?;
     by_wheel_count!(
         wheels.len(),
         count,
         run_along_n(set, wheels, roughness, profile, blend, steps)
     )
+}
+
+/// The error for the wheel count beyond [`MAX_WHEELS`] if `wheels` fit the `loads`; else that error.
+fn counted(wheels: &[Wheel], loads: usize) -> Result<InteractError, InteractError> {
+    let count = InteractError::WheelCount {
+        wheels: wheels.len(),
+        loads,
+    };
+    if wheels.len() == loads {
+        Ok(count)
+    } else {
+        Err(count)
+    }
 }
 
 /// A coupling that one run drives: constant-speed or speed-scheduled.
