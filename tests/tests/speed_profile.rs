@@ -152,14 +152,13 @@ fn rel_rms_window(w: &[Vec<f64>], reference: &[Vec<f64>], n0: usize) -> Vec<f64>
 /// The direct convolution along `profile` (memory `memory_s`, `sources_per_bay` grid
 /// sources) for every load history, over `steps` steps of the set's dt.
 fn direct_along(
-    set: &AlignedBytes,
+    set: &TableSet<'_>,
     profile: &SpeedProfile,
     loads: &[&dyn Fn(usize, usize) -> f64],
     memory_s: f64,
     sources_per_bay: usize,
     steps: usize,
 ) -> Vec<Vec<Vec<f64>>> {
-    let set = TableSet::from_bytes(set.bytes()).expect("set reads back");
     let dt = set.dt_s();
     let s: Vec<f64> = (0..steps)
         .map(|n| profile.distance_m(n as f64 * dt))
@@ -192,11 +191,11 @@ fn against_direct(
     sources_per_bay: usize,
     (t0, t1): (f64, f64),
 ) -> Vec<Vec<(SpeedBlend, Vec<f64>)>> {
-    let dt = TableSet::from_bytes(set.bytes()).expect("set").dt_s();
+    let table_set = TableSet::from_bytes(set.bytes()).expect("set reads back");
+    let dt = table_set.dt_s();
     let steps = (t1 / dt).ceil() as usize;
     let n0 = (t0 / dt).ceil() as usize;
-    let direct = direct_along(set, profile, loads, memory_s, sources_per_bay, steps);
-    let table_set = TableSet::from_bytes(set.bytes()).expect("set reads back");
+    let direct = direct_along(&table_set, profile, loads, memory_s, sources_per_bay, steps);
     loads
         .iter()
         .zip(&direct)
