@@ -31,7 +31,7 @@ use railgreen_core::KernelError;
 #[cfg(feature = "estimator")]
 use railgreen_core::{EstimateError, EstimateStep, Estimator};
 #[cfg(feature = "speed")]
-use railgreen_core::{SpeedKernel, SpeedState, SpeedStep, TableSet};
+use railgreen_core::{SpeedBlend, SpeedKernel, SpeedState, SpeedStep, TableSet};
 #[cfg(not(feature = "speed"))]
 use railgreen_core::{State, Table};
 
@@ -68,6 +68,14 @@ fn railgreen_step(k: &Kernel<'static>, s: &mut S, p: [f32; N]) -> Result<[f32; N
 
 #[cfg(feature = "speed")]
 type SS = SpeedState<N, R, M>;
+
+/// The speed kernel's output: linear in speed with the feature `linear`.
+#[cfg(feature = "speed")]
+const BLEND: SpeedBlend = if cfg!(feature = "linear") {
+    SpeedBlend::Linear
+} else {
+    SpeedBlend::Nearest
+};
 
 #[cfg(feature = "speed")]
 #[inline(never)]
@@ -125,7 +133,7 @@ fn run_speed() -> ! {
         }
     }
     let schedule = match SpeedKernel::new(&kernels) {
-        Ok(k) => k,
+        Ok(k) => k.with_blend(BLEND),
         Err(e) => {
             hprintln!("error schedule {}", e);
             fail()
@@ -146,8 +154,9 @@ fn run_speed() -> ! {
     // midway between the first two speeds: both bracket tails live
     let travelled = (0.5 * (v0 + v1) * dt) as f32;
     hprintln!(
-        "railgreen-firmware speeds={} n={} m={} travelled_bits={:08x} state_bytes={}",
+        "railgreen-firmware speeds={} blend={:?} n={} m={} travelled_bits={:08x} state_bytes={}",
         set.n_speeds(),
+        BLEND,
         set.n_loads(),
         M,
         travelled.to_bits(),

@@ -144,8 +144,10 @@ enum Variant {
     Kernel,
     /// The onboard estimator (feature `estimator`).
     Estimator,
-    /// The speed-scheduled kernel on a table set (feature `speed`).
+    /// The speed-scheduled kernel on a table set (feature `speed`), nearest output.
     Speed,
+    /// The same, linear in speed (feature `linear`).
+    SpeedLinear,
 }
 
 /// Builds the firmware around `table` (default `tables/small.rgt`) running `steps` steps and
@@ -174,6 +176,7 @@ fn build_firmware_with(table: Option<&Path>, steps: u64, variant: Variant) -> Pa
             Variant::Kernel => &[][..],
             Variant::Estimator => &["--features", "estimator"][..],
             Variant::Speed => &["--features", "speed"][..],
+            Variant::SpeedLinear => &["--features", "linear"][..],
         })
         // Settings of the enclosing host build must not leak into the
         // cross build (firmware/.cargo/config.toml has its own).
@@ -571,14 +574,15 @@ fn firmware_estimator_matches_host_bit_for_bit() {
 }
 
 /// The speed-scheduled kernel on the M7: a set of the two paper tables
-/// (20 and 80 m/s) in flash, stepped at 50 m/s (both bracket tails live,
-/// nearest-speed output), bit for bit with the host's `SpeedKernel`, and its
-/// fixed instruction count against the constant-speed step on the 20 m/s
-/// table (issue 14: within 1.2×).
+/// (20 and 80 m/s) in flash, stepped at 50 m/s (both bracket tails live),
+/// bit for bit with the host's `SpeedKernel` for both outputs, and the fixed
+/// instruction count of each against the constant-speed step on the 20 m/s
+/// table: the nearest output within issue 14's 1.2×; the linear one (two
+/// tables' dot products) measured, bounded by 2.2× as a regression guard.
 #[test]
 #[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test --workspace --test integration -- --ignored firmware::`"]
 fn firmware_speed_kernel_matches_host_within_the_step_budget() {
-    use railgreen_core::{SpeedKernel, SpeedState, TableSet};
+    use railgreen_core::{SpeedBlend, SpeedKernel, SpeedState, TableSet};
     let (slow, _) = paper_table(20.0);
     let (fast, _) = paper_table(80.0);
     let set = railgreen_precompute::table::set::encode_table_set(&[slow.clone(), fast])
@@ -588,48 +592,56 @@ fn firmware_speed_kernel_matches_host_within_the_step_budget() {
     std::fs::write(&set_path, &set).expect("write set");
     std::fs::write(&slow_path, &slow).expect("write table");
     let steps = 100;
-    let elf = build_firmware_with(Some(&set_path), steps, Variant::Speed);
-    let out = run_qemu(&elf, &[]);
-    let travelled = out
-        .split_whitespace()
-        .find_map(|w| w.strip_prefix("travelled_bits="))
-        .map(|h| f32::from_bits(u32::from_str_radix(h, 16).expect("hex")))
-        .expect("travelled_bits in the header");
-    let (_, lines) = parse_steps(&out, steps);
-    let aligned = railgreen_precompute::run::simulate::AlignedBytes::new(&set);
-    let set = TableSet::from_bytes(aligned.bytes()).expect("set reads back");
-    assert_eq!(travelled, (50.0 * set.dt_s()) as f32);
-    let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    let schedule = SpeedKernel::new(&kernels).expect("schedule");
-    let mut state: Box<SpeedState<N, 512, 128>> =
-        Box::new(SpeedState::new(&schedule).expect("state"));
-    state
-        .step(&schedule, [0.0; N], travelled)
-        .expect("slot-filling step");
-    let dt = set.dt_s();
-    for (n, line) in (0..steps).zip(&lines) {
-        let p = scenario::loads::<N>(n, dt);
-        assert_eq!(p.map(f32::to_bits), line.p.map(f32::to_bits), "step {n}");
-        let (w, _) = state.step(&schedule, p, travelled).expect("host step");
-        assert_eq!(
-            w.map(f32::to_bits),
-            line.w.map(f32::to_bits),
-            "step {n}: host {w:?}, firmware {:?}",
-            line.w
-        );
-    }
-    let speed = instructions_per_step(&elf, steps);
     let constant = instructions_per_step(
         &build_firmware_with(Some(&slow_path), steps, Variant::Kernel),
         steps,
     );
-    let ratio = speed as f64 / constant as f64;
-    eprintln!(
-        "firmware: speed-scheduled step {speed} instructions, constant-speed step {constant} \
-         ({ratio:.3}x), {steps} steps bit-identical to host"
-    );
-    assert!(
-        ratio <= 1.2,
-        "speed step {speed} vs constant {constant}: {ratio:.3}x"
-    );
+    let aligned = railgreen_precompute::run::simulate::AlignedBytes::new(&set);
+    let set = TableSet::from_bytes(aligned.bytes()).expect("set reads back");
+    let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    let dt = set.dt_s();
+    for (variant, blend, bound) in [
+        (Variant::Speed, SpeedBlend::Nearest, 1.2),
+        (Variant::SpeedLinear, SpeedBlend::Linear, 2.2),
+    ] {
+        let elf = build_firmware_with(Some(&set_path), steps, variant);
+        let out = run_qemu(&elf, &[]);
+        assert!(out.contains(&format!("blend={blend:?}")), "{out}");
+        let travelled = out
+            .split_whitespace()
+            .find_map(|w| w.strip_prefix("travelled_bits="))
+            .map(|h| f32::from_bits(u32::from_str_radix(h, 16).expect("hex")))
+            .expect("travelled_bits in the header");
+        assert_eq!(travelled, (50.0 * dt) as f32);
+        let (_, lines) = parse_steps(&out, steps);
+        let schedule = SpeedKernel::new(&kernels)
+            .expect("schedule")
+            .with_blend(blend);
+        let mut state: Box<SpeedState<N, 512, 128>> =
+            Box::new(SpeedState::new(&schedule).expect("state"));
+        state
+            .step(&schedule, [0.0; N], travelled)
+            .expect("slot-filling step");
+        for (n, line) in (0..steps).zip(&lines) {
+            let p = scenario::loads::<N>(n, dt);
+            assert_eq!(p.map(f32::to_bits), line.p.map(f32::to_bits), "step {n}");
+            let (w, _) = state.step(&schedule, p, travelled).expect("host step");
+            assert_eq!(
+                w.map(f32::to_bits),
+                line.w.map(f32::to_bits),
+                "{blend:?} step {n}: host {w:?}, firmware {:?}",
+                line.w
+            );
+        }
+        let speed = instructions_per_step(&elf, steps);
+        let ratio = speed as f64 / constant as f64;
+        eprintln!(
+            "firmware: speed-scheduled step ({blend:?}) {speed} instructions, constant-speed \
+             step {constant} ({ratio:.3}x), {steps} steps bit-identical to host"
+        );
+        assert!(
+            ratio <= bound,
+            "{blend:?} speed step {speed} vs constant {constant}: {ratio:.3}x > {bound}"
+        );
+    }
 }
