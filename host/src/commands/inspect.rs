@@ -61,6 +61,8 @@ fn inspect_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
             json!({
                 "speeds_m_per_s": [p.speeds_m_per_s.0, p.speeds_m_per_s.1],
                 "harmonic_difference": p.harmonic_difference,
+                "head_difference": p.head_difference,
+                "tail_difference": p.tail_difference,
                 "static_difference": p.static_difference,
                 "nearest_error_midway": p.nearest,
                 "linear_error_midway": p.linear,

@@ -337,10 +337,12 @@ pub fn speed_report(pairs: &[PairError], frequency_hz: f64, accuracy: f64) -> St
     );
     for p in pairs {
         text += &format!(
-            "\n  {:>6.2}..{:<6.2} m/s: differ {:.2e} (static {:.2e}); nearest {:.2e}, linear {:.2e}",
+            "\n  {:>6.2}..{:<6.2} m/s: differ {:.2e} (head {:.2e}, tail {:.2e}; static {:.2e}); nearest {:.2e}, linear {:.2e}",
             p.speeds_m_per_s.0,
             p.speeds_m_per_s.1,
             p.harmonic_difference,
+            p.head_difference,
+            p.tail_difference,
             p.static_difference,
             p.nearest,
             p.linear

@@ -129,6 +129,27 @@ pub fn encode_table_set(tables: &[Vec<u8>]) -> Result<Vec<u8>, TableWriteError> 
 /// in-phase unit loads), the tail summed in closed form. `f_hz = 0`: the
 /// static flexibility.
 pub fn table_response(t: &Table<'_>, f_hz: f64) -> Vec<Complex64> {
+    let parts = table_response_parts(t, f_hz);
+    parts
+        .head
+        .iter()
+        .zip(&parts.tail)
+        .map(|(h, t)| h + t)
+        .collect()
+}
+
+/// [`table_response`] split into the full-rate head (lags 0..H) and the
+/// modal tail (lags H..), `[p][k]` order each.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResponseParts {
+    /// Σ over the head's H lags, m/N.
+    pub head: Vec<Complex64>,
+    /// The modal tail in closed form, m/N (zero without a tail).
+    pub tail: Vec<Complex64>,
+}
+
+/// The head and tail parts of [`table_response`] at `f_hz` (Hz).
+pub fn table_response_parts(t: &Table<'_>, f_hz: f64) -> ResponseParts {
     let (n, p, h) = (t.n_loads(), t.n_phases(), t.n_lags());
     let modes = t.modes();
     let m = modes.len();
@@ -146,14 +167,18 @@ pub fn table_response(t: &Table<'_>, f_hz: f64) -> Vec<Complex64> {
         .collect();
     let head_phase: Vec<Complex64> = (0..h).map(|l| step.powu(l as u32)).collect();
     let tail_start = step.powu(h as u32);
-    let mut out = Vec::with_capacity(p * n);
+    let zero = Complex64::new(0.0, 0.0);
+    let mut parts = ResponseParts {
+        head: Vec::with_capacity(p * n),
+        tail: Vec::with_capacity(p * n),
+    };
     for ph in 0..p {
         for k in 0..n {
-            let mut acc = Complex64::new(0.0, 0.0);
+            let (mut head, mut tail) = (zero, zero);
             for i in 0..n {
                 if let Some(row) = t.row(ph, k, i) {
                     for (l, e) in head_phase.iter().enumerate() {
-                        acc += e * f64::from(row.weight(l).unwrap_or(0.0));
+                        head += e * f64::from(row.weight(l).unwrap_or(0.0));
                     }
                 }
                 let r = (ph * n + k) * n + i;
@@ -163,14 +188,15 @@ pub fn table_response(t: &Table<'_>, f_hz: f64) -> Vec<Complex64> {
                         // Re z^j = (z^j + z̄^j)/2, Im z^j = (z^j − z̄^j)/(2i)
                         let re = (s + sc) * 0.5;
                         let im = (s - sc) * Complex64::new(0.0, -0.5);
-                        acc += tail_start * (re * f64::from(*a) + im * f64::from(*b));
+                        tail += tail_start * (re * f64::from(*a) + im * f64::from(*b));
                     }
                 }
             }
-            out.push(acc);
+            parts.head.push(head);
+            parts.tail.push(tail);
         }
     }
-    out
+    parts
 }
 
 /// What using a table between its neighbours costs, for one pair.
@@ -181,6 +207,11 @@ pub struct PairError {
     /// Relative difference of the two tables' harmonic responses at the
     /// reference frequency (RMS over phases, worst receiver).
     pub harmonic_difference: f64,
+    /// The part of `harmonic_difference` in the full-rate heads (lags
+    /// below H, the first 7.5 ms), against the same whole response.
+    pub head_difference: f64,
+    /// The part of `harmonic_difference` in the modal tails (lags H..).
+    pub tail_difference: f64,
     /// The same for the static response.
     pub static_difference: f64,
     /// Estimated error of the nearest-speed output midway: half the difference.
@@ -230,10 +261,23 @@ pub fn speed_errors(set: &TableSet<'_>, frequency_hz: f64) -> Vec<PairError> {
     let n = set.n_loads();
     let speeds: Vec<f64> = set.speeds_m_per_s().collect();
     let tables: Vec<Table<'_>> = (0..set.n_speeds()).filter_map(|s| set.table(s)).collect();
-    let harmonic: Vec<Vec<Complex64>> = tables
+    let parts: Vec<ResponseParts> = tables
         .iter()
-        .map(|t| table_response(t, frequency_hz))
+        .map(|t| table_response_parts(t, frequency_hz))
         .collect();
+    let harmonic: Vec<Vec<Complex64>> = parts
+        .iter()
+        .map(|r| r.head.iter().zip(&r.tail).map(|(h, t)| h + t).collect())
+        .collect();
+    // One part's difference between tables b and b + 1, against table b's whole response.
+    let part_difference = |b: usize, part: fn(&ResponseParts) -> &[Complex64]| {
+        let diff: Vec<Complex64> = part(&parts[b])
+            .iter()
+            .zip(part(&parts[b + 1]))
+            .map(|(x, y)| x - y)
+            .collect();
+        ratio(&diff, &harmonic[b], n)
+    };
     let stat: Vec<Vec<Complex64>> = tables.iter().map(|t| table_response(t, 0.0)).collect();
     // Curvature at interior speed b: second divided difference times h²/8 of each pair.
     let curvature = |b: usize, h: f64| -> f64 {
@@ -265,10 +309,113 @@ pub fn speed_errors(set: &TableSet<'_>, frequency_hz: f64) -> Vec<PairError> {
             PairError {
                 speeds_m_per_s: (speeds[b], speeds[b + 1]),
                 harmonic_difference: difference,
+                head_difference: part_difference(b, |r| &r.head),
+                tail_difference: part_difference(b, |r| &r.tail),
                 static_difference: relative(&stat[b], &stat[b + 1], n),
                 nearest: 0.5 * difference,
                 linear,
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::indexing_slicing)]
+mod tests {
+    use super::*;
+    use crate::run::simulate::AlignedBytes;
+    use crate::table::writer::{Storage, TableSpec, TailModes, encode_table_with_tail};
+
+    const POLES: [[f32; 2]; 2] = [[0.6, 0.3], [-0.2, 0.5]];
+
+    /// A two-load, two-phase table with an 8-lag head and a two-mode tail;
+    /// `head_scale` and `tail_scale` scale its weights.
+    fn table(speed_m_per_s: f64, head_scale: f64, tail_scale: f64) -> Vec<u8> {
+        let spec = TableSpec {
+            n_loads: 2,
+            n_phases: 2,
+            n_lags: 8,
+            memory_lags: 40,
+            dt_s: 1e-4,
+            speed_m_per_s,
+            sleeper_bay_m: 0.6,
+            load_positions_m: vec![0.0, 1.8],
+            track_hash: 1,
+            scenario_hash: 2,
+            estimated_error: 1e-3,
+            storage: Storage::F32,
+        };
+        let rows = 2 * 2 * 2;
+        let weights: Vec<f64> = (0..rows * 8)
+            .map(|j| head_scale * 1e-9 * (1.0 + (j as f64 * 0.37).sin()))
+            .collect();
+        let tail = TailModes {
+            poles: POLES.to_vec(),
+            coefficients: (0..rows * 4)
+                .map(|j| tail_scale * 1e-10 * (j as f64 * 0.91).cos())
+                .collect(),
+        };
+        encode_table_with_tail(&spec, &weights, &tail).unwrap()
+    }
+
+    #[test]
+    fn head_and_tail_parts_sum_to_the_response_summed_lag_by_lag() {
+        let bytes = AlignedBytes::new(&table(20.0, 1.0, 1.0));
+        let t = Table::from_bytes(bytes.bytes()).unwrap();
+        let (f_hz, n, h) = (700.0, 2, 8);
+        let parts = table_response_parts(&t, f_hz);
+        let whole = table_response(&t, f_hz);
+        // Reference: the tail's weights W(l) = Σ_m a Re z^(l−H) + b Im z^(l−H),
+        // summed explicitly until they have died out (|z| ≤ 0.67).
+        let modes = t.modes();
+        let w = |l: usize| Complex64::from_polar(1.0, -TAU * f_hz * 1e-4 * l as f64);
+        for ph in 0..2 {
+            for k in 0..n {
+                let (mut head, mut tail) = (Complex64::default(), Complex64::default());
+                for i in 0..n {
+                    let row = t.row(ph, k, i).unwrap();
+                    for l in 0..h {
+                        head += w(l) * f64::from(row.weight(l).unwrap());
+                    }
+                    let c = modes.coefficient_row((ph * n + k) * n + i).unwrap();
+                    for (m, z) in POLES.iter().enumerate() {
+                        let z = Complex64::new(z[0].into(), z[1].into());
+                        for j in 0..400 {
+                            let zj = z.powu(j as u32);
+                            let weight = f64::from(c[m]) * zj.re + f64::from(c[2 + m]) * zj.im;
+                            tail += w(h + j) * weight;
+                        }
+                    }
+                }
+                let r = ph * n + k;
+                assert!(
+                    (parts.head[r] - head).norm() < 1e-12 * head.norm(),
+                    "head {r}"
+                );
+                assert!(
+                    (parts.tail[r] - tail).norm() < 1e-9 * tail.norm(),
+                    "tail {r}"
+                );
+                assert!((whole[r] - parts.head[r] - parts.tail[r]).norm() < 1e-24);
+            }
+        }
+    }
+
+    #[test]
+    fn speed_errors_say_whether_the_heads_or_the_tails_differ() {
+        let errors = |b: Vec<u8>| {
+            let set = encode_table_set(&[table(20.0, 1.0, 1.0), b]).unwrap();
+            let set = AlignedBytes::new(&set);
+            speed_errors(&TableSet::from_bytes(set.bytes()).unwrap(), 300.0)[0]
+        };
+        let heads = errors(table(30.0, 1.1, 1.0));
+        assert!(heads.head_difference > 1e-3, "{heads:?}");
+        assert_eq!(heads.tail_difference, 0.0);
+        assert!((heads.head_difference - heads.harmonic_difference).abs() < 1e-12);
+        let tails = errors(table(30.0, 1.0, 1.5));
+        assert_eq!(tails.head_difference, 0.0);
+        assert!(tails.tail_difference > 1e-3, "{tails:?}");
+        assert!((tails.tail_difference - tails.harmonic_difference).abs() < 1e-12);
+        assert!((tails.nearest - 0.5 * tails.harmonic_difference).abs() < 1e-15);
+    }
 }
