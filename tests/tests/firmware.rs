@@ -294,6 +294,27 @@ fn firmware_under_qemu_matches_host_kernel_bit_for_bit() {
     );
 }
 
+/// Each firmware step line against the host: the same loads of the scenario
+/// (`dt` s apart) and, bit for bit, the output `host(loads)`.
+fn assert_steps_bit_for_bit(
+    lines: &[StepLine],
+    dt: f64,
+    label: &str,
+    mut host: impl FnMut([f32; N]) -> [f32; N],
+) {
+    for (n, line) in (0u64..).zip(lines) {
+        let p = scenario::loads::<N>(n, dt);
+        assert_eq!(p.map(f32::to_bits), line.p.map(f32::to_bits), "step {n}");
+        let w = host(p);
+        assert_eq!(
+            w.map(f32::to_bits),
+            line.w.map(f32::to_bits),
+            "{label} step {n}: host {w:?}, firmware {:?}",
+            line.w
+        );
+    }
+}
+
 /// The real paper tables (V = 20 and 80 m/s, two loads 1.8 m apart, 32 steps
 /// per period of 1067 Hz, `--accuracy 1e-2`, modal tail) built by precompute,
 /// embedded in the firmware: ≤ 256 KiB, bit-exact with the host kernel, and
@@ -319,18 +340,11 @@ fn firmware_runs_the_paper_tables_bit_for_bit_within_the_m7_budget() {
         kernel
             .prefill(&mut view, &[scenario::STATIC_N; N])
             .expect("prefill");
-        for (n, line) in (0..steps).zip(&lines) {
-            let p = scenario::loads::<N>(n, table.dt_s());
-            assert_eq!(p.map(f32::to_bits), line.p.map(f32::to_bits), "step {n}");
+        assert_steps_bit_for_bit(&lines, table.dt_s(), &format!("V = {speed}"), |p| {
             let mut w = [0.0f32; N];
             kernel.step(&mut view, &p, &mut w).expect("host step");
-            assert_eq!(
-                w.map(f32::to_bits),
-                line.w.map(f32::to_bits),
-                "V = {speed}, step {n}: host {w:?}, firmware {:?}",
-                line.w
-            );
-        }
+            w
+        });
         let count = instructions_per_step(&elf, steps);
         eprintln!(
             "firmware: paper table V = {speed} ({} B; {report}) bit-identical to host over \
@@ -622,17 +636,9 @@ fn firmware_speed_kernel_matches_host_within_the_step_budget() {
         state
             .step(&schedule, [0.0; N], travelled)
             .expect("slot-filling step");
-        for (n, line) in (0..steps).zip(&lines) {
-            let p = scenario::loads::<N>(n, dt);
-            assert_eq!(p.map(f32::to_bits), line.p.map(f32::to_bits), "step {n}");
-            let (w, _) = state.step(&schedule, p, travelled).expect("host step");
-            assert_eq!(
-                w.map(f32::to_bits),
-                line.w.map(f32::to_bits),
-                "{blend:?} step {n}: host {w:?}, firmware {:?}",
-                line.w
-            );
-        }
+        assert_steps_bit_for_bit(&lines, dt, &format!("{blend:?}"), |p| {
+            state.step(&schedule, p, travelled).expect("host step").0
+        });
         let speed = instructions_per_step(&elf, steps);
         let ratio = speed as f64 / constant as f64;
         eprintln!(
