@@ -129,13 +129,7 @@ pub fn encode_table_set(tables: &[Vec<u8>]) -> Result<Vec<u8>, TableWriteError> 
 /// in-phase unit loads), the tail summed in closed form. `f_hz = 0`: the
 /// static flexibility.
 pub fn table_response(t: &Table<'_>, f_hz: f64) -> Vec<Complex64> {
-    let parts = table_response_parts(t, f_hz);
-    parts
-        .head
-        .iter()
-        .zip(&parts.tail)
-        .map(|(h, t)| h + t)
-        .collect()
+    table_response_parts(t, f_hz).whole()
 }
 
 /// [`table_response`] split into the full-rate head (lags 0..H) and the
@@ -146,6 +140,17 @@ pub struct ResponseParts {
     pub head: Vec<Complex64>,
     /// The modal tail in closed form, m/N (zero without a tail).
     pub tail: Vec<Complex64>,
+}
+
+impl ResponseParts {
+    /// Head plus tail: [`table_response`].
+    pub fn whole(&self) -> Vec<Complex64> {
+        self.head
+            .iter()
+            .zip(&self.tail)
+            .map(|(h, t)| h + t)
+            .collect()
+    }
 }
 
 /// The head and tail parts of [`table_response`] at `f_hz` (Hz).
@@ -208,7 +213,7 @@ pub struct PairError {
     /// reference frequency (RMS over phases, worst receiver).
     pub harmonic_difference: f64,
     /// The part of `harmonic_difference` in the full-rate heads (lags
-    /// below H, the first 7.5 ms), against the same whole response.
+    /// below H: the first 7.5 ms of a modal table), against the same whole response.
     pub head_difference: f64,
     /// The part of `harmonic_difference` in the modal tails (lags H..).
     pub tail_difference: f64,
@@ -265,10 +270,7 @@ pub fn speed_errors(set: &TableSet<'_>, frequency_hz: f64) -> Vec<PairError> {
         .iter()
         .map(|t| table_response_parts(t, frequency_hz))
         .collect();
-    let harmonic: Vec<Vec<Complex64>> = parts
-        .iter()
-        .map(|r| r.head.iter().zip(&r.tail).map(|(h, t)| h + t).collect())
-        .collect();
+    let harmonic: Vec<Vec<Complex64>> = parts.iter().map(ResponseParts::whole).collect();
     // One part's difference between tables b and b + 1, against table b's whole response.
     let part_difference = |b: usize, part: fn(&ResponseParts) -> &[Complex64]| {
         let diff: Vec<Complex64> = part(&parts[b])
