@@ -399,9 +399,10 @@ fn full_size_braking_1067hz_n2_against_fe() {
 /// Full size against the direct convolution (32 steps per period, reference
 /// memory 0.3 s, 128 grid sources per bay): the four ramps of issue 14 at
 /// 1067 Hz, harmonic and seeded random loads, with the constant-speed
-/// baselines, the realistic ramps over 1.2 s. `--ignored` (about an hour).
+/// baselines, the realistic ramps over 1.2 s. `--ignored` (hours: its first
+/// two cases took two hours on a core shared with CI).
 #[test]
-#[ignore = "full size against the direct convolution along the profiles: about an hour"]
+#[ignore = "full size against the direct convolution along the profiles: hours"]
 fn full_size_ramps_1067hz_n2_against_direct() {
     let dt = 1.0 / (32.0 * 1067.0);
     let (h, random) = (harmonic(1067.0, dt), random_band(dt, 7));
