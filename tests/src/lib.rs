@@ -6,7 +6,9 @@ use railgreen_precompute::Track;
 use railgreen_precompute::run::simulate::{AlignedBytes, KernelRun, run_kernel};
 use railgreen_precompute::table::build::{BuildReport, build_table};
 use railgreen_precompute::table::scenario::{Scenario, TailKind};
+use std::collections::HashMap;
 use std::f64::consts::PI;
+use std::sync::{Mutex, OnceLock};
 use std::time::Instant;
 
 /// Initial positions of `n` loads: one wheel at 0, a bogie pair 1.8 m apart (the paper's), two bogies
@@ -43,15 +45,33 @@ pub struct Built {
     pub build_s: f64,
 }
 
-/// Build the table of `s` on `track`.
-pub fn build(track: &Track, s: &Scenario) -> Built {
-    let t0 = Instant::now();
-    let (bytes, report) = build_table(track, s, &|_, _, _| {}).expect("table build");
-    Built {
-        bytes: AlignedBytes::new(&bytes),
-        report,
-        build_s: t0.elapsed().as_secs_f64(),
-    }
+/// The table of `s` on `track`, built once per test binary: tests that need
+/// the same table (the contact and estimator tests at 20 and 80 m/s) share
+/// it, and a test asking while another builds it waits for that build.
+/// `build_s` is the wall time of the one build.
+pub fn build(track: &Track, s: &Scenario) -> &'static Built {
+    type Cache = Mutex<HashMap<String, &'static OnceLock<Built>>>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
+    // Debug prints every f64 exactly (shortest round trip), so equal keys are equal inputs.
+    let key = format!("{track:?}|{s:?}");
+    let cell = {
+        let mut cache = CACHE
+            .get_or_init(Cache::default)
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        *cache
+            .entry(key)
+            .or_insert_with(|| Box::leak(Box::new(OnceLock::new())))
+    };
+    cell.get_or_init(|| {
+        let t0 = Instant::now();
+        let (bytes, report) = build_table(track, s, &|_, _, _| {}).expect("table build");
+        Built {
+            bytes: AlignedBytes::new(&bytes),
+            report,
+            build_s: t0.elapsed().as_secs_f64(),
+        }
+    })
 }
 
 /// Run the table kernel for `steps` steps; returns the run and its wall time (s).

@@ -16,7 +16,6 @@ use std::process::Command;
 
 use railgreen_core::{HeapState, Kernel, Table};
 use railgreen_precompute::run::simulate::AlignedBytes;
-use railgreen_precompute::table::build::build_table;
 use railgreen_precompute::table::scenario::Scenario;
 use railgreen_tests::qemu::run_qemu;
 
@@ -66,13 +65,13 @@ fn static_library(target: Option<&str>) -> PathBuf {
 fn paper_table(dir: &Path) -> (PathBuf, Vec<u8>) {
     let mut scenario = Scenario::paper(80.0);
     scenario.accuracy = 1e-2;
-    let (bytes, report) = build_table(
-        &railgreen_precompute::Track::paper(),
-        &scenario,
-        &|_, _, _| {},
-    )
-    .expect("paper table");
-    assert!(report.modes > 0, "a modal-tail table: {report}");
+    let built = railgreen_tests::build(&railgreen_precompute::Track::paper(), &scenario);
+    assert!(
+        built.report.modes > 0,
+        "a modal-tail table: {}",
+        built.report
+    );
+    let bytes = built.bytes.bytes().to_vec();
     let path = dir.join("paper_v80.rgt");
     std::fs::write(&path, &bytes).expect("write the table");
     (path, bytes)

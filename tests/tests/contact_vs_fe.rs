@@ -21,7 +21,7 @@ use railgreen_precompute::verify::fe::{FeConfig, FeModel};
 use railgreen_tests::{Built, build, order};
 
 /// Table of the paper's two loads at `speed`, as `precompute --accuracy 1e-2 --samples-per-period SPP`.
-fn table_spp(speed: f64, spp: f64) -> Built {
+fn table_spp(speed: f64, spp: f64) -> &'static Built {
     let mut s = Scenario::paper(speed);
     s.accuracy = 1e-2;
     s.samples_per_period = Some(spp);
@@ -29,7 +29,7 @@ fn table_spp(speed: f64, spp: f64) -> Built {
 }
 
 /// The CI size: 16 steps per period of 1067 Hz.
-fn table(speed: f64) -> Built {
+fn table(speed: f64) -> &'static Built {
     table_spp(speed, 16.0)
 }
 
@@ -202,7 +202,7 @@ fn dip_at_20_and_80_m_per_s() {
     for (v, at, duration) in [(20.0, 4.0, 0.26), (80.0, 10.0, 0.16)] {
         let built = table(v);
         eprintln!("0.2 mm × 0.3 m dip at {at} m, {v} m/s ({})", built.report);
-        let fine = converging(&built, &dip(2e-4, at), duration);
+        let fine = converging(built, &dip(2e-4, at), duration);
         for e in &fine.err {
             assert!(*e < 0.05, "{:?}", fine.err);
         }
@@ -216,7 +216,7 @@ fn random_roughness_at_20_m_per_s() {
         "ISO 3095 random roughness, seed 1, 20 m/s ({})",
         built.report
     );
-    let fine = converging(&built, &random(1, &built), 0.2);
+    let fine = converging(built, &random(1, built), 0.2);
     for e in &fine.err {
         assert!(*e < 0.05, "{:?}", fine.err);
     }
@@ -226,7 +226,7 @@ fn random_roughness_at_20_m_per_s() {
 fn loss_of_contact_at_80_m_per_s() {
     let built = table(80.0);
     eprintln!("1 mm × 0.3 m dip at 10 m, 80 m/s ({})", built.report);
-    let fine = converging(&built, &dip(1e-3, 10.0), 0.16);
+    let fine = converging(built, &dip(1e-3, 10.0), 0.16);
     for (k, (lk, lf)) in fine.lost.iter().enumerate() {
         assert!(
             *lk > 0 && *lf > 0,
@@ -313,6 +313,21 @@ fn small_roughness_follows_the_linear_receptance_prediction() {
     );
     let model = FeModel::new(&Track::paper(), &cfg).unwrap();
     let x0 = model.measuring_zone_m().0;
+    let kernel_force = |r: &dyn Fn(f64) -> f64| -> Vec<f64> {
+        let run = run_coupled(&table, &[wheel], r, steps).unwrap();
+        run.samples.iter().map(|s| s[0].contact_force_n).collect()
+    };
+    let fe_force = |r: &dyn Fn(f64) -> f64| -> Vec<f64> {
+        let run = model
+            .run_coupled(v, &[x0], &[wheel], &|x| r(x - x0), 2 * steps)
+            .unwrap();
+        run.force_n.iter().map(|p| p[0]).collect()
+    };
+    let minus =
+        |a: Vec<f64>, b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(a, b)| a - b).collect() };
+    // The runs on a smooth rail, which every frequency's force is taken against.
+    let smooth = |_: f64| 0.0;
+    let (smooth_k, smooth_f) = (kernel_force(&smooth), fe_force(&smooth));
     for f in [100.0, 300.0, 700.0] {
         let omega = 2.0 * std::f64::consts::PI * f;
         let rough = Roughness::Harmonic {
@@ -328,22 +343,8 @@ fn small_roughness_follows_the_linear_receptance_prediction() {
         let predicted = -r_hat / (-1.0 / (m * omega * omega) + 1.0 / k_h + bay_mean);
         // The roughness's part of the force: minus the run on a smooth rail (the static
         // load's sleeper-passing harmonics, exactly, as the contact is linear here).
-        let kernel_force = |r: &dyn Fn(f64) -> f64| -> Vec<f64> {
-            let run = run_coupled(&table, &[wheel], r, steps).unwrap();
-            run.samples.iter().map(|s| s[0].contact_force_n).collect()
-        };
-        let fe_force = |r: &dyn Fn(f64) -> f64| -> Vec<f64> {
-            let run = model
-                .run_coupled(v, &[x0], &[wheel], &|x| r(x - x0), 2 * steps)
-                .unwrap();
-            run.force_n.iter().map(|p| p[0]).collect()
-        };
-        let minus = |a: Vec<f64>, b: Vec<f64>| -> Vec<f64> {
-            a.iter().zip(&b).map(|(a, b)| a - b).collect()
-        };
-        let smooth = |_: f64| 0.0;
-        let pk = minus(kernel_force(&|x| rough.at_m(x)), kernel_force(&smooth));
-        let pf = minus(fe_force(&|x| rough.at_m(x)), fe_force(&smooth));
+        let pk = minus(kernel_force(&|x| rough.at_m(x)), &smooth_k);
+        let pf = minus(fe_force(&|x| rough.at_m(x)), &smooth_f);
         let spread = (0..16)
             .map(|j| (rail.point(omega, 0.6 * (j as f64 + 0.5) / 16.0).unwrap() - bay_mean).norm())
             .fold(0.0, f64::max)

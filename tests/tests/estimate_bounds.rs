@@ -51,8 +51,8 @@ fn measured_and_estimated(
         ("120 Hz", &h120 as &dyn Fn(usize, usize) -> f64),
         ("white", &white_load),
     ] {
-        let (a, _) = kernel(&short, steps, None, load);
-        let (b, _) = kernel(&long, steps, None, load);
+        let (a, _) = kernel(short, steps, None, load);
+        let (b, _) = kernel(long, steps, None, load);
         for k in 0..loads.len() {
             let e = rel_rms(&a.w_m, &b.w_m, k, 0..steps);
             eprintln!(

@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use railgreen_core::{Kernel, State, Storage, Table};
-use railgreen_precompute::table::build::{BuildReport, build_table};
+use railgreen_precompute::table::build::BuildReport;
 use railgreen_precompute::table::scenario::Scenario;
 use railgreen_precompute::table::writer::{TableSpec, encode_table};
 use railgreen_tests::qemu::{QEMU, run_qemu};
@@ -358,28 +358,14 @@ fn firmware_runs_the_paper_tables_bit_for_bit_within_the_m7_budget() {
     }
 }
 
-/// The paper scenario's table at `speed` (m/s), `--accuracy 1e-2`, built once per
-/// test binary and shared by the kernel and estimator tests.
+/// The paper scenario's table at `speed` (m/s), `--accuracy 1e-2`
+/// ([`railgreen_tests::build`]: built once per test binary, shared with the
+/// C-ABI test's).
 fn paper_table(speed: f64) -> (Vec<u8>, BuildReport) {
-    use std::collections::BTreeMap;
-    use std::sync::{Mutex, OnceLock};
-    type Built = (Vec<u8>, BuildReport);
-    static TABLES: OnceLock<Mutex<BTreeMap<u64, Built>>> = OnceLock::new();
-    let tables = TABLES.get_or_init(|| Mutex::new(BTreeMap::new()));
-    let mut tables = tables.lock().expect("table cache");
-    tables
-        .entry(speed.to_bits())
-        .or_insert_with(|| {
-            let mut scenario = Scenario::paper(speed);
-            scenario.accuracy = 1e-2;
-            build_table(
-                &railgreen_precompute::Track::paper(),
-                &scenario,
-                &|_, _, _| {},
-            )
-            .expect("paper table")
-        })
-        .clone()
+    let mut scenario = Scenario::paper(speed);
+    scenario.accuracy = 1e-2;
+    let built = railgreen_tests::build(&railgreen_precompute::Track::paper(), &scenario);
+    (built.bytes.bytes().to_vec(), built.report.clone())
 }
 
 /// Address (Thumb bit cleared) and size of a function symbol in an ELF32

@@ -61,7 +61,7 @@ fn kernel_matches_direct(n: usize, speed: f64) {
         built.report, direct[0].distinct_phases, direct[0].elapsed_s
     );
     for ((name, load), dr) in loads.iter().zip(&direct) {
-        let (kr, kt) = kernel(&built, steps, None, *load);
+        let (kr, kt) = kernel(built, steps, None, *load);
         for k in 0..n {
             let e = rel_rms(&kr.w_m, &dr.w_m, k, 0..steps);
             eprintln!(
@@ -133,7 +133,7 @@ fn error_shrinks_as_phases_double_n2_v80_p8_16_32() {
         let mut s = scenario(speed, &a, 16.0, memory, p);
         s.dt_s = Some(dt);
         let built = build(&t, &s);
-        let (kr, _) = kernel(&built, steps, None, &load);
+        let (kr, _) = kernel(built, steps, None, &load);
         let e = (0..2)
             .map(|k| rel_rms(&kr.w_m, &direct.w_m, k, 0..steps))
             .fold(0.0, f64::max);
@@ -190,7 +190,7 @@ fn error_shrinks_as_dt_halves_n1_v80_spp8_16_vs_32() {
         let built = build(&t, &s);
         assert_eq!(built.report.lags, lags_at(r));
         let steps = steps8 * 4 / r;
-        let (kr, _) = kernel(&built, steps, None, &harmonic(f, dt));
+        let (kr, _) = kernel(built, steps, None, &harmonic(f, dt));
         let stride = r;
         let num: f64 = (lags_at(r)..steps)
             .map(|n| (kr.w_m[n][0] - direct.w_m[n * stride][0]).powi(2))
@@ -235,7 +235,7 @@ fn n2_v20_v80_spp32_mem90ms_p64_full_size() {
         let load = harmonic(1067.0, dt);
         let opts = direct_options();
         let dr = direct_convolution(&t, &a, speed, dt, 0.09, steps, &load, &opts).unwrap();
-        let (kr, kt) = kernel(&built, steps, None, &load);
+        let (kr, kt) = kernel(built, steps, None, &load);
         for k in 0..2 {
             let steady = rel_rms(&kr.w_m, &dr.w_m, k, lags..steps);
             let whole = rel_rms(&kr.w_m, &dr.w_m, k, 0..steps);

@@ -99,7 +99,7 @@ fn report(tag: &str, built: &Built, c: &Comparison) {
 
 /// Table for loads `a` at 20 m/s, reference frequency `f_hz`, memory `memory` (s), 32 phases,
 /// dt = 1 / (16 x 1067 Hz).
-fn table(a: &[f64], f_hz: f64, memory: f64) -> Built {
+fn table(a: &[f64], f_hz: f64, memory: f64) -> &'static Built {
     let mut s = scenario(20.0, a, 16.0, memory, 32);
     s.frequency_hz = Some(f_hz);
     s.dt_s = Some(1.0 / (16.0 * 1067.0));
@@ -116,10 +116,10 @@ fn table(a: &[f64], f_hz: f64, memory: f64) -> Built {
 #[test]
 fn kernel_vs_fe_n2_v20_500hz_mem90ms_fe5_10_el_per_bay() {
     let built = table(&positions(2), 500.0, 0.09);
-    let coarse = compare(&built, 500.0, 5, 1, 0.10, 0.02);
-    report("500 Hz, 5 el/bay, dt", &built, &coarse);
-    let fine = compare(&built, 500.0, 10, 2, 0.10, 0.02);
-    report("500 Hz, 10 el/bay, dt/2", &built, &fine);
+    let coarse = compare(built, 500.0, 5, 1, 0.10, 0.02);
+    report("500 Hz, 5 el/bay, dt", built, &coarse);
+    let fine = compare(built, 500.0, 10, 2, 0.10, 0.02);
+    report("500 Hz, 10 el/bay, dt/2", built, &fine);
     for k in 0..2 {
         assert!(coarse.err[k] < 0.02, "{:?}", coarse.err);
         assert!(fine.err[k] < 0.005, "{:?}", fine.err);
@@ -145,8 +145,8 @@ fn kernel_vs_fe_n2_v20_1067hz_mem90ms_fe5_10_20_el_per_bay_full_size() {
     let built = table(&positions(2), 1067.0, 0.09);
     let mut last: Option<Vec<f64>> = None;
     for (epb, r) in [(5, 1), (10, 2), (20, 4)] {
-        let c = compare(&built, 1067.0, epb, r, 0.10, 0.03);
-        report(&format!("1067 Hz, {epb} el/bay, dt/{r}"), &built, &c);
+        let c = compare(built, 1067.0, epb, r, 0.10, 0.03);
+        report(&format!("1067 Hz, {epb} el/bay, dt/{r}"), built, &c);
         if let Some(prev) = &last {
             for k in 0..2 {
                 assert!(c.err[k] < prev[k] / 1.5, "{:?} vs {prev:?}", c.err);

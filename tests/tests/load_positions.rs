@@ -15,7 +15,7 @@ fn run(a: &[f64]) -> Vec<Vec<f64>> {
     s.points_per_bay = 16;
     let built = build(&Track::paper(), &s);
     let dt = built.report.dt_s;
-    kernel(&built, 200, None, &harmonic(1067.0, dt)).0.w_m
+    kernel(built, 200, None, &harmonic(1067.0, dt)).0.w_m
 }
 
 fn worst_difference(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {

@@ -129,7 +129,7 @@ fn modal_vs_long_reference(
             let long = build(&t, &full);
             let runs = fns
                 .iter()
-                .map(|f| kernel(&long, steps, None, *f).0.w_m)
+                .map(|f| kernel(long, steps, None, *f).0.w_m)
                 .collect();
             (
                 format!("full rate {memory_s} s ({} B)", long.report.bytes),
@@ -139,7 +139,7 @@ fn modal_vs_long_reference(
     };
     eprintln!("N={n} V={speed}: {r}; reference {label}, {steps} steps");
     for ((name, load), reference_w) in loads.iter().zip(&reference_runs) {
-        let (kr, _) = kernel(&built, steps, None, *load);
+        let (kr, _) = kernel(built, steps, None, *load);
         for k in 0..n {
             let e = rel_rms(&kr.w_m, reference_w, k, 0..steps);
             eprintln!(

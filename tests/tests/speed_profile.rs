@@ -14,18 +14,19 @@ use railgreen_core::{SpeedBlend, TableSet};
 use railgreen_precompute::Track;
 use railgreen_precompute::run::simulate::AlignedBytes;
 use railgreen_precompute::run::speed::{SpeedProfile, run_speed_kernel};
-use railgreen_precompute::table::build::build_table;
 use railgreen_precompute::table::scenario::Scenario;
 use railgreen_precompute::table::set::encode_table_set;
 use railgreen_precompute::verify::along::direct_convolution_along;
 use railgreen_precompute::verify::convolution::direct_options;
 use railgreen_precompute::verify::fe::{FeConfig, FeModel};
-use railgreen_tests::positions;
+use railgreen_tests::{build, positions};
 use std::f64::consts::PI;
 use std::time::Instant;
 
 /// A set of the paper track, N = 2 loads, at `speeds`, time step 1/(spp·1067 Hz),
-/// accuracy 1e-2 at `f_hz`, modal tails.
+/// accuracy 1e-2 at `f_hz`, modal tails. At 1067 Hz its tables are those of
+/// `precompute --accuracy 1e-2 --samples-per-period SPP` (shared with the
+/// other tests that build them).
 fn set_of(speeds: &[f64], f_hz: f64, spp: f64) -> AlignedBytes {
     let t0 = Instant::now();
     let tables: Vec<Vec<u8>> = speeds
@@ -34,12 +35,14 @@ fn set_of(speeds: &[f64], f_hz: f64, spp: f64) -> AlignedBytes {
             let mut s = Scenario::paper(v);
             s.load_positions_m = positions(2);
             s.frequency_hz = Some(f_hz);
-            s.samples_per_period = None;
-            s.dt_s = Some(1.0 / (spp * 1067.0));
+            if f_hz != 1067.0 {
+                s.samples_per_period = None;
+                s.dt_s = Some(1.0 / (spp * 1067.0));
+            } else {
+                s.samples_per_period = Some(spp);
+            }
             s.accuracy = 1e-2;
-            build_table(&Track::paper(), &s, &|_, _, _| {})
-                .expect("table build")
-                .0
+            build(&Track::paper(), &s).bytes.bytes().to_vec()
         })
         .collect();
     let set = encode_table_set(&tables).expect("set");
@@ -285,12 +288,14 @@ fn ramp_20_to_30_in_half_a_second_500hz_n2_against_fe() {
 
 /// The paper's frequency, 1067 Hz (pinned-pinned), against the direct
 /// convolution along the steep acceleration 20 -> 30 m/s in 0.5 s (set of
-/// 20, 25, 30 m/s, 16 steps per period; reference memory 0.25 s, 64 grid
+/// 20, 25, 30 m/s, 16 steps per period; reference memory 0.25 s, 32 grid
 /// sources per bay), harmonic and seeded random loads (50..1200 Hz). The
 /// direct convolution has no mesh error, so unlike the FE comparisons this
-/// one reaches the random loads: measured linear 3.5e-3 / 6.8e-3 (harmonic)
-/// and 6.8e-3 / 7.2e-3 (random), nearest 4.9e-3 / 1.00e-2 and 9.7e-3 /
-/// 1.02e-2; at a constant 20 m/s the same comparison gives 2.0e-3 / 2.3e-3
+/// one reaches the random loads: measured linear 3.43e-3 / 6.67e-3 (harmonic)
+/// and 6.81e-3 / 7.17e-3 (random), nearest 4.91e-3 / 9.91e-3 and 9.72e-3 /
+/// 1.024e-2 (with 64 sources per bay: 3.5e-3 / 6.8e-3, 6.8e-3 / 7.2e-3,
+/// 4.9e-3 / 1.00e-2, 9.7e-3 / 1.02e-2 — the grid's share is below 1.5e-4, and
+/// 32 halves the reference's cost); at a constant 20 m/s the same comparison gives 2.0e-3 / 2.3e-3
 /// and 1.3e-3 / 1.5e-3 (the full-size test repeats it), so the ramp adds
 /// the quasi-static use of the nearby speeds' tables. Linear blending meets
 /// the 1 % target; nearest misses it by 2 % of itself on the trailing load
@@ -306,7 +311,7 @@ fn steep_ramp_20_to_30_1067hz_n2_against_direct() {
         to: 30.0,
         accel: 20.0,
     };
-    let ramped = against_direct(&set, &ramp, &loads, 0.25, 64, (0.1, 0.6));
+    let ramped = against_direct(&set, &ramp, &loads, 0.25, 32, (0.1, 0.6));
     for (name, errors) in ["harmonic 1067 Hz", "random 50..1200 Hz"]
         .iter()
         .zip(&ramped)

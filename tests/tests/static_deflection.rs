@@ -33,7 +33,7 @@ fn per(speed: f64) -> usize {
 
 /// Table for `n` loads at `speed` (a divisor of 320 m/s so that the loads land on the 8 stored
 /// phases exactly) and memory `memory` (s), dt = [`DT`].
-fn table(n: usize, speed: f64, memory: f64, phases: usize) -> Built {
+fn table(n: usize, speed: f64, memory: f64, phases: usize) -> &'static Built {
     let dt = DT;
     let mut s = scenario(speed, &positions(n), 16.0, memory, phases);
     s.dt_s = Some(dt);
@@ -73,7 +73,7 @@ fn static_error(built: &Built, per: usize) -> f64 {
 #[test]
 fn static_deflection_v025_t100ms_p8() {
     for n in [1, 2, 4] {
-        let e = static_error(&table(n, 0.25, 0.1, 8), per(0.25));
+        let e = static_error(table(n, 0.25, 0.1, 8), per(0.25));
         assert!(e < 2e-3, "N={n}: {e}");
     }
 }
@@ -83,8 +83,8 @@ fn static_deflection_v025_t100ms_p8() {
 /// 0.04 % memory truncation at T = 0.1 s keeps it below 2), N = 2, T = 0.1 s, 8 phases.
 #[test]
 fn quasi_static_error_is_first_order_in_speed_n2_v2_v1() {
-    let e1 = static_error(&table(2, 2.0, 0.1, 8), per(2.0));
-    let e05 = static_error(&table(2, 1.0, 0.1, 8), per(1.0));
+    let e1 = static_error(table(2, 2.0, 0.1, 8), per(2.0));
+    let e05 = static_error(table(2, 1.0, 0.1, 8), per(1.0));
     let ratio = e1 / e05;
     eprintln!("V 2 -> 1 m/s: ratio {ratio:.2}");
     assert!((1.6..2.5).contains(&ratio), "{ratio}");
@@ -96,7 +96,7 @@ fn quasi_static_error_is_first_order_in_speed_n2_v2_v1() {
 fn static_truncation_shrinks_with_memory_n2_v025_t50_100_200ms() {
     let e: Vec<f64> = [0.05, 0.1, 0.2]
         .iter()
-        .map(|&t| static_error(&table(2, 0.25, t, 8), per(0.25)))
+        .map(|&t| static_error(table(2, 0.25, t, 8), per(0.25)))
         .collect();
     assert!(e[0] > e[1] && e[1] > e[2] && e[2] < 1e-3, "{e:?}");
     assert!(e[1] - e[2] < (e[0] - e[2]) / 5.0, "{e:?}");
@@ -110,14 +110,14 @@ fn static_truncation_shrinks_with_memory_n2_v025_t50_100_200ms() {
 #[test]
 fn moving_constant_load_v20_matches_fe_not_static_n2_t100ms() {
     let built = table(2, 20.0, 0.1, 8);
-    let e_static = static_error(&built, per(20.0));
+    let e_static = static_error(built, per(20.0));
     let r = &built.report;
     let a = positions(2);
     let q = q(2);
     let dt = r.dt_s;
     let steps = (0.15 / dt).ceil() as usize;
     let n0 = (0.08 / dt).ceil() as usize;
-    let (kr, _) = kernel(&built, steps, Some(&q), &|k, _| q[k]);
+    let (kr, _) = kernel(built, steps, Some(&q), &|k, _| q[k]);
     let run_m = 1.8 + 20.0 * steps as f64 * dt + 0.6;
     let cfg = FeConfig::new(FeConfig::bays_for_run(run_m, 0.6), 10, dt);
     let model = FeModel::new(&Track::paper(), &cfg).unwrap();
