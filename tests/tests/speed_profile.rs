@@ -34,8 +34,11 @@ fn set_of(speeds: &[f64], f_hz: f64, spp: f64) -> AlignedBytes {
         .map(|&v| {
             let mut s = Scenario::paper(v);
             s.load_positions_m = positions(2);
-            s.frequency_hz = Some(f_hz);
-            if f_hz != 1067.0 {
+            // At the paper's own reference frequency the step is its
+            // samples per period (the scenario other tests build); at
+            // another one the same dt is given directly.
+            if s.frequency_hz != Some(f_hz) {
+                s.frequency_hz = Some(f_hz);
                 s.samples_per_period = None;
                 s.dt_s = Some(1.0 / (spp * 1067.0));
             } else {
@@ -294,10 +297,11 @@ fn ramp_20_to_30_in_half_a_second_500hz_n2_against_fe() {
 /// one reaches the random loads: measured linear 3.43e-3 / 6.67e-3 (harmonic)
 /// and 6.81e-3 / 7.17e-3 (random), nearest 4.91e-3 / 9.91e-3 and 9.72e-3 /
 /// 1.024e-2 (with 64 sources per bay: 3.5e-3 / 6.8e-3, 6.8e-3 / 7.2e-3,
-/// 4.9e-3 / 1.00e-2, 9.7e-3 / 1.02e-2 — the grid's share is below 1.5e-4, and
-/// 32 halves the reference's cost); at a constant 20 m/s the same comparison gives 2.0e-3 / 2.3e-3
-/// and 1.3e-3 / 1.5e-3 (the full-size test repeats it), so the ramp adds
-/// the quasi-static use of the nearby speeds' tables. Linear blending meets
+/// 4.9e-3 / 1.00e-2, 9.7e-3 / 1.02e-2: the grid's share is below 1.5e-4,
+/// while the reference's cost grows with the sources); at a constant
+/// 20 m/s the same comparison gives 2.0e-3 / 2.3e-3 and 1.3e-3 / 1.5e-3
+/// (the full-size test repeats it), so the ramp adds the quasi-static use of
+/// the nearby speeds' tables. Linear blending meets
 /// the 1 % target; nearest misses it by 2 % of itself on the trailing load
 /// (guarded at 1.2 % against regressions).
 #[test]
