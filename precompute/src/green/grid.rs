@@ -1,6 +1,7 @@
 //! Receptances on the receiver grid of a source, as sums of its Bloch waves run by run over the bays.
 
 use super::field::Amplitudes;
+use crate::model::beam::mul;
 use crate::receptance::{BlochWaves, SolveError};
 use nalgebra::Matrix4;
 use num_complex::Complex64;
@@ -46,9 +47,9 @@ pub(super) fn offset_table(
     let mut r = b_e.row(0).into_owned();
     (0..per_bay)
         .map(|_| {
-            let a = r * right;
-            let b = r * left;
-            r *= step;
+            let a = mul(&r, &right);
+            let b = mul(&r, &left);
+            r = mul(&r, step);
             [a[0], a[1], b[0], b[1]]
         })
         .collect()

@@ -15,7 +15,7 @@
 //! `M` jump by `-M0`.
 
 use crate::model::track::Rail;
-use nalgebra::{Matrix2, Matrix4};
+use nalgebra::{Matrix2, Matrix4, SMatrix};
 use num_complex::Complex64;
 use std::f64::consts::PI;
 
@@ -172,7 +172,7 @@ impl Beam {
         let mut sum = term;
         for n in 1..=24 {
             // Real scaling: a complex division per entry would dominate the cost.
-            term *= x;
+            term = mul(&term, &x);
             let inv_n = 1.0 / n as f64;
             term.iter_mut().for_each(|z| *z *= inv_n);
             sum += term;
@@ -181,10 +181,35 @@ impl Beam {
             }
         }
         for _ in 0..squarings {
-            sum = sum * sum;
+            sum = mul(&sum, &sum);
         }
         sum
     }
+}
+
+/// `a · b` of small complex matrices, skipping the zero entries of `b`
+/// (the state matrix has 6 of 16 nonzero).
+///
+/// Why not nalgebra's `*`: for complex entries it runs a generic strided
+/// loop that was a third of a table build. The sums run in nalgebra's order
+/// (column by column, `k` ascending), so the result is its product to the bit
+/// (up to the sign of exact zeros) and tables do not change.
+pub(crate) fn mul<const R: usize, const K: usize, const C: usize>(
+    a: &SMatrix<Complex64, R, K>,
+    b: &SMatrix<Complex64, K, C>,
+) -> SMatrix<Complex64, R, C> {
+    let zero = Complex64::new(0.0, 0.0);
+    let mut out = SMatrix::<Complex64, R, C>::from_element(zero);
+    for (mut out_col, b_col) in out.column_iter_mut().zip(b.column_iter()) {
+        for (a_col, &c) in a.column_iter().zip(b_col.iter()) {
+            if c != zero {
+                for (y, &x) in out_col.iter_mut().zip(a_col.iter()) {
+                    *y += x * c;
+                }
+            }
+        }
+    }
+    out
 }
 
 /// The root of `lambda^2 = p` that decays or radiates towards `+x`.
@@ -201,6 +226,44 @@ fn outgoing(p: Complex64) -> Complex64 {
 mod tests {
     use super::*;
     use crate::model::track::Track;
+
+    /// `mul` is nalgebra's product to the bit, for every shape it is used
+    /// with, with and without zero entries (fixed seed; exact zeros compare
+    /// equal whatever their sign).
+    #[test]
+    fn mul_is_nalgebras_product_to_the_bit() {
+        use rand::{Rng, SeedableRng};
+        fn random<const R: usize, const C: usize>(
+            rng: &mut rand_chacha::ChaCha8Rng,
+            zero_share: f64,
+        ) -> SMatrix<Complex64, R, C> {
+            SMatrix::from_fn(|_, _| {
+                if rng.random::<f64>() < zero_share {
+                    Complex64::new(0.0, 0.0)
+                } else {
+                    Complex64::new(rng.random_range(-1e3..1e3), rng.random_range(-1e-3..1e-3))
+                }
+            })
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for case in 0..200 {
+            let share = f64::from(case % 4) / 4.0;
+            let a: Matrix4<Complex64> = random(&mut rng, share);
+            let b: Matrix4<Complex64> = random(&mut rng, share);
+            assert_eq!(mul(&a, &b), a * b, "4x4 case {case}");
+            let b2: SMatrix<Complex64, 4, 2> = random(&mut rng, share);
+            assert_eq!(mul(&a, &b2), a * b2, "4x2 case {case}");
+            let r: SMatrix<Complex64, 1, 4> = random(&mut rng, share);
+            assert_eq!(mul(&r, &b), r * b, "1x4 case {case}");
+            assert_eq!(mul(&r, &b2), r * b2, "1x4 by 4x2 case {case}");
+            let v: SMatrix<Complex64, 2, 1> = random(&mut rng, share);
+            assert_eq!(mul(&b2, &v), b2 * v, "4x2 by 2 case {case}");
+        }
+        let b = paper_beam();
+        let x = b.state_matrix(2.0 * PI * 1067.0) * Complex64::from(0.01);
+        let t = b.transfer(2.0 * PI * 900.0, 0.3);
+        assert_eq!(mul(&t, &x), t * x);
+    }
 
     fn paper_beam() -> Beam {
         Beam::new(&Track::paper().rail)

@@ -10,7 +10,7 @@
 //! truncation, exact periodicity.
 
 use super::{ReceptanceSolver, SolveError};
-use crate::model::beam::Beam;
+use crate::model::beam::{Beam, mul};
 use crate::model::support::SupportModel;
 use crate::model::track::Track;
 use nalgebra::{Matrix2, Matrix4, Matrix4x2, SVD, Vector2, Vector4};
@@ -162,7 +162,7 @@ impl BlochWaves {
         } else {
             (&self.left, &self.mu_left)
         };
-        let mut y = self.beam.transfer(self.omega, s) * modes;
+        let mut y = mul(&self.beam.transfer(self.omega, s), modes);
         for (k, m) in mu.iter().enumerate() {
             let scale = m.powi(j as i32);
             for z in y.column_mut(k).iter_mut() {
@@ -195,8 +195,8 @@ impl BlochWaves {
         moment_nm: f64,
     ) -> Result<PointSource, SolveError> {
         // Inside bay 0 the Bloch matrices are B(xi) times the wave states at sleeper 0.
-        let yr = transfer_xi * self.right;
-        let yl = transfer_xi * self.left;
+        let yr = mul(transfer_xi, &self.right);
+        let yl = mul(transfer_xi, &self.left);
         let mut m = Matrix4::<Complex64>::zeros();
         m.fixed_view_mut::<4, 2>(0, 0).copy_from(&yr);
         m.fixed_view_mut::<4, 2>(0, 2).copy_from(&(-yl));
@@ -226,9 +226,9 @@ impl BlochWaves {
     pub fn state(&self, src: &PointSource, x_m: f64) -> Vector4<Complex64> {
         let x = x_m - src.shift_bays * self.bay_m;
         if x >= src.xi_m {
-            self.bloch(x, true) * src.alpha
+            mul(&self.bloch(x, true), &src.alpha)
         } else {
-            self.bloch(x, false) * src.beta
+            mul(&self.bloch(x, false), &src.beta)
         }
     }
 
