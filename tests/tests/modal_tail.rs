@@ -195,3 +195,61 @@ full_size! {
     full_size_n2_v20: 2, 20.0, Reference::Along(0.3);
     full_size_n4_v20: 4, 20.0, Reference::Along(0.3);
 }
+
+/// The tail's lightly damped modes (decay < 50 /s) are the pinned-pinned
+/// waves and their spatial harmonics as the moving loads see them: between
+/// the paper tables at 20 and 80 m/s (`--accuracy 1e-2`, the builds the
+/// firmware and C-ABI tests share) each of them below 7 kHz has moved by
+/// n·ΔV/(2d) for a whole n, 1 ≤ |n| ≤ 4, within 2 Hz, at the same decay
+/// within 25 %. This is what a tail recursion whose poles follow the
+/// odometry would rest on (BENCHMARKS §11); a fit that drifted from the
+/// track's waves would fail it.
+#[test]
+fn light_tail_modes_move_by_doppler_harmonics_between_20_and_80_m_per_s() {
+    use railgreen_precompute::table::describe::{TailMode, tail_modes};
+    let light = |speed: f64| -> (Vec<TailMode>, f64) {
+        let mut s = Scenario::paper(speed);
+        s.accuracy = 1e-2;
+        let built = build(&Track::paper(), &s);
+        let table = built.bytes.table().expect("table reads back");
+        let modes = tail_modes(&table)
+            .into_iter()
+            .filter(|m| m.decay_per_s < 50.0)
+            .collect();
+        (modes, table.header().sleeper_bay_m)
+    };
+    let ((slow, bay_m), (fast, _)) = (light(20.0), light(80.0));
+    let harmonic_hz = (80.0 - 20.0) / (2.0 * bay_m);
+    let mut matched = 0;
+    for m in slow.iter().filter(|m| m.frequency_hz < 7000.0) {
+        let (miss_hz, n, decay) = fast
+            .iter()
+            .filter_map(|o| {
+                let shift = o.frequency_hz - m.frequency_hz;
+                let n = (shift / harmonic_hz).round();
+                (1.0..=4.0).contains(&n.abs()).then_some((
+                    (shift - n * harmonic_hz).abs(),
+                    n,
+                    o.decay_per_s,
+                ))
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .expect("a lightly damped mode at 80 m/s");
+        eprintln!(
+            "{:.1} Hz ({:.0}/s) at 20 m/s -> n = {n:+}, {miss_hz:.2} Hz off, decay {decay:.0}/s",
+            m.frequency_hz, m.decay_per_s
+        );
+        assert!(
+            miss_hz < 2.0 && (decay / m.decay_per_s - 1.0).abs() < 0.25,
+            "{:.1} Hz ({:.0}/s) at 20 m/s: the nearest 80 m/s mode is {miss_hz:.1} Hz off \
+             n·ΔV/(2d) (n = {n}) at {decay:.0}/s",
+            m.frequency_hz,
+            m.decay_per_s
+        );
+        matched += 1;
+    }
+    assert!(
+        matched >= 8,
+        "only {matched} lightly damped modes below 7 kHz at 20 m/s"
+    );
+}

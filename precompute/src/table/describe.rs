@@ -1,12 +1,58 @@
-//! A table's header as JSON: what `railgreen inspect` prints and the Python package's `Table.header`.
+//! A table's header and tail modes as JSON: what `railgreen inspect` prints and the Python package's `Table.header`.
 
 use railgreen_core::{Storage, Table};
 use serde_json::json;
 
-/// Every header field of `table` (`bytes` long) as JSON.
+/// One mode of a table's tail as the moving loads see it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TailMode {
+    /// Frequency of the pole, |arg z| / (2π dt), Hz.
+    pub frequency_hz: f64,
+    /// Decay rate of the pole, −ln|z| / dt, 1/s.
+    pub decay_per_s: f64,
+}
+
+/// The modes of `table`'s tail, in the table's order (none for a tail-less table).
+///
+/// ```
+/// use railgreen_precompute::run::simulate::AlignedBytes;
+/// use railgreen_precompute::table::describe::tail_modes;
+/// // core/tests/data/modal_f32.rgt: one mode, pole z = 0.5 (dt = 1e-4 s)
+/// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../core/tests/data/modal_f32.rgt");
+/// let bytes = AlignedBytes::new(&std::fs::read(path)?);
+/// let modes = tail_modes(&bytes.table()?);
+/// assert_eq!(modes.len(), 1);
+/// assert_eq!(modes[0].frequency_hz, 0.0);
+/// let ln2_per_dt = 2f64.ln() / 1e-4; // |z| = 1/2 per step of 0.1 ms
+/// assert!((modes[0].decay_per_s - ln2_per_dt).abs() < 1e-9 * ln2_per_dt);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn tail_modes(table: &Table<'_>) -> Vec<TailMode> {
+    let dt_s = table.header().dt_s;
+    let modes = table.modes();
+    modes
+        .poles_re
+        .iter()
+        .zip(modes.poles_im)
+        .map(|(&re, &im)| {
+            let z = num_complex::Complex64::new(f64::from(re), f64::from(im));
+            TailMode {
+                frequency_hz: z.arg().abs() / (2.0 * std::f64::consts::PI * dt_s),
+                decay_per_s: -z.norm().ln() / dt_s,
+            }
+        })
+        .collect()
+}
+
+/// Every header field of `table` (`bytes` long) as JSON, and its tail's
+/// modes ([`tail_modes`]) as `tail_modes`.
 pub fn table_json(table: &Table<'_>, bytes: usize) -> serde_json::Value {
     let h = table.header();
     let positions: Vec<f64> = table.load_positions_m().collect();
+    let tail_modes: Vec<serde_json::Value> = tail_modes(table)
+        .iter()
+        .map(|m| json!({"frequency_hz": m.frequency_hz, "decay_per_s": m.decay_per_s}))
+        .collect();
     json!({
         "bytes": bytes,
         "crc": "ok",
@@ -32,5 +78,6 @@ pub fn table_json(table: &Table<'_>, bytes: usize) -> serde_json::Value {
         "scenario_hash": format!("{:016x}", h.scenario_hash),
         "producer": h.producer_str(),
         "payload_bytes": bytes - h.header_len as usize - 4,
+        "tail_modes": tail_modes,
     })
 }
