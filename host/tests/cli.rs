@@ -1210,14 +1210,6 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
     );
     assert_eq!(json["speed_steps"].as_array().map(Vec::len), Some(2));
     assert_eq!(json["tables"][2]["speed_m_per_s"], 30.0);
-    // each table's tail modes, one entry per mode
-    for t in json["tables"].as_array().unwrap() {
-        assert_eq!(
-            t["tail_modes"].as_array().map(Vec::len),
-            t["n_modes"].as_u64().map(|m| m as usize),
-            "{t}"
-        );
-    }
     let nearest = json["speed_steps"][0]["nearest_error_midway"]
         .as_f64()
         .unwrap();

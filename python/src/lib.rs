@@ -439,7 +439,7 @@ impl Table {
         self.py_bytes.clone_ref(py)
     }
 
-    /// Every header field (what `railgreen inspect` prints), as a dict.
+    /// Every header field and the tail's modes (what `railgreen inspect` prints), as a dict.
     #[getter]
     fn header(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         to_py(py, &table_json(&self.table(), self.aligned.bytes().len()))

@@ -200,41 +200,52 @@ full_size! {
 /// waves and their spatial harmonics as the moving loads see them: between
 /// the paper tables at 20 and 80 m/s (`--accuracy 1e-2`, the builds the
 /// firmware and C-ABI tests share) each of them below 7 kHz has moved by
-/// n·ΔV/(2d) for a whole n, 1 ≤ |n| ≤ 4, within 2 Hz, at the same decay
-/// within 25 %. This is what a tail recursion whose poles follow the
+/// n·ΔV/(2d) for a whole n, 1 ≤ |n| ≤ 4, within 2 Hz, to a mode of its own
+/// (one-to-one) at the same decay within 25 %. This is what a tail recursion whose poles follow the
 /// odometry would rest on (BENCHMARKS §11); a fit that drifted from the
 /// track's waves would fail it.
 #[test]
 fn light_tail_modes_move_by_doppler_harmonics_between_20_and_80_m_per_s() {
     use railgreen_precompute::table::describe::{TailMode, tail_modes};
-    let light = |speed: f64| -> (Vec<TailMode>, f64) {
+    let light = |speed: f64, decay_below_per_s: f64| -> (Vec<TailMode>, f64) {
         let mut s = Scenario::paper(speed);
         s.accuracy = 1e-2;
         let built = build(&Track::paper(), &s);
         let table = built.bytes.table().expect("table reads back");
         let modes = tail_modes(&table)
             .into_iter()
-            .filter(|m| m.decay_per_s < 50.0)
+            .filter(|m| m.decay_per_s < decay_below_per_s)
             .collect();
         (modes, table.header().sleeper_bay_m)
     };
-    let ((slow, bay_m), (fast, _)) = (light(20.0), light(80.0));
+    // a looser cut at 80 m/s: a partner just above 50 /s is still a match
+    let ((slow, bay_m), (fast, _)) = (light(20.0, 50.0), light(80.0, 100.0));
     let harmonic_hz = (80.0 - 20.0) / (2.0 * bay_m);
+    let mut taken = vec![false; fast.len()];
     let mut matched = 0;
     for m in slow.iter().filter(|m| m.frequency_hz < 7000.0) {
-        let (miss_hz, n, decay) = fast
+        let (miss_hz, n, decay, j) = fast
             .iter()
-            .filter_map(|o| {
+            .enumerate()
+            .filter(|&(j, _)| !taken[j])
+            .filter_map(|(j, o)| {
                 let shift = o.frequency_hz - m.frequency_hz;
                 let n = (shift / harmonic_hz).round();
                 (1.0..=4.0).contains(&n.abs()).then_some((
                     (shift - n * harmonic_hz).abs(),
                     n,
                     o.decay_per_s,
+                    j,
                 ))
             })
             .min_by(|a, b| a.0.total_cmp(&b.0))
-            .expect("a lightly damped mode at 80 m/s");
+            .unwrap_or_else(|| {
+                panic!(
+                    "{:.1} Hz at 20 m/s: no free 80 m/s mode 1 to 4 harmonic steps away",
+                    m.frequency_hz
+                )
+            });
+        taken[j] = true;
         eprintln!(
             "{:.1} Hz ({:.0}/s) at 20 m/s -> n = {n:+}, {miss_hz:.2} Hz off, decay {decay:.0}/s",
             m.frequency_hz, m.decay_per_s

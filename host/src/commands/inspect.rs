@@ -1,4 +1,4 @@
-//! `railgreen inspect`: every header field of a table, its payload size and CRC status, as JSON.
+//! `railgreen inspect`: every header field of a table, its payload size, CRC status and tail modes, as JSON.
 
 use crate::CliError;
 use crate::table_file::TableFile;

@@ -188,12 +188,15 @@ impl Beam {
 }
 
 /// `a · b` of small complex matrices, skipping the zero entries of `b`
-/// (the state matrix has 6 of 16 nonzero).
+/// (10 of the state matrix's 16 entries are zero).
 ///
 /// Why not nalgebra's `*`: for complex entries it runs a generic strided
-/// loop that was a third of a table build. The sums run in nalgebra's order
-/// (column by column, `k` ascending), so the result is its product to the bit
-/// (up to the sign of exact zeros) and tables do not change.
+/// loop that was a third of a table build in the test profile. The sums run
+/// in nalgebra's order (column by column, `k` ascending), so for finite
+/// entries the result equals nalgebra's product; only the sign of an exact
+/// zero may differ (nalgebra multiplies by `1 + 0i` on the way), and a
+/// non-finite entry of `a` against a zero of `b` is skipped instead of
+/// giving NaN. The paper tables at 20 and 80 m/s are byte-identical.
 pub(crate) fn mul<const R: usize, const K: usize, const C: usize>(
     a: &SMatrix<Complex64, R, K>,
     b: &SMatrix<Complex64, K, C>,
@@ -227,27 +230,33 @@ mod tests {
     use super::*;
     use crate::model::track::Track;
 
-    /// `mul` is nalgebra's product to the bit, for every shape it is used
-    /// with, with and without zero entries (fixed seed; exact zeros compare
-    /// equal whatever their sign).
+    /// `mul` equals nalgebra's product (`==`: exact zeros equal whatever
+    /// their sign) for every shape it is used with, with and without zero
+    /// entries, complex and real-valued (fixed seed).
     #[test]
-    fn mul_is_nalgebras_product_to_the_bit() {
+    fn mul_equals_nalgebras_product() {
         use rand::{Rng, SeedableRng};
         fn random<const R: usize, const C: usize>(
             rng: &mut rand_chacha::ChaCha8Rng,
-            zero_share: f64,
+            (zero_share, real): (f64, bool),
         ) -> SMatrix<Complex64, R, C> {
             SMatrix::from_fn(|_, _| {
                 if rng.random::<f64>() < zero_share {
                     Complex64::new(0.0, 0.0)
                 } else {
-                    Complex64::new(rng.random_range(-1e3..1e3), rng.random_range(-1e-3..1e-3))
+                    let im = if real {
+                        0.0
+                    } else {
+                        rng.random_range(-1e-3..1e-3)
+                    };
+                    Complex64::new(rng.random_range(-1e3..1e3), im)
                 }
             })
         }
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         for case in 0..200 {
-            let share = f64::from(case % 4) / 4.0;
+            // zero shares 0, 1/4, 1/2, 3/4; real-valued (an undamped rail) every other time
+            let share = (f64::from(case % 4) / 4.0, case % 8 >= 4);
             let a: Matrix4<Complex64> = random(&mut rng, share);
             let b: Matrix4<Complex64> = random(&mut rng, share);
             assert_eq!(mul(&a, &b), a * b, "4x4 case {case}");

@@ -8,7 +8,7 @@ use serde_json::json;
 pub struct TailMode {
     /// Frequency of the pole, |arg z| / (2π dt), Hz.
     pub frequency_hz: f64,
-    /// Decay rate of the pole, −ln|z| / dt, 1/s.
+    /// Decay rate of the pole, −ln|z| / dt, 1/s (infinite for z = 0, `null` in JSON).
     pub decay_per_s: f64,
 }
 
@@ -49,7 +49,7 @@ pub fn tail_modes(table: &Table<'_>) -> Vec<TailMode> {
 pub fn table_json(table: &Table<'_>, bytes: usize) -> serde_json::Value {
     let h = table.header();
     let positions: Vec<f64> = table.load_positions_m().collect();
-    let tail_modes: Vec<serde_json::Value> = tail_modes(table)
+    let modes: Vec<serde_json::Value> = tail_modes(table)
         .iter()
         .map(|m| json!({"frequency_hz": m.frequency_hz, "decay_per_s": m.decay_per_s}))
         .collect();
@@ -78,6 +78,29 @@ pub fn table_json(table: &Table<'_>, bytes: usize) -> serde_json::Value {
         "scenario_hash": format!("{:016x}", h.scenario_hash),
         "producer": h.producer_str(),
         "payload_bytes": bytes - h.header_len as usize - 4,
-        "tail_modes": tail_modes,
+        "tail_modes": modes,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::run::simulate::AlignedBytes;
+
+    /// The JSON's `tail_modes` of core's one-mode test table (pole 0.5, dt = 1e-4 s).
+    #[test]
+    fn json_lists_the_tail_modes() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../core/tests/data/modal_f32.rgt"
+        );
+        let bytes = AlignedBytes::new(&std::fs::read(path).unwrap());
+        let json = table_json(&bytes.table().unwrap(), bytes.bytes().len());
+        let modes = json["tail_modes"].as_array().unwrap();
+        assert_eq!(modes.len(), 1);
+        assert_eq!(json["n_modes"], 1);
+        assert_eq!(modes[0]["frequency_hz"], 0.0);
+        let decay = modes[0]["decay_per_s"].as_f64().unwrap();
+        assert!((decay - 2f64.ln() / 1e-4).abs() < 1e-9 * decay, "{decay}");
+    }
 }
