@@ -371,7 +371,7 @@ fn full_size_ramps_1067hz_n2_against_fe() {
 
 /// Braking at the paper's frequency: 80 m/s at 1.5 m/s² (realistic) and
 /// 80 → 60 m/s in 0.5 s (steep), a set of 60, 70, 80 m/s, 20 elements per
-/// bay, dt/2. `--ignored` (tens of minutes: the FE rail is 100 m long).
+/// bay, dt/2. `--ignored` (97 s here on 2026-12-17: the FE rail is 100 m long).
 #[test]
 #[ignore]
 fn full_size_braking_1067hz_n2_against_fe() {
@@ -406,19 +406,42 @@ fn full_size_braking_1067hz_n2_against_fe() {
 }
 
 /// Full size against the direct convolution (32 steps per period, reference
-/// memory 0.3 s, 128 grid sources per bay): the four ramps of issue 14 at
-/// 1067 Hz, harmonic and seeded random loads, with the constant-speed
-/// baselines, the realistic ramps over 1.2 s. `--ignored` (hours: its first
-/// two cases took two hours on a core shared with CI).
-#[test]
-#[ignore = "full size against the direct convolution along the profiles: hours"]
-fn full_size_ramps_1067hz_n2_against_direct() {
+/// memory 0.3 s, 128 grid sources per bay) at 1067 Hz, harmonic and seeded
+/// random loads, for each `(set, tag, profile, end of the window in s)`.
+fn full_size_against_direct(cases: &[(&[f64], &str, SpeedProfile, f64)]) {
     let dt = 1.0 / (32.0 * 1067.0);
     let (h, random) = (harmonic(1067.0, dt), random_band(dt, 7));
     let loads: [&dyn Fn(usize, usize) -> f64; 2] = [&h, &random];
     let names = ["harmonic 1067 Hz", "random 50..1200 Hz"];
-    let ramp = |from: f64, to: f64, accel: f64| SpeedProfile::Ramp { from, to, accel };
-    let cases: [(&[f64], &str, SpeedProfile, f64); 6] = [
+    let mut sets: Vec<(&[f64], AlignedBytes)> = Vec::new();
+    for (speeds, tag, profile, t1) in cases {
+        if !sets.iter().any(|(s, _)| s == speeds) {
+            sets.push((speeds, set_of(speeds, 1067.0, 32.0)));
+        }
+        let set = &sets.iter().find(|(s, _)| s == speeds).expect("built").1;
+        let errors = against_direct(set, profile, &loads, 0.3, 128, (0.1, *t1));
+        for (name, e) in names.iter().zip(&errors) {
+            report(&format!("full size, {name}, {tag}, vs direct"), e);
+            for (blend, x) in e {
+                assert!(x.iter().all(|v| v.is_finite()), "{tag} {blend:?}: {x:?}");
+            }
+        }
+    }
+}
+
+/// A constant-acceleration ramp from `from` to `to` m/s at `accel` m/s².
+fn ramp(from: f64, to: f64, accel: f64) -> SpeedProfile {
+    SpeedProfile::Ramp { from, to, accel }
+}
+
+/// [`full_size_against_direct`] accelerating from 20 m/s (set 20, 25,
+/// 30 m/s): the constant-speed baseline, 1 m/s² over 1.2 s, 20 → 30 m/s in
+/// 0.5 s. `--ignored` (hours: these cases took two hours on a core shared
+/// with CI).
+#[test]
+#[ignore = "full size against the direct convolution along the profiles: hours"]
+fn full_size_ramps_1067hz_n2_against_direct() {
+    full_size_against_direct(&[
         (
             &[20.0, 25.0, 30.0],
             "constant 20 m/s",
@@ -437,6 +460,16 @@ fn full_size_ramps_1067hz_n2_against_direct() {
             ramp(20.0, 30.0, 20.0),
             0.6,
         ),
+    ]);
+}
+
+/// [`full_size_against_direct`] braking from 80 m/s (set 60, 70, 80 m/s):
+/// the constant-speed baseline, 1.5 m/s² over 1.2 s, 80 → 60 m/s in 0.5 s.
+/// `--ignored` (tens of minutes to hours).
+#[test]
+#[ignore = "full size against the direct convolution along the profiles: hours"]
+fn full_size_braking_1067hz_n2_against_direct() {
+    full_size_against_direct(&[
         (
             &[60.0, 70.0, 80.0],
             "constant 80 m/s",
@@ -455,19 +488,5 @@ fn full_size_ramps_1067hz_n2_against_direct() {
             ramp(80.0, 60.0, 40.0),
             0.6,
         ),
-    ];
-    let mut sets: Vec<(&[f64], AlignedBytes)> = Vec::new();
-    for (speeds, tag, profile, t1) in &cases {
-        if !sets.iter().any(|(s, _)| s == speeds) {
-            sets.push((speeds, set_of(speeds, 1067.0, 32.0)));
-        }
-        let set = &sets.iter().find(|(s, _)| s == speeds).expect("built").1;
-        let errors = against_direct(set, profile, &loads, 0.3, 128, (0.1, *t1));
-        for (name, e) in names.iter().zip(&errors) {
-            report(&format!("full size, {name}, {tag}, vs direct"), e);
-            for (blend, x) in e {
-                assert!(x.iter().all(|v| v.is_finite()), "{tag} {blend:?}: {x:?}");
-            }
-        }
-    }
+    ]);
 }
