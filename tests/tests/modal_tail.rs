@@ -264,3 +264,316 @@ fn light_tail_modes_move_by_doppler_harmonics_between_20_and_80_m_per_s() {
         "only {matched} lightly damped modes below 7 kHz at 20 m/s"
     );
 }
+
+/// Which tail poles follow the speed by the Doppler law? The poles of the
+/// 50 m/s paper table (`--accuracy 1e-2`) whose harmonic n (|n| ≤ 8) pairs
+/// them with a pole of both the 40 and the 60 m/s tables' own fits (within
+/// 1 Hz, decay within 25 %), and the unpaired ones within 15 Hz of a paired
+/// one (its broader companion at the same line), moved to V by
+/// z(V) = z(50)·exp(iπ n (V − 50) dt / d), together with the other modes of
+/// V's own fit, carry the tail of every table of 10…90 m/s within the
+/// build's tail target (coefficients by least squares at each speed); the
+/// other modes, the quasi-static basin's among them, do not follow the law:
+/// moving all 50 m/s poles, or none, misses the target (reported, BENCHMARKS
+/// §11). `--ignored` (nine paper builds' matrices, two minutes).
+#[test]
+#[ignore = "the stored matrices of nine paper tables: minutes"]
+fn doppler_modes_of_one_speed_carry_the_light_tail_of_10_to_90_m_per_s() {
+    use railgreen_precompute::table::describe::TailMode;
+    use railgreen_precompute::table::tail::fit_tail_on_poles;
+    let speeds: Vec<f64> = (1..=9).map(|k| 10.0 * f64::from(k)).collect();
+    let fits: Vec<_> = speeds.iter().map(|&v| paper_tail(v, None)).collect();
+    let r = 4; // 50 m/s
+    let (dt_s, bay_m) = (fits[r].0.matrices.dt_s, fits[r].0.matrices.bay_m);
+    let modes = |poles: &[[f32; 2]]| -> Vec<TailMode> {
+        poles.iter().map(|&p| TailMode::of_pole(p, dt_s)).collect()
+    };
+    let reference = &fits[r].1.modes.poles;
+    let reference_modes = modes(reference);
+    let harmonics = doppler_harmonics(
+        &reference_modes,
+        &modes(&fits[r - 1].1.modes.poles),
+        &modes(&fits[r + 1].1.modes.poles),
+        bay_m,
+    );
+    for (m, n) in reference_modes.iter().zip(&harmonics) {
+        eprintln!(
+            "50 m/s mode {:8.1} Hz {:7.0}/s: harmonic {n:?}",
+            m.frequency_hz, m.decay_per_s
+        );
+    }
+    // every reference pole moved to `v` (unpaired ones by n = 0), and the paired ones alone
+    let moved = |v: f64| -> Vec<([f32; 2], bool)> {
+        reference
+            .iter()
+            .zip(&harmonics)
+            .map(|(&p, n)| {
+                let moved = doppler_moved(p, n.unwrap_or(0), v - 50.0, dt_s, bay_m);
+                (moved, n.is_some())
+            })
+            .collect()
+    };
+    let mut worst_mixed: f64 = 0.0;
+    for ((m, own), &v) in fits.iter().zip(&speeds) {
+        let fit = |poles| {
+            fit_tail_on_poles(&m.matrices, m.tail_options.head_lags, poles, m.reference_hz)
+                .expect("fit on given poles")
+        };
+        let all_moved: Vec<[f32; 2]> = moved(v).into_iter().map(|(p, _)| p).collect();
+        let doppler: Vec<[f32; 2]> = moved(v)
+            .into_iter()
+            .filter_map(|(p, doppler)| doppler.then_some(p))
+            .collect();
+        let doppler_modes = modes(&doppler);
+        let mut mixed = doppler.clone();
+        mixed.extend(own.modes.poles.iter().filter(|&&p| {
+            let o = TailMode::of_pole(p, dt_s);
+            doppler_modes
+                .iter()
+                .all(|d| (d.frequency_hz - o.frequency_hz).abs() > 2.0)
+        }));
+        let counts = (doppler.len(), mixed.len() - doppler.len());
+        let (unmoved, all_moved, mixed) = (fit(reference.clone()), fit(all_moved), fit(mixed));
+        eprintln!(
+            "{v:4.0} m/s, broadband fit / harmonic error, target {:.1e}: own ({} modes) {:.2e} / \
+             {:.2e}; 50 m/s poles unmoved {:.2e} / {:.2e}, all moved {:.2e} / {:.2e}; \
+             {} Doppler-moved + {} own {:.2e} / {:.2e}",
+            m.tail_target,
+            own.modes.poles.len(),
+            own.fit_error,
+            own.harmonic_error,
+            unmoved.fit_error,
+            unmoved.harmonic_error,
+            all_moved.fit_error,
+            all_moved.harmonic_error,
+            counts.0,
+            counts.1,
+            mixed.fit_error,
+            mixed.harmonic_error,
+        );
+        worst_mixed = worst_mixed.max(mixed.fit_error / m.tail_target);
+    }
+    assert!(
+        worst_mixed <= 1.0,
+        "Doppler-moved + own modes: worst fit {worst_mixed:.2} of the target"
+    );
+}
+
+/// Can one recursion follow the tail across a speed set? The 61 poles of
+/// the 50 m/s paper table (`--accuracy 1e-2`, 32 phases at every speed)
+/// continued in 5 m/s steps to 10 and 90 m/s — the Doppler modes of
+/// [`doppler_modes_of_one_speed_carry_the_light_tail_of_10_to_90_m_per_s`]
+/// moved by their law, the others refined from the previous speed's
+/// (`refine_poles`, 30 iterations) — so that mode m is the same line at
+/// every speed: each speed's tail on them is within twice the build's tail
+/// target broadband (1.48× at worst, 30 m/s; within it at 15 of the 17
+/// speeds) and within it at 1067 Hz. Midway between 10 m/s nodes it reports
+/// the chord of the nodes' poles with least-squares coefficients, and with
+/// the nodes' coefficients blended (BENCHMARKS §11: ill-conditioned).
+/// `--ignored` (17 paper builds' matrices and the continuation, 9 minutes).
+#[test]
+#[ignore = "the stored matrices of 17 paper tables and a pole continuation: minutes"]
+fn continued_poles_follow_the_tail_from_10_to_90_m_per_s() {
+    use railgreen_precompute::table::describe::TailMode;
+    use railgreen_precompute::table::tail::{fit_tail_on_poles, refine_poles};
+    let speeds: Vec<f64> = (2..=18).map(|k| 5.0 * f64::from(k)).collect();
+    let (stored, own): (Vec<_>, Vec<_>) = speeds.iter().map(|&v| paper_tail(v, Some(32))).unzip();
+    let at = |v: f64| {
+        speeds
+            .iter()
+            .position(|&s| s == v)
+            .expect("a speed of the set")
+    };
+    let r = at(50.0);
+    let (dt_s, bay_m) = (stored[r].matrices.dt_s, stored[r].matrices.bay_m);
+    let modes = |poles: &[[f32; 2]]| -> Vec<TailMode> {
+        poles.iter().map(|&p| TailMode::of_pole(p, dt_s)).collect()
+    };
+    let harmonics = doppler_harmonics(
+        &modes(&own[r].modes.poles),
+        &modes(&own[at(40.0)].modes.poles),
+        &modes(&own[at(60.0)].modes.poles),
+        bay_m,
+    );
+    let reference = own[r].modes.poles.clone();
+    let free: Vec<bool> = harmonics.iter().map(Option::is_none).collect();
+    let law = |v: f64, start: &[[f32; 2]]| -> Vec<[f32; 2]> {
+        reference
+            .iter()
+            .zip(&harmonics)
+            .zip(start)
+            .map(|((&p, n), &s)| match n {
+                Some(n) => doppler_moved(p, *n, v - 50.0, dt_s, bay_m),
+                None => s,
+            })
+            .collect()
+    };
+    let head = stored[r].tail_options.head_lags;
+    let mut continued: Vec<Option<Vec<[f32; 2]>>> = vec![None; speeds.len()];
+    continued[r] =
+        Some(refine_poles(&stored[r].matrices, head, &reference, &free, 30).expect("refined"));
+    let order: Vec<(usize, usize)> = (r + 1..speeds.len())
+        .map(|k| (k, k - 1))
+        .chain((0..r).rev().map(|k| (k, k + 1)))
+        .chain([(r, r)])
+        .collect();
+    let mut worst: f64 = 0.0;
+    for (k, from) in order {
+        let m = &stored[k];
+        let start = if k == from {
+            continued[k].clone().expect("refined")
+        } else {
+            let s = law(speeds[k], continued[from].as_ref().expect("continued"));
+            refine_poles(&m.matrices, head, &s, &free, 30).expect("refined")
+        };
+        let fit = fit_tail_on_poles(&m.matrices, head, start.clone(), m.reference_hz).expect("fit");
+        eprintln!(
+            "{:4.0} m/s: {} continued poles {:.2e} / {:.2e}; own {} modes {:.2e} / {:.2e} (target {:.1e})",
+            speeds[k],
+            start.len(),
+            fit.fit_error,
+            fit.harmonic_error,
+            own[k].modes.poles.len(),
+            own[k].fit_error,
+            own[k].harmonic_error,
+            m.tail_target
+        );
+        worst = worst.max(fit.fit_error / m.tail_target);
+        assert!(
+            fit.fit_error <= 2.0 * m.tail_target && fit.harmonic_error <= m.tail_target,
+            "{} m/s: continued tail {:.2e} / {:.2e}",
+            speeds[k],
+            fit.fit_error,
+            fit.harmonic_error
+        );
+        continued[k] = Some(start);
+    }
+    eprintln!("worst continued fit / target: {worst:.2}");
+    // midway between 10 m/s nodes: the chord of the nodes' poles, with least
+    // squares coefficients, and with the nodes' coefficients blended
+    let continued: Vec<Vec<[f32; 2]>> = continued
+        .into_iter()
+        .map(|c| c.expect("every speed"))
+        .collect();
+    for k in (1..speeds.len() - 1).step_by(2) {
+        let (m, lo, hi) = (&stored[k], &stored[k - 1], &stored[k + 1]);
+        let node = |n: &railgreen_precompute::table::build::StoredMatrices, poles: &[[f32; 2]]| {
+            fit_tail_on_poles(&n.matrices, head, poles.to_vec(), n.reference_hz).expect("fit")
+        };
+        let (fit_lo, fit_hi) = (node(lo, &continued[k - 1]), node(hi, &continued[k + 1]));
+        let chord: Vec<[f32; 2]> = continued[k - 1]
+            .iter()
+            .zip(&continued[k + 1])
+            .map(|(a, b)| [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])])
+            .collect();
+        let ls = node(m, &chord);
+        let blended = railgreen_precompute::table::writer::TailModes {
+            poles: chord,
+            coefficients: fit_lo
+                .modes
+                .coefficients
+                .iter()
+                .zip(&fit_hi.modes.coefficients)
+                .map(|(a, b)| 0.5 * (a + b))
+                .collect(),
+        };
+        let blend = railgreen_precompute::table::tail::tail_errors(
+            &m.matrices,
+            head,
+            blended,
+            m.reference_hz,
+        )
+        .expect("errors");
+        eprintln!(
+            "{:4.0} m/s midway: chord poles, least squares {:.2e} / {:.2e}; chord poles, blended \
+             coefficients {:.2e} / {:.2e}",
+            speeds[k], ls.fit_error, ls.harmonic_error, blend.fit_error, blend.harmonic_error
+        );
+    }
+}
+
+/// The Doppler harmonic n of each of `reference`'s modes (a table at V):
+/// the n (1 ≤ |n| ≤ 8) that pairs it, at n·(±10 m/s)/(2d), with a mode of
+/// both `below` (V − 10 m/s) and `above` (V + 10 m/s) within 1 Hz and at a
+/// decay within 25 %; an unpaired mode within 15 Hz of a paired one (its
+/// broader companion at the same line) takes that one's n; `None` for the rest.
+fn doppler_harmonics(
+    reference: &[railgreen_precompute::table::describe::TailMode],
+    below: &[railgreen_precompute::table::describe::TailMode],
+    above: &[railgreen_precompute::table::describe::TailMode],
+    bay_m: f64,
+) -> Vec<Option<i32>> {
+    use railgreen_precompute::table::describe::TailMode;
+    let pair = |other: &[TailMode], dv: f64| -> Vec<Option<i32>> {
+        reference
+            .iter()
+            .map(|m| {
+                (-8..=8)
+                    .filter_map(|n: i32| {
+                        let f = (m.frequency_hz + f64::from(n) * dv / (2.0 * bay_m)).abs();
+                        other
+                            .iter()
+                            .filter(|o| (o.decay_per_s / m.decay_per_s - 1.0).abs() < 0.25)
+                            .map(|o| ((o.frequency_hz - f).abs(), n))
+                            .min_by(|a, b| a.0.total_cmp(&b.0))
+                    })
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .filter(|&(miss_hz, n)| miss_hz < 1.0 && n != 0)
+                    .map(|(_, n)| n)
+            })
+            .collect()
+    };
+    let paired: Vec<Option<i32>> = pair(below, -10.0)
+        .into_iter()
+        .zip(pair(above, 10.0))
+        .map(|(a, b)| a.filter(|_| a == b))
+        .collect();
+    reference
+        .iter()
+        .zip(&paired)
+        .map(|(m, n)| {
+            n.or_else(|| {
+                reference
+                    .iter()
+                    .zip(&paired)
+                    .filter_map(|(o, n)| Some(((o.frequency_hz - m.frequency_hz).abs(), (*n)?)))
+                    .filter(|&(df, _)| df < 15.0)
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .map(|(_, n)| n)
+            })
+        })
+        .collect()
+}
+
+/// The stored matrices of the paper table at `v` m/s (`--accuracy 1e-2`,
+/// `phases` if given) and its own tail fit.
+fn paper_tail(
+    v: f64,
+    phases: Option<usize>,
+) -> (
+    railgreen_precompute::table::build::StoredMatrices,
+    railgreen_precompute::table::tail::TailFit,
+) {
+    let mut s = Scenario::paper(v);
+    s.accuracy = 1e-2;
+    s.phases = phases;
+    let m = railgreen_precompute::table::build::stored_matrices(&Track::paper(), &s, &|_, _, _| {})
+        .expect("stored matrices");
+    let own = railgreen_precompute::table::tail::fit_tail(
+        &m.matrices,
+        &m.tail_options,
+        m.tail_target,
+        m.reference_hz,
+    )
+    .expect("own fit");
+    (m, own)
+}
+
+/// `pole` of a table at V moved to V + `dv_m_per_s` by the Doppler law of
+/// harmonic `n`: z·exp(iπ n dv dt / d).
+fn doppler_moved(pole: [f32; 2], n: i32, dv_m_per_s: f64, dt_s: f64, bay_m: f64) -> [f32; 2] {
+    let turn = std::f64::consts::PI * f64::from(n) * dv_m_per_s * dt_s / bay_m;
+    let z = num_complex::Complex64::new(f64::from(pole[0]), f64::from(pole[1]))
+        * num_complex::Complex64::from_polar(1.0, turn);
+    [z.re as f32, z.im as f32]
+}

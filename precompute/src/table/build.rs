@@ -155,39 +155,28 @@ pub fn build_table_within(
     progress: &(dyn Fn(&str, usize, usize) + Sync),
 ) -> Result<(Vec<u8>, BuildReport), BuildError> {
     let start = Instant::now();
-    let plan = Plan::new(track, scenario)?;
-    let memory = plan.memory(limits, progress)?;
-    let lags = plan.lags_within(memory.memory_s, limits)?;
-    let head_lags = ((HEAD_S / plan.dt_s).round() as usize).max(2);
-    // A tail shorter than the head is not worth a model.
-    let modal = scenario.tail == TailKind::Modal && lags > 2 * head_lags;
-    let opts = MatrixOptions {
-        points_per_bay: scenario.points_per_bay,
-        ..MatrixOptions::default()
-    };
-    // Bloch waves of every bin, shared by all the phase levels tried.
-    let spectrum = matrix_spectrum(plan.dt_s, lags, opts.oversampling);
-    let mut phases = PhaseLevels {
-        solver: FieldSolver::new(&plan.periodic, &spectrum, opts.points_per_bay)?,
-        computed: Default::default(),
-    };
-    let (p, exact, phase_error) = plan.phases(&mut phases, lags, progress)?;
-    let mut table = exact;
-    table.phases = table.phases.into_iter().step_by(2).collect();
-    let fine = FieldSolver::new(&plan.periodic, &spectrum, 2 * opts.points_per_bay)?;
+    let Front {
+        plan,
+        memory,
+        lags,
+        spectrum,
+        points_per_bay,
+        p,
+        phase_error,
+        table,
+        tail_options,
+    } = Front::run(track, scenario, limits, progress)?;
+    let fine = FieldSolver::new(&plan.periodic, &spectrum, 2 * points_per_bay)?;
     let grid_error = plan.receiver_grid_error(&fine, &table, lags, progress)?;
+    // A tail shorter than the head is not worth a model.
+    let modal = scenario.tail == TailKind::Modal && lags > 2 * tail_options.head_lags;
     let (stored, tail, tail_fit) = if modal {
         progress("modal tail", 0, 1);
-        let options = TailOptions {
-            head_lags,
-            pencil: ((PENCIL_S / plan.dt_s).round() as usize).clamp(64, 1500),
-            ..TailOptions::default()
-        };
-        let fit = fit_tail(&table, &options, 0.5 * plan.budget, plan.reference_hz)
+        let fit = fit_tail(&table, &tail_options, plan.tail_target(), plan.reference_hz)
             .map_err(BuildError::Tail)?;
         progress("modal tail", 1, 1);
         let errors = (fit.fit_error, fit.harmonic_error, fit.beyond_memory);
-        (head_of(&table, head_lags), fit.modes, errors)
+        (head_of(&table, tail_options.head_lags), fit.modes, errors)
     } else {
         (table, TailModes::default(), (0.0, 0.0, 0.0))
     };
@@ -246,6 +235,93 @@ pub fn build_table_within(
     Ok((bytes, report))
 }
 
+/// The stored phases' Green's matrices over a build's whole memory (what
+/// its modal tail is fitted to), with how the build would fit it.
+#[derive(Debug, Clone)]
+pub struct StoredMatrices {
+    /// The matrices at the P stored phases, every lag of the memory.
+    pub matrices: GreenMatrices,
+    /// The build's tail options (head lags, Hankel window).
+    pub tail_options: TailOptions,
+    /// The tail fit's share of the accuracy target (relative L2).
+    pub tail_target: f64,
+    /// Where the harmonic errors are taken, Hz.
+    pub reference_hz: f64,
+}
+
+/// The first stages of [`build_table`] (memory, phase count, the stored
+/// phases' matrices), stopped before the tail fit: for tails fitted across
+/// the tables of a set.
+pub fn stored_matrices(
+    track: &Track,
+    scenario: &Scenario,
+    progress: &(dyn Fn(&str, usize, usize) + Sync),
+) -> Result<StoredMatrices, BuildError> {
+    let front = Front::run(track, scenario, &Limits::NONE, progress)?;
+    Ok(StoredMatrices {
+        tail_target: front.plan.tail_target(),
+        reference_hz: front.plan.reference_hz,
+        matrices: front.table,
+        tail_options: front.tail_options,
+    })
+}
+
+/// What every build computes before its receiver-grid check and its tail.
+struct Front<'a> {
+    plan: Plan<'a>,
+    memory: MemoryChoice,
+    lags: usize,
+    /// Bloch waves of every bin, shared by all the phase levels tried.
+    spectrum: crate::green::Spectrum,
+    points_per_bay: usize,
+    p: usize,
+    phase_error: PhaseInterpolationEstimate,
+    /// The matrices at the P stored phases.
+    table: GreenMatrices,
+    tail_options: TailOptions,
+}
+
+impl<'a> Front<'a> {
+    fn run(
+        track: &Track,
+        scenario: &'a Scenario,
+        limits: &Limits,
+        progress: &(dyn Fn(&str, usize, usize) + Sync),
+    ) -> Result<Self, BuildError> {
+        let plan = Plan::new(track, scenario)?;
+        let memory = plan.memory(limits, progress)?;
+        let lags = plan.lags_within(memory.memory_s, limits)?;
+        let opts = MatrixOptions {
+            points_per_bay: scenario.points_per_bay,
+            ..MatrixOptions::default()
+        };
+        let spectrum = matrix_spectrum(plan.dt_s, lags, opts.oversampling);
+        let mut phases = PhaseLevels {
+            solver: FieldSolver::new(&plan.periodic, &spectrum, opts.points_per_bay)?,
+            computed: Default::default(),
+        };
+        let (p, exact, phase_error) = plan.phases(&mut phases, lags, progress)?;
+        let mut table = exact;
+        table.phases = table.phases.into_iter().step_by(2).collect();
+        let tail_options = TailOptions {
+            head_lags: ((HEAD_S / plan.dt_s).round() as usize).max(2),
+            pencil: ((PENCIL_S / plan.dt_s).round() as usize).clamp(64, 1500),
+            ..TailOptions::default()
+        };
+        Ok(Front {
+            plan,
+            memory,
+            lags,
+            spectrum,
+            points_per_bay: opts.points_per_bay,
+            p,
+            phase_error,
+            table,
+            tail_options,
+        })
+    }
+}
+
 /// What the build derives from a validated track and scenario before any solve.
 struct Plan<'a> {
     scenario: &'a Scenario,
@@ -277,6 +353,11 @@ impl<'a> Plan<'a> {
             reference_hz,
             budget: 0.5 * scenario.accuracy,
         })
+    }
+
+    /// The modal tail's share of the accuracy target: half the memory's half.
+    fn tail_target(&self) -> f64 {
+        0.5 * self.budget
     }
 
     /// The memory: as given (still reporting what it cuts off) or the

@@ -12,6 +12,24 @@ pub struct TailMode {
     pub decay_per_s: f64,
 }
 
+impl TailMode {
+    /// The mode of the pole `[re, im]` of a recursion stepped every `dt_s` s.
+    ///
+    /// ```
+    /// use railgreen_precompute::table::describe::TailMode;
+    /// let m = TailMode::of_pole([0.0, 0.5], 1e-4); // a quarter turn per step
+    /// assert!((m.frequency_hz - 2500.0).abs() < 1e-9);
+    /// assert!((m.decay_per_s - 2f64.ln() / 1e-4).abs() < 1e-6);
+    /// ```
+    pub fn of_pole([re, im]: [f32; 2], dt_s: f64) -> Self {
+        let z = num_complex::Complex64::new(f64::from(re), f64::from(im));
+        TailMode {
+            frequency_hz: z.arg().abs() / (2.0 * std::f64::consts::PI * dt_s),
+            decay_per_s: -z.norm().ln() / dt_s,
+        }
+    }
+}
+
 /// The modes of `table`'s tail, in the table's order (none for a tail-less table).
 ///
 /// ```
@@ -34,13 +52,7 @@ pub fn tail_modes(table: &Table<'_>) -> Vec<TailMode> {
         .poles_re
         .iter()
         .zip(modes.poles_im)
-        .map(|(&re, &im)| {
-            let z = num_complex::Complex64::new(f64::from(re), f64::from(im));
-            TailMode {
-                frequency_hz: z.arg().abs() / (2.0 * std::f64::consts::PI * dt_s),
-                decay_per_s: -z.norm().ln() / dt_s,
-            }
-        })
+        .map(|(&re, &im)| TailMode::of_pole([re, im], dt_s))
         .collect()
 }
 

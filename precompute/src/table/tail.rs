@@ -140,20 +140,28 @@ fn kernel_poles(z: &[Complex64]) -> Vec<[f32; 2]> {
 /// The columns `Re z^j`, `Im z^j` (j = 0..t) of the kernel's poles, and
 /// which of them exist (`Im z^j` is zero for a real pole).
 fn design(poles: &[[f32; 2]], t: usize) -> (Mat<f64>, Vec<(usize, bool)>) {
+    let z: Vec<Complex64> = poles
+        .iter()
+        .map(|p| Complex64::new(f64::from(p[0]), f64::from(p[1])))
+        .collect();
+    design_of(&z, t)
+}
+
+/// [`design`] of poles in f64.
+fn design_of(poles: &[Complex64], t: usize) -> (Mat<f64>, Vec<(usize, bool)>) {
     let mut cols: Vec<(usize, bool)> = Vec::new();
-    for (m, p) in poles.iter().enumerate() {
+    for (m, z) in poles.iter().enumerate() {
         cols.push((m, false));
-        if p[1] != 0.0 {
+        if z.im != 0.0 {
             cols.push((m, true));
         }
     }
     let mut a = Mat::<f64>::zeros(t, cols.len());
     for (c, &(m, imag)) in cols.iter().enumerate() {
-        let z = Complex64::new(f64::from(poles[m][0]), f64::from(poles[m][1]));
         let mut zj = Complex64::new(1.0, 0.0);
         for j in 0..t {
             a[(j, c)] = if imag { zj.im } else { zj.re };
-            zj *= z;
+            zj *= poles[m];
         }
     }
     (a, cols)
@@ -174,59 +182,98 @@ fn energy_beyond(poles: &[Complex64], c: &[Complex64], t: usize) -> f64 {
     ((uu + uu.conj()).re + 2.0 * uv.re) / 4.0
 }
 
-/// Fits the tail of every stored row of `m` beyond `options.head_lags`:
-/// the lowest order whose broadband fit error is ≤ `target`, else the
-/// best one tried. `f_ref_hz`: where the harmonic error is measured.
-pub fn fit_tail(
-    m: &GreenMatrices,
-    options: &TailOptions,
-    target: f64,
-    f_ref_hz: f64,
-) -> Result<TailFit, TailFitError> {
-    let h = options.head_lags.min(m.lags);
-    let t = m.lags - h;
-    let rows = rows(m);
-    let n = m.n_loads();
-    if t < 8 {
-        return Err(TailFitError(format!(
-            "{} lags leave no tail beyond a head of {h}",
-            m.lags
-        )));
-    }
-    let y = Mat::<f64>::from_fn(rows.len(), t, |r, j| rows[r][h + j]);
-    // Principal components of the rows (the lines are common to all).
-    let gram = &y * y.transpose();
-    let eig = gram
-        .self_adjoint_eigen(Side::Lower)
-        .map_err(|e| TailFitError(format!("row eigen-decomposition: {e:?}")))?;
-    let c = options.components.min(rows.len());
-    let u = eig.U().submatrix(0, rows.len() - c, rows.len(), c);
-    let signals = u.transpose() * &y;
-    let candidates = esprit(&signals, options.orders, options.pencil, options.stride)?;
+/// The samples a tail is fitted to: every stored row of a table's matrices
+/// beyond the head, with what the errors are measured against.
+struct TailSamples<'a> {
+    /// Full-rate lags H (the head).
+    head_lags: usize,
+    /// Fitted lags beyond the head, T.
+    t: usize,
+    /// Loads N: rows come in blocks of N sources per (phase, receiver).
+    n: usize,
+    /// The tails, one row per table row, T columns.
+    y: Mat<f64>,
+    /// Each table row's whole energy (head and tail).
+    row_energy: Vec<f64>,
+    /// Each table row's whole response to a unit harmonic at the reference frequency.
+    full_harmonic: Vec<Complex64>,
+    /// The reference frequency times dt, rad.
+    omega_dt: f64,
+    /// The table rows, order `[p][k][i]`.
+    rows: Vec<&'a [f64]>,
+}
 
-    let row_energy: Vec<f64> = rows.iter().map(|r| r.iter().map(|v| v * v).sum()).collect();
-    let omega_dt = TAU * f_ref_hz * m.dt_s;
-    let harmonic = |r: &[f64], offset: usize| -> Complex64 {
+impl<'a> TailSamples<'a> {
+    fn new(m: &'a GreenMatrices, head_lags: usize, f_ref_hz: f64) -> Result<Self, TailFitError> {
+        let h = head_lags.min(m.lags);
+        let t = m.lags - h;
+        if t < 8 {
+            return Err(TailFitError(format!(
+                "{} lags leave no tail beyond a head of {h}",
+                m.lags
+            )));
+        }
+        let rows = rows(m);
+        let y = Mat::<f64>::from_fn(rows.len(), t, |r, j| rows[r][h + j]);
+        let omega_dt = TAU * f_ref_hz * m.dt_s;
+        let mut samples = TailSamples {
+            head_lags: h,
+            t,
+            n: m.n_loads(),
+            y,
+            row_energy: rows.iter().map(|r| r.iter().map(|v| v * v).sum()).collect(),
+            full_harmonic: Vec::new(),
+            omega_dt,
+            rows,
+        };
+        samples.full_harmonic = samples
+            .rows
+            .iter()
+            .map(|r| samples.harmonic(r, 0))
+            .collect();
+        Ok(samples)
+    }
+
+    /// Σ_j r_j e^{-iω(offset + j)dt}: a row's response to a unit harmonic.
+    fn harmonic(&self, r: &[f64], offset: usize) -> Complex64 {
         r.iter()
             .enumerate()
-            .map(|(j, &v)| v * Complex64::from_polar(1.0, -omega_dt * (offset + j) as f64))
+            .map(|(j, &v)| v * Complex64::from_polar(1.0, -self.omega_dt * (offset + j) as f64))
             .sum()
-    };
-    let full_harmonic: Vec<Complex64> = rows.iter().map(|r| harmonic(r, 0)).collect();
+    }
 
-    let mut best: Option<TailFit> = None;
-    for z in &candidates {
-        let poles = kernel_poles(z);
-        let (a, cols) = design(&poles, t);
-        let coef = a.qr().solve_lstsq(y.transpose());
-        let fitted = &a * &coef;
+    /// The least-squares coefficients of every row for `poles`, and the fit's errors.
+    fn fit(&self, poles: Vec<[f32; 2]>) -> TailFit {
+        let (a, cols) = design(&poles, self.t);
+        let coef = a.qr().solve_lstsq(self.y.transpose());
         let mp = poles.len();
-        let mut coefficients = vec![0.0; rows.len() * 2 * mp];
-        for r in 0..rows.len() {
+        let mut coefficients = vec![0.0; self.rows.len() * 2 * mp];
+        for r in 0..self.rows.len() {
             for (ci, &(pm, imag)) in cols.iter().enumerate() {
                 coefficients[r * 2 * mp + pm + if imag { mp } else { 0 }] = coef[(ci, r)];
             }
         }
+        self.assess(TailModes {
+            poles,
+            coefficients,
+        })
+    }
+
+    /// The errors of the tail `modes` against these samples.
+    fn assess(&self, modes: TailModes) -> TailFit {
+        let (h, t, n) = (self.head_lags, self.t, self.n);
+        let TailModes {
+            poles,
+            coefficients,
+        } = modes;
+        let mp = poles.len();
+        let n_rows = self.rows.len();
+        let (a, cols) = design(&poles, t);
+        let coef = Mat::<f64>::from_fn(cols.len(), n_rows, |ci, r| {
+            let (pm, imag) = cols[ci];
+            coefficients[r * 2 * mp + pm + if imag { mp } else { 0 }]
+        });
+        let fitted = &a * &coef;
         let zc: Vec<Complex64> = poles
             .iter()
             .map(|p| Complex64::new(f64::from(p[0]), f64::from(p[1])))
@@ -236,17 +283,16 @@ pub fn fit_tail(
         let mut harm_num = vec![0.0; n];
         let mut harm_den = vec![0.0; n];
         // rows (p, k, ·) are consecutive: one block of n sources per (p, k)
-        for (pk, first) in (0..rows.len()).step_by(n).enumerate() {
+        for (pk, first) in (0..n_rows).step_by(n).enumerate() {
             let k = pk % n;
-            let block = first..first + n;
             let (mut res, mut total, mut beyond) = (0.0, 0.0, 0.0);
             let (mut h_err, mut h_full) = (Complex64::new(0.0, 0.0), Complex64::new(0.0, 0.0));
-            for r in block {
-                let resid: Vec<f64> = (0..t).map(|j| y[(r, j)] - fitted[(j, r)]).collect();
+            for r in first..first + n {
+                let resid: Vec<f64> = (0..t).map(|j| self.y[(r, j)] - fitted[(j, r)]).collect();
                 res += resid.iter().map(|v| v * v).sum::<f64>();
-                total += row_energy[r];
-                h_err += harmonic(&resid, h);
-                h_full += full_harmonic[r];
+                total += self.row_energy[r];
+                h_err += self.harmonic(&resid, h);
+                h_full += self.full_harmonic[r];
                 let cr: Vec<Complex64> = (0..mp)
                     .map(|q| {
                         Complex64::new(
@@ -269,7 +315,7 @@ pub fn fit_tail(
             .zip(&harm_den)
             .map(|(a, b)| if *b > 0.0 { (a / b).sqrt() } else { 0.0 })
             .fold(0.0, f64::max);
-        let fit = TailFit {
+        TailFit {
             head_lags: h,
             modes: TailModes {
                 poles,
@@ -278,7 +324,33 @@ pub fn fit_tail(
             fit_error,
             harmonic_error,
             beyond_memory,
-        };
+        }
+    }
+}
+
+/// Fits the tail of every stored row of `m` beyond `options.head_lags`:
+/// the lowest order whose broadband fit error is ≤ `target`, else the
+/// best one tried. `f_ref_hz`: where the harmonic error is measured.
+pub fn fit_tail(
+    m: &GreenMatrices,
+    options: &TailOptions,
+    target: f64,
+    f_ref_hz: f64,
+) -> Result<TailFit, TailFitError> {
+    let samples = TailSamples::new(m, options.head_lags, f_ref_hz)?;
+    let rows = &samples.rows;
+    // Principal components of the rows (the lines are common to all).
+    let gram = &samples.y * samples.y.transpose();
+    let eig = gram
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|e| TailFitError(format!("row eigen-decomposition: {e:?}")))?;
+    let c = options.components.min(rows.len());
+    let u = eig.U().submatrix(0, rows.len() - c, rows.len(), c);
+    let signals = u.transpose() * &samples.y;
+    let candidates = esprit(&signals, options.orders, options.pencil, options.stride)?;
+    let mut best: Option<TailFit> = None;
+    for z in &candidates {
+        let fit = samples.fit(kernel_poles(z));
         let done = fit.fit_error <= target;
         if best
             .as_ref()
@@ -294,16 +366,178 @@ pub fn fit_tail(
     best.ok_or_else(|| TailFitError("no model order to try".into()))
 }
 
+/// The tail of every stored row of `m` beyond `head_lags` on given poles
+/// (`[re, im]`, Im ≥ 0 for one of a conjugate pair): coefficients by least
+/// squares, errors as [`fit_tail`] reports them. For poles shared by the
+/// tables of a set, each fitted to its own speed's rows.
+pub fn fit_tail_on_poles(
+    m: &GreenMatrices,
+    head_lags: usize,
+    poles: Vec<[f32; 2]>,
+    f_ref_hz: f64,
+) -> Result<TailFit, TailFitError> {
+    Ok(TailSamples::new(m, head_lags, f_ref_hz)?.fit(poles))
+}
+
+/// The errors of a given tail `modes` (coefficients in the table's layout)
+/// against every stored row of `m` beyond `head_lags`, as [`fit_tail`]
+/// reports them: e.g. of two tables' tails blended at a speed between them.
+pub fn tail_errors(
+    m: &GreenMatrices,
+    head_lags: usize,
+    modes: TailModes,
+    f_ref_hz: f64,
+) -> Result<TailFit, TailFitError> {
+    let samples = TailSamples::new(m, head_lags, f_ref_hz)?;
+    let expected = samples.rows.len() * 2 * modes.poles.len();
+    if modes.coefficients.len() != expected {
+        return Err(TailFitError(format!(
+            "{} tail coefficients for {} rows of {} modes",
+            modes.coefficients.len(),
+            samples.rows.len(),
+            modes.poles.len()
+        )));
+    }
+    Ok(samples.assess(modes))
+}
+
+/// `poles` refined where `free` (complex poles only) to fit the tail of
+/// every stored row of `m` beyond `head_lags` better: the coefficients by
+/// least squares at each trial (variable projection), the poles' logarithms
+/// by Gauss–Newton steps with Kaufman's Jacobian and Levenberg–Marquardt
+/// damping, `iterations` of them (each tries up to 20 dampings, ×4 apart,
+/// before it gives up: near a speed's own lines the first useful steps are
+/// short; with 6 the refinement stalled at 4× the target). Continuing the poles of one table to a
+/// table at a nearby speed keeps its modes one to one, so that a kernel can
+/// blend the two tables' poles and share one recursion.
+pub fn refine_poles(
+    m: &GreenMatrices,
+    head_lags: usize,
+    poles: &[[f32; 2]],
+    free: &[bool],
+    iterations: usize,
+) -> Result<Vec<[f32; 2]>, TailFitError> {
+    let samples = TailSamples::new(m, head_lags, 0.0)?;
+    let (t, y) = (samples.t, samples.y.transpose());
+    let mut z: Vec<Complex64> = poles
+        .iter()
+        .map(|p| Complex64::new(f64::from(p[0]), f64::from(p[1])))
+        .collect();
+    let varied: Vec<usize> = (0..z.len())
+        .filter(|&q| free.get(q).copied().unwrap_or(false) && z[q].im != 0.0)
+        .collect();
+    // residual, coefficients and columns of the poles `z`
+    let solve = |z: &[Complex64]| {
+        let (a, cols) = design_of(z, t);
+        let qr = a.qr();
+        let c = qr.solve_lstsq(y);
+        let e = y - &a * &c;
+        let cost = e.squared_norm_l2();
+        (a, cols, c, e, cost)
+    };
+    let (mut a, mut cols, mut c, mut e, mut cost) = solve(&z);
+    let mut lambda = 1e-3;
+    for _ in 0..iterations {
+        let f = varied.len();
+        if f == 0 {
+            break;
+        }
+        // ∂/∂(ln|z|) and ∂/∂(arg z) of the columns (Re z^j, Im z^j): j z^j and i j z^j
+        let u = Mat::<f64>::from_fn(t, 4 * f, |j, col| {
+            let q = varied[col / 4];
+            let zj = z[q].powu(j as u32) * j as f64;
+            match col % 4 {
+                0 => zj.re,
+                1 => zj.im,
+                2 => -zj.im,
+                _ => zj.re,
+            }
+        });
+        let u_perp = &u - &a * a.qr().solve_lstsq(&u);
+        let g_cols = u_perp.transpose() * &u_perp;
+        let ute = u.transpose() * &e;
+        // the coefficient rows (Re, Im) of each varied mode
+        let rows_of = |q: usize| -> [usize; 2] {
+            let re = cols.iter().position(|&cq| cq == (q, false)).unwrap_or(0);
+            let im = cols.iter().position(|&cq| cq == (q, true)).unwrap_or(re);
+            [re, im]
+        };
+        let crows: Vec<[usize; 2]> = varied.iter().map(|&q| rows_of(q)).collect();
+        let n_rows = y.ncols();
+        let dot_rows =
+            |r1: usize, r2: usize| -> f64 { (0..n_rows).map(|r| c[(r1, r)] * c[(r2, r)]).sum() };
+        let mut jtj = Mat::<f64>::zeros(2 * f, 2 * f);
+        let mut grad = Mat::<f64>::zeros(2 * f, 1);
+        for (i, ri) in crows.iter().enumerate() {
+            for (k, rk) in crows.iter().enumerate() {
+                let s = [
+                    [dot_rows(ri[0], rk[0]), dot_rows(ri[0], rk[1])],
+                    [dot_rows(ri[1], rk[0]), dot_rows(ri[1], rk[1])],
+                ];
+                for pi in 0..2 {
+                    for pk in 0..2 {
+                        let mut v = 0.0;
+                        for (al, s_al) in s.iter().enumerate() {
+                            for (be, s_ab) in s_al.iter().enumerate() {
+                                v += g_cols[(4 * i + 2 * pi + al, 4 * k + 2 * pk + be)] * s_ab;
+                            }
+                        }
+                        jtj[(2 * i + pi, 2 * k + pk)] = v;
+                    }
+                }
+            }
+            for pi in 0..2 {
+                let mut v = 0.0;
+                for (al, &row) in ri.iter().enumerate() {
+                    for r in 0..n_rows {
+                        v += ute[(4 * i + 2 * pi + al, r)] * c[(row, r)];
+                    }
+                }
+                grad[(2 * i + pi, 0)] = v;
+            }
+        }
+        let mut improved = false;
+        for _ in 0..20 {
+            let mut damped = jtj.clone();
+            for d in 0..2 * f {
+                damped[(d, d)] += lambda * jtj[(d, d)].max(1e-300);
+            }
+            let step = damped.qr().solve_lstsq(&grad);
+            let mut trial = z.clone();
+            for (i, &q) in varied.iter().enumerate() {
+                let ln = trial[q].ln() + Complex64::new(step[(2 * i, 0)], step[(2 * i + 1, 0)]);
+                // stay strictly stable
+                trial[q] = Complex64::from_polar(ln.re.exp().min(1.0 - 1e-7), ln.im);
+            }
+            let next = solve(&trial);
+            if next.4 < cost {
+                (z, a, cols, c, e, cost) = (trial, next.0, next.1, next.2, next.3, next.4);
+                lambda = (lambda / 3.0).max(1e-9);
+                improved = true;
+                break;
+            }
+            lambda *= 4.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    Ok(z.iter().map(|z| [z.re as f32, z.im as f32]).collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// Rows that are exact sums of three damped lines (shared poles, row-
-    /// and phase-dependent amplitudes) are recovered to round-off.
-    #[test]
-    fn exact_modal_rows_are_recovered() {
+    /// Three damped lines (radius, angle) in the rows of the matrices of `exact_rows`.
+    const LINES: [(f64, f64); 3] = [(0.999, 0.3), (0.998, 1.1), (0.9995, 2.2)];
+
+    /// Rows (N = 2, 3 phases, 1200 lags) whose tail beyond 40 lags is an
+    /// exact sum of [`LINES`] (shared poles, row- and phase-dependent
+    /// amplitudes), with a broadband head.
+    fn exact_rows() -> (GreenMatrices, usize) {
         let (n, lags, h) = (2usize, 1200usize, 40usize);
-        let lines = [(0.999f64, 0.3f64), (0.998, 1.1), (0.9995, 2.2)];
+        let lines = LINES;
         let phases: Vec<(f64, Vec<f64>)> = (0..3)
             .map(|p| {
                 let mut w = Vec::new();
@@ -336,6 +570,13 @@ mod tests {
             lags,
             phases,
         };
+        (m, h)
+    }
+
+    /// Exact modal rows are recovered to round-off.
+    #[test]
+    fn exact_modal_rows_are_recovered() {
+        let ((m, h), lines, lags) = (exact_rows(), LINES, 1200);
         let options = TailOptions {
             head_lags: h,
             orders: &[2, 6],
@@ -365,5 +606,43 @@ mod tests {
             ..options
         };
         assert!(fit_tail(&m, &low, 1e-9, 1067.0).unwrap().fit_error > 1e-3);
+    }
+
+    /// Poles 1 % off in decay and 0.2 % in frequency are refined back onto
+    /// the lines of exact modal rows; a pole not set free stays as given
+    /// (the others then fit only somewhat better: its misfit leaks into them).
+    #[test]
+    fn refined_poles_return_to_the_lines() {
+        let (m, h) = exact_rows();
+        let off = |(rad, ang): (f64, f64)| -> [f32; 2] {
+            let z = Complex64::from_polar(rad.powf(1.01), ang * 1.002);
+            [z.re as f32, z.im as f32]
+        };
+        let start: Vec<[f32; 2]> = LINES.iter().map(|&l| off(l)).collect();
+        let before = fit_tail_on_poles(&m, h, start.clone(), 1067.0).unwrap();
+        let refined = refine_poles(&m, h, &start, &[true; 3], 30).unwrap();
+        for (&(rad, ang), p) in LINES.iter().zip(&refined) {
+            let z = Complex64::new(f64::from(p[0]), f64::from(p[1]));
+            assert!(
+                (z - Complex64::from_polar(rad, ang)).norm() < 1e-6,
+                "{z} vs {rad}∠{ang}"
+            );
+        }
+        let after = fit_tail_on_poles(&m, h, refined, 1067.0).unwrap();
+        assert!(
+            after.fit_error < 1e-4 * before.fit_error,
+            "{} vs {}",
+            after.fit_error,
+            before.fit_error
+        );
+        let partly = refine_poles(&m, h, &start, &[true, true, false], 30).unwrap();
+        assert_eq!(partly[2], start[2]);
+        let partly = fit_tail_on_poles(&m, h, partly, 1067.0).unwrap();
+        assert!(
+            partly.fit_error < before.fit_error,
+            "{} vs {}",
+            partly.fit_error,
+            before.fit_error
+        );
     }
 }
