@@ -304,8 +304,8 @@ impl<'a> TailSamples<'a> {
                 beyond += energy_beyond(&zc, &cr, t).max(0.0);
             }
             if total > 0.0 {
-                fit_error = fit_error.max((res / total).sqrt());
-                beyond_memory = beyond_memory.max((beyond / total).sqrt());
+                fit_error = worst(fit_error, (res / total).sqrt());
+                beyond_memory = worst(beyond_memory, (beyond / total).sqrt());
             }
             harm_num[k] += h_err.norm_sqr();
             harm_den[k] += h_full.norm_sqr();
@@ -314,7 +314,7 @@ impl<'a> TailSamples<'a> {
             .iter()
             .zip(&harm_den)
             .map(|(a, b)| if *b > 0.0 { (a / b).sqrt() } else { 0.0 })
-            .fold(0.0, f64::max);
+            .fold(0.0, worst);
         TailFit {
             head_lags: h,
             modes: TailModes {
@@ -325,6 +325,16 @@ impl<'a> TailSamples<'a> {
             harmonic_error,
             beyond_memory,
         }
+    }
+}
+
+/// The larger of two errors, NaN if either is (`f64::max` would drop a NaN
+/// and report a broken tail as exact).
+fn worst(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
     }
 }
 
@@ -351,10 +361,15 @@ pub fn fit_tail(
     let mut best: Option<TailFit> = None;
     for z in &candidates {
         let fit = samples.fit(kernel_poles(z));
-        let done = fit.fit_error <= target;
+        let done = fit.fit_error <= target; // false for NaN
         if best
             .as_ref()
-            .is_none_or(|b| fit.fit_error + fit.beyond_memory < b.fit_error + b.beyond_memory)
+            // total_cmp: a NaN error (a broken fit) ranks above every number
+            .is_none_or(|b| {
+                (fit.fit_error + fit.beyond_memory)
+                    .total_cmp(&(b.fit_error + b.beyond_memory))
+                    .is_lt()
+            })
             || done
         {
             best = Some(fit);
@@ -643,6 +658,28 @@ mod tests {
             "{} vs {}",
             partly.fit_error,
             before.fit_error
+        );
+    }
+
+    /// A tail with a non-finite coefficient is reported with a NaN error,
+    /// not as exact (`f64::max` would drop the NaN).
+    #[test]
+    fn a_broken_tail_is_not_reported_exact() {
+        let (m, h) = exact_rows();
+        let poles: Vec<[f32; 2]> = LINES
+            .iter()
+            .map(|&(rad, ang)| {
+                let z = Complex64::from_polar(rad, ang);
+                [z.re as f32, z.im as f32]
+            })
+            .collect();
+        let mut modes = fit_tail_on_poles(&m, h, poles, 1067.0).unwrap().modes;
+        assert!(tail_errors(&m, h, modes.clone(), 1067.0).unwrap().fit_error < 1e-3);
+        modes.coefficients[0] = f64::NAN;
+        let broken = tail_errors(&m, h, modes, 1067.0).unwrap();
+        assert!(
+            broken.fit_error.is_nan() && broken.harmonic_error.is_nan(),
+            "{broken:?}"
         );
     }
 }
