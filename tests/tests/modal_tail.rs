@@ -319,10 +319,11 @@ fn doppler_modes_of_one_speed_carry_the_light_tail_of_10_to_90_m_per_s() {
             fit_tail_on_poles(&m.matrices, m.tail_options.head_lags, poles, m.reference_hz)
                 .expect("fit on given poles")
         };
-        let all_moved: Vec<[f32; 2]> = moved(v).into_iter().map(|(p, _)| p).collect();
-        let doppler: Vec<[f32; 2]> = moved(v)
-            .into_iter()
-            .filter_map(|(p, doppler)| doppler.then_some(p))
+        let moved_v = moved(v);
+        let all_moved: Vec<[f32; 2]> = moved_v.iter().map(|&(p, _)| p).collect();
+        let doppler: Vec<[f32; 2]> = moved_v
+            .iter()
+            .filter_map(|&(p, doppler)| doppler.then_some(p))
             .collect();
         let doppler_modes = modes(&doppler);
         let mut mixed = doppler.clone();

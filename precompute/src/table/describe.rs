@@ -21,8 +21,8 @@ impl TailMode {
     /// assert!((m.frequency_hz - 2500.0).abs() < 1e-9);
     /// assert!((m.decay_per_s - 2f64.ln() / 1e-4).abs() < 1e-6);
     /// ```
-    pub fn of_pole([re, im]: [f32; 2], dt_s: f64) -> Self {
-        let z = num_complex::Complex64::new(f64::from(re), f64::from(im));
+    pub fn of_pole(pole: [f32; 2], dt_s: f64) -> Self {
+        let z = crate::table::tail::pole_of(pole);
         TailMode {
             frequency_hz: z.arg().abs() / (2.0 * std::f64::consts::PI * dt_s),
             decay_per_s: -z.norm().ln() / dt_s,

@@ -137,13 +137,15 @@ fn kernel_poles(z: &[Complex64]) -> Vec<[f32; 2]> {
     out
 }
 
+/// A kernel pole `[re, im]` (f32) in f64.
+pub(crate) fn pole_of([re, im]: [f32; 2]) -> Complex64 {
+    Complex64::new(f64::from(re), f64::from(im))
+}
+
 /// The columns `Re z^j`, `Im z^j` (j = 0..t) of the kernel's poles, and
 /// which of them exist (`Im z^j` is zero for a real pole).
 fn design(poles: &[[f32; 2]], t: usize) -> (Mat<f64>, Vec<(usize, bool)>) {
-    let z: Vec<Complex64> = poles
-        .iter()
-        .map(|p| Complex64::new(f64::from(p[0]), f64::from(p[1])))
-        .collect();
+    let z: Vec<Complex64> = poles.iter().map(|&p| pole_of(p)).collect();
     design_of(&z, t)
 }
 
@@ -253,14 +255,23 @@ impl<'a> TailSamples<'a> {
                 coefficients[r * 2 * mp + pm + if imag { mp } else { 0 }] = coef[(ci, r)];
             }
         }
-        self.assess(TailModes {
-            poles,
-            coefficients,
-        })
+        self.assess_on(
+            TailModes {
+                poles,
+                coefficients,
+            },
+            (a, cols),
+        )
     }
 
     /// The errors of the tail `modes` against these samples.
     fn assess(&self, modes: TailModes) -> TailFit {
+        let design = design(&modes.poles, self.t);
+        self.assess_on(modes, design)
+    }
+
+    /// [`Self::assess`] with the design of `modes.poles` already built.
+    fn assess_on(&self, modes: TailModes, (a, cols): (Mat<f64>, Vec<(usize, bool)>)) -> TailFit {
         let (h, t, n) = (self.head_lags, self.t, self.n);
         let TailModes {
             poles,
@@ -268,16 +279,12 @@ impl<'a> TailSamples<'a> {
         } = modes;
         let mp = poles.len();
         let n_rows = self.rows.len();
-        let (a, cols) = design(&poles, t);
         let coef = Mat::<f64>::from_fn(cols.len(), n_rows, |ci, r| {
             let (pm, imag) = cols[ci];
             coefficients[r * 2 * mp + pm + if imag { mp } else { 0 }]
         });
         let fitted = &a * &coef;
-        let zc: Vec<Complex64> = poles
-            .iter()
-            .map(|p| Complex64::new(f64::from(p[0]), f64::from(p[1])))
-            .collect();
+        let zc: Vec<Complex64> = poles.iter().map(|&p| pole_of(p)).collect();
         // errors per (phase, receiver): sums over the sources
         let (mut fit_error, mut beyond_memory) = (0.0f64, 0.0f64);
         let mut harm_num = vec![0.0; n];
@@ -434,10 +441,7 @@ pub fn refine_poles(
 ) -> Result<Vec<[f32; 2]>, TailFitError> {
     let samples = TailSamples::new(m, head_lags, 0.0)?;
     let (t, y) = (samples.t, samples.y.transpose());
-    let mut z: Vec<Complex64> = poles
-        .iter()
-        .map(|p| Complex64::new(f64::from(p[0]), f64::from(p[1])))
-        .collect();
+    let mut z: Vec<Complex64> = poles.iter().map(|&p| pole_of(p)).collect();
     let varied: Vec<usize> = (0..z.len())
         .filter(|&q| free.get(q).copied().unwrap_or(false) && z[q].im != 0.0)
         .collect();
@@ -448,9 +452,9 @@ pub fn refine_poles(
         let c = qr.solve_lstsq(y);
         let e = y - &a * &c;
         let cost = e.squared_norm_l2();
-        (a, cols, c, e, cost)
+        (a, qr, cols, c, e, cost)
     };
-    let (mut a, mut cols, mut c, mut e, mut cost) = solve(&z);
+    let (mut a, mut qr, mut cols, mut c, mut e, mut cost) = solve(&z);
     let mut lambda = 1e-3;
     for _ in 0..iterations {
         let f = varied.len();
@@ -468,7 +472,7 @@ pub fn refine_poles(
                 _ => zj.re,
             }
         });
-        let u_perp = &u - &a * a.qr().solve_lstsq(&u);
+        let u_perp = &u - &a * qr.solve_lstsq(&u);
         let g_cols = u_perp.transpose() * &u_perp;
         let ute = u.transpose() * &e;
         // the coefficient rows (Re, Im) of each varied mode
@@ -525,8 +529,8 @@ pub fn refine_poles(
                 trial[q] = Complex64::from_polar(ln.re.exp().min(1.0 - 1e-7), ln.im);
             }
             let next = solve(&trial);
-            if next.4 < cost {
-                (z, a, cols, c, e, cost) = (trial, next.0, next.1, next.2, next.3, next.4);
+            if next.5 < cost {
+                (z, (a, qr, cols, c, e, cost)) = (trial, next);
                 lambda = (lambda / 3.0).max(1e-9);
                 improved = true;
                 break;
@@ -608,7 +612,7 @@ mod tests {
         assert!(fit.harmonic_error < floor, "{}", fit.harmonic_error);
         for &(rad, ang) in &lines {
             let found = fit.modes.poles.iter().any(|p| {
-                let z = Complex64::new(f64::from(p[0]), f64::from(p[1]));
+                let z = pole_of(*p);
                 (z - Complex64::from_polar(rad, ang)).norm() < 1e-6
             });
             assert!(found, "pole {rad}∠{ang} missing: {:?}", fit.modes.poles);
@@ -637,7 +641,7 @@ mod tests {
         let before = fit_tail_on_poles(&m, h, start.clone(), 1067.0).unwrap();
         let refined = refine_poles(&m, h, &start, &[true; 3], 30).unwrap();
         for (&(rad, ang), p) in LINES.iter().zip(&refined) {
-            let z = Complex64::new(f64::from(p[0]), f64::from(p[1]));
+            let z = pole_of(*p);
             assert!(
                 (z - Complex64::from_polar(rad, ang)).norm() < 1e-6,
                 "{z} vs {rad}∠{ang}"
