@@ -127,6 +127,29 @@ fn dot2<W: Weight>(a: &[W], b: &[W], x: &[f32]) -> (f32, f32) {
     (reduce(sa) + ta, reduce(sb) + tb)
 }
 
+/// `out_j = (1 − g)·(sa·a_j) + g·(sb·b_j)`: one row segment of the
+/// speed blend of two tables' head weights (scale 1 for f32 weights, so
+/// that g = 0 and g = 1 copy a table's weights exactly). Missing weights
+/// (out of range, never for checked shapes) give 0.
+#[inline(always)]
+fn blend_seg<A: Weight, B: Weight>(
+    sa: f32,
+    a: Option<&[A]>,
+    sb: f32,
+    b: Option<&[B]>,
+    g: f32,
+    out: &mut [f32],
+) {
+    let (a, b) = (a.unwrap_or(&[]), b.unwrap_or(&[]));
+    let h = 1.0 - g;
+    if a.len() < out.len() || b.len() < out.len() {
+        out.fill(0.0);
+    }
+    for ((o, &a), &b) in out.iter_mut().zip(a).zip(b) {
+        *o = h * (sa * a.widen()) + g * (sb * b.widen());
+    }
+}
+
 /// Sum of the lanes, `(s0 + s2) + (s1 + s3)`: halves lane by lane first,
 /// which keeps the accumulators in their vector layout on the host.
 #[inline(always)]
@@ -429,12 +452,11 @@ impl<'t> Kernel<'t> {
     }
 
     /// For rows r0 and r1 (the two stored phases):
-    /// `Σ_{l=1}^{H-1} W(r, l) · past_l + Σ_m a_m Re s_m + b_m Im s_m`,
-    /// `past` newest first, `tail` = `[Re s, Im s]` (m).
+    /// `Σ_{l=1}^{H-1} W(r, l) · past_l`, `past` newest first (m).
     #[inline(always)]
-    fn row_dots(&self, r0: usize, r1: usize, past: &[f32], tail: &[f32]) -> (f32, f32) {
+    fn head_dots(&self, r0: usize, r1: usize, past: &[f32]) -> (f32, f32) {
         let lags = |row: usize| row * self.lags + 1..(row + 1) * self.lags;
-        let (h0, h1) = match self.table.payload() {
+        match self.table.payload() {
             Payload::F32(w) => {
                 let row = |r: usize| w.get(lags(r)).unwrap_or(&[]);
                 dot2(row(r0), row(r1), past)
@@ -445,7 +467,19 @@ impl<'t> Kernel<'t> {
                 let (d0, d1) = dot2(row(r0), row(r1), past);
                 (scale(r0) * d0, scale(r1) * d1)
             }
-        };
+        }
+    }
+
+    /// The head dots `(h0, h1)` of rows r0 and r1 plus their tail dots
+    /// `Σ_m a_m Re s_m + b_m Im s_m`, `tail` = `[Re s, Im s]` (m).
+    #[inline(always)]
+    fn plus_tail_dots(
+        &self,
+        (h0, h1): (f32, f32),
+        r0: usize,
+        r1: usize,
+        tail: &[f32],
+    ) -> (f32, f32) {
         if self.modes.is_empty() {
             (h0, h1)
         } else {
@@ -479,11 +513,40 @@ impl<'t> Kernel<'t> {
     /// Displacement under load `k` due to the past loads, at the phase rows
     /// `(p0, p1, f)` of [`Self::phase_rows`].
     #[inline]
-    pub(crate) fn history_at(
+    pub(crate) fn history_at(&self, s: &Parts<'_>, rows: (usize, usize, f32), k: usize) -> f32 {
+        self.history_by(s, rows, k, |_, r0, r1, past| self.head_dots(r0, r1, past))
+    }
+
+    /// [`Self::history_at`] with the head rows of p0 and p1 read from
+    /// `heads` (two cache slots of N·N rows × H lags, row (k·N + i)·H,
+    /// lag 0 first) instead of the table; the tail is this table's.
+    #[inline]
+    pub(crate) fn cached_history_at(
+        &self,
+        s: &Parts<'_>,
+        rows: (usize, usize, f32),
+        (c0, c1): (&[f32], &[f32]),
+        k: usize,
+    ) -> f32 {
+        let h = self.lags;
+        self.history_by(s, rows, k, |i, _, _, past| {
+            let j = k * self.n + i;
+            let lags = j * h + 1..(j + 1) * h;
+            let (a, b) = (c0.get(lags.clone()), c1.get(lags));
+            dot2(a.unwrap_or(&[]), b.unwrap_or(&[]), past)
+        })
+    }
+
+    /// The history sum over the sources i, with the head dots of rows
+    /// (p0, k, i), (p1, k, i) from `head(i, r0, r1, past)`: one loop for
+    /// table rows and cached rows, so that both run the same arithmetic.
+    #[inline(always)]
+    fn history_by<F: Fn(usize, usize, usize, &[f32]) -> (f32, f32)>(
         &self,
         s: &Parts<'_>,
         (p0, p1, f): (usize, usize, f32),
         k: usize,
+        head: F,
     ) -> f32 {
         let g = 1.0 - f;
         let past_len = self.lags - 1;
@@ -496,7 +559,7 @@ impl<'t> Kernel<'t> {
             let modes = i * 2 * s.mode_capacity;
             let tail = s.modes.get(modes..modes + tail_len).unwrap_or(&[]);
             let (r0, r1) = (self.row_index(p0, k, i), self.row_index(p1, k, i));
-            let (h0, h1) = self.row_dots(r0, r1, past, tail);
+            let (h0, h1) = self.plus_tail_dots(head(i, r0, r1, past), r0, r1, tail);
             acc += g * h0 + f * h1;
         }
         acc
@@ -529,6 +592,96 @@ impl<'t> Kernel<'t> {
             + loads.iter().enumerate().fold(0.0, |s, (i, p)| {
                 s + (g * self.lag0(p0, k, i) + f * self.lag0(p1, k, i)) * p
             })
+    }
+
+    /// [`Self::response_at`] with the head (lag 0 included) from the cache
+    /// slots `heads` of p0 and p1 ([`Self::cached_history_at`]).
+    #[inline]
+    pub(crate) fn cached_response_at(
+        &self,
+        s: &Parts<'_>,
+        rows: (usize, usize, f32),
+        heads: (&[f32], &[f32]),
+        loads: &[f32],
+        k: usize,
+    ) -> f32 {
+        let (_, _, f) = rows;
+        let g = 1.0 - f;
+        let history = self.cached_history_at(s, rows, heads, k);
+        history
+            + loads.iter().enumerate().fold(0.0, |s, (i, p)| {
+                let (a0, a1) = Self::cached_lag0(heads, self.lags, k * self.n + i);
+                s + (g * a0 + f * a1) * p
+            })
+    }
+
+    /// Lag 0 of row `j` (= k·N + i) in the two cache slots `heads` of rows of `lags` weights.
+    #[inline(always)]
+    pub(crate) fn cached_lag0((c0, c1): (&[f32], &[f32]), lags: usize, j: usize) -> (f32, f32) {
+        let at = |c: &[f32]| c.get(j * lags).copied().unwrap_or(0.0);
+        (at(c0), at(c1))
+    }
+
+    /// Writes `(1 − g)·W_a + g·W_b` of head weights `start..start + out.len()`
+    /// of phase `p` (index (k·N + i)·H + l within the phase) of tables `a`
+    /// and `b` (same N, H, P) into `out`; i16 weights times their row scale.
+    /// g = 0 copies `a` and g = 1 copies `b` exactly (finite weights).
+    pub(crate) fn blend_head_into(
+        a: &Self,
+        b: &Self,
+        p: usize,
+        g: f32,
+        start: usize,
+        out: &mut [f32],
+    ) {
+        let h = a.lags.max(1);
+        let base = p * a.n * a.n;
+        let mut j = start;
+        let mut rest = out;
+        while !rest.is_empty() {
+            let (row, l) = (j / h, j % h);
+            let len = (h - l).min(rest.len());
+            let (seg, tail) = rest.split_at_mut(len);
+            let r = base + row;
+            let lags = r * h + l..r * h + l + len;
+            match (a.table.payload(), b.table.payload()) {
+                (Payload::F32(wa), Payload::F32(wb)) => {
+                    blend_seg(1.0, wa.get(lags.clone()), 1.0, wb.get(lags), g, seg)
+                }
+                (Payload::F32(wa), Payload::I16 { scales, values }) => blend_seg(
+                    1.0,
+                    wa.get(lags.clone()),
+                    scales.get(r).copied().unwrap_or(0.0),
+                    values.get(lags),
+                    g,
+                    seg,
+                ),
+                (Payload::I16 { scales, values }, Payload::F32(wb)) => blend_seg(
+                    scales.get(r).copied().unwrap_or(0.0),
+                    values.get(lags.clone()),
+                    1.0,
+                    wb.get(lags),
+                    g,
+                    seg,
+                ),
+                (
+                    Payload::I16 { scales, values },
+                    Payload::I16 {
+                        scales: sb,
+                        values: vb,
+                    },
+                ) => blend_seg(
+                    scales.get(r).copied().unwrap_or(0.0),
+                    values.get(lags.clone()),
+                    sb.get(r).copied().unwrap_or(0.0),
+                    vb.get(lags),
+                    g,
+                    seg,
+                ),
+            }
+            j += len;
+            rest = tail;
+        }
     }
 
     /// The static response under load `k` to constant `loads` at phase `q`:

@@ -15,7 +15,10 @@
 //! (their poles differ, so each table has its own). The output is that of the
 //! table nearest to v ([`SpeedBlend::Nearest`], the cost of a constant-speed
 //! step plus one tail update), or the two blended linearly in v
-//! ([`SpeedBlend::Linear`], about twice the cost). A table that enters the
+//! ([`SpeedBlend::Linear`], about twice the cost), or heads linear in v
+//! blended ahead of use into a small cache in the state with the nearer
+//! table's tail ([`SpeedBlend::LinearHead`], about the cost of `Nearest`).
+//! A table that enters the
 //! bracket mid-run starts with an empty tail; until it has seen its whole
 //! memory it is used only if the other bracket table is no better off
 //! ([`SpeedStep::tail_warm`] says so).
@@ -46,6 +49,26 @@ pub enum SpeedBlend {
     Nearest,
     /// Linear in speed between the two (two dot products).
     Linear,
+    /// Heads linear in speed, the tail of the nearer warm table (as
+    /// [`Self::Nearest`] picks it; both tails keep running): one dot product.
+    ///
+    /// The head weights `(1 − g)·W_lo + g·W_hi` (g = (v − V_lo)/(V_hi − V_lo),
+    /// so g = 0 and 1 copy a table's weights exactly) are blended ahead of
+    /// use into a cache of three phase slots of N·N·H `f32` in the state
+    /// ([`SpeedStateView::with_head_cache`], [`SpeedHeadState`],
+    /// `HeapSpeedState` (feature `std`)): while the train is in stored phase p the slots
+    /// hold p and p + 1, and every moving step blends a fixed number of
+    /// weights of p + 2 at that step's speed (⌈N²·H / s⌉, s the fewest steps
+    /// a phase lasts at the set's highest speed), so a step costs the same
+    /// whatever the speed. The rows in use were blended one to three phase
+    /// durations earlier: their speed lags the train's by what it gains in
+    /// that time. The first moving step after construction, a reset or a
+    /// prefill (or a stop that moved the phase past the cache) blends the
+    /// three slots in full (3·N²·H weights, once);
+    /// [`SpeedKernel::prime_heads`] does that ahead of a timed loop. Needs a
+    /// set slow enough for one step per stored phase
+    /// ([`SpeedKernel::try_with_blend`]).
+    LinearHead,
 }
 
 /// The read-only configuration of a speed schedule: the kernels of the
@@ -82,6 +105,11 @@ pub struct SpeedKernel<'k, 't> {
     /// Steps whose phase advance is below this are a standstill.
     standstill_q: u32,
     blend: SpeedBlend,
+    /// Stored phases P (the same in every table).
+    phases: usize,
+    /// Head weights the [`SpeedBlend::LinearHead`] blender writes per moving
+    /// step; 0 if the set is too fast for one step per stored phase.
+    head_chunk: usize,
 }
 
 /// What a step of a [`SpeedKernel`] used.
@@ -119,6 +147,15 @@ pub struct SpeedCursor {
     /// Set by [`SpeedKernel::prefill`]: the ring holds a history from before
     /// step 0, so a table entering the bracket early has not seen it.
     prefilled: bool,
+    /// Stored phase held by each head-cache slot ([`SpeedBlend::LinearHead`]).
+    head_phases: [Option<u16>; 3],
+    /// Whether each head-cache slot has been blended in full.
+    head_complete: [bool; 3],
+    /// Next weight the blender writes in the slot of phase p0 + 2.
+    head_offset: usize,
+    /// Head weights blended since construction (tests count the work).
+    #[cfg(test)]
+    heads_blended: u64,
 }
 
 impl SpeedCursor {
@@ -140,6 +177,47 @@ impl SpeedCursor {
     /// ```
     pub fn slot_tables(&self) -> [Option<usize>; 2] {
         self.tables.map(|t| t.map(usize::from))
+    }
+
+    /// The stored phase each of the three head-cache slots holds and whether
+    /// it is blended in full ([`SpeedBlend::LinearHead`]; `None` if empty).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?; // P = 2 phases, N = 1, H = 2
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?.try_with_blend(SpeedBlend::LinearHead)?;
+    /// let mut state = SpeedHeadState::<1, 4, 1, 6>::new(&schedule)?;
+    /// assert_eq!(state.cursor().head_slots(), [None; 3]);
+    /// schedule.prime_heads(&mut state.view(), 1.5e-3)?; // at phase 0: phases 0, 1, 0
+    /// assert_eq!(state.cursor().head_slots(), [Some((0, true)), Some((1, true)), Some((0, true))]);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn head_slots(&self) -> [Option<(usize, bool)>; 3] {
+        let mut out = [None; 3];
+        for ((o, p), &c) in out
+            .iter_mut()
+            .zip(self.head_phases)
+            .zip(&self.head_complete)
+        {
+            *o = p.map(|p| (usize::from(p), c));
+        }
+        out
+    }
+
+    /// The next weight (index (k·N + i)·H + l) the head blender writes in
+    /// the slot of phase p0 + 2: it moves on by a fixed count every moving
+    /// step ([`SpeedBlend::LinearHead`]), wrapping at N·N·H.
+    ///
+    /// ```
+    /// assert_eq!(railgreen_core::SpeedCursor::default().head_offset(), 0);
+    /// ```
+    pub fn head_offset(&self) -> usize {
+        self.head_offset
     }
 }
 
@@ -172,6 +250,8 @@ pub struct SpeedStateView<'s> {
     loads: usize,
     ring_len: usize,
     mode_capacity: usize,
+    /// The [`SpeedBlend::LinearHead`] cache: three slots of N·N·H (or empty).
+    heads: &'s mut [f32],
 }
 
 impl<'s> SpeedStateView<'s> {
@@ -202,6 +282,44 @@ impl<'s> SpeedStateView<'s> {
             loads,
             ring_len,
             mode_capacity,
+            heads: Default::default(),
+        })
+    }
+
+    /// The same view with `cache` as the head cache that
+    /// [`SpeedBlend::LinearHead`] needs: three slots of N·N·H values for the
+    /// schedule's H. `None` unless the length is 3·N·N·H for some H ≥ 1
+    /// with 2·H ≤ `ring_len` (a step checks that H is the schedule's).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, KernelError, SpeedBlend, SpeedCursor, SpeedKernel, SpeedStateView, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?; // N = 1, H = 2, M = 1
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?.try_with_blend(SpeedBlend::LinearHead)?;
+    /// let (mut ring, mut tails, mut cursor) = ([0.0f32; 4], [0.0f32; 4], SpeedCursor::default());
+    /// let mut view = SpeedStateView::new(&mut ring, &mut tails, &mut cursor, 1, 4, 1).ok_or("sizes")?;
+    /// let mut w = [0.0f32];
+    /// let e = schedule.step(&mut view, &[1e5], 1.5e-3, &mut w).err(); // no cache
+    /// assert_eq!(e, Some(KernelError::HeadCacheMismatch { needed: 6, len: 0 }));
+    /// let mut cache = [0.0f32; 3 * 1 * 1 * 2]; // 3·N·N·H
+    /// let mut view = view.with_head_cache(&mut cache).ok_or("cache size")?;
+    /// schedule.step(&mut view, &[1e5], 1.5e-3, &mut w)?; // 15 m/s: lag 0 half way, 3e-9 m/N
+    /// assert!((w[0] - 3e-4).abs() < 1e-9);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn with_head_cache(self, cache: &'s mut [f32]) -> Option<Self> {
+        let slot_rows = self.loads.checked_mul(self.loads)?.checked_mul(3)?;
+        let lags = cache.len().checked_div(slot_rows)?;
+        let fits = lags >= 1
+            && lags.checked_mul(slot_rows) == Some(cache.len())
+            && lags.checked_mul(2).is_some_and(|r| r <= self.ring_len);
+        fits.then_some(Self {
+            heads: cache,
+            ..self
         })
     }
 
@@ -231,7 +349,29 @@ impl<'s> SpeedStateView<'s> {
     pub fn reset(&mut self) {
         self.ring.fill(0.0);
         self.tails.fill(0.0);
+        self.heads.fill(0.0);
         *self.cursor = SpeedCursor::default();
+    }
+
+    /// Length of one head-cache slot (N·N·H; 0 without a cache).
+    fn head_slot_len(&self) -> usize {
+        self.heads.len() / 3
+    }
+
+    /// The complete head-cache slot holding stored phase `p`, if any.
+    fn head_slot_of(&self, p: usize) -> Option<usize> {
+        let c = &self.cursor;
+        (0..3).find(|&j| {
+            c.head_complete.get(j) == Some(&true)
+                && c.head_phases.get(j).copied().flatten().map(usize::from) == Some(p)
+        })
+    }
+
+    /// The weights of head-cache slot `j` (empty if there is none).
+    fn head_slot(&self, j: Option<usize>) -> &[f32] {
+        let len = self.head_slot_len();
+        j.and_then(|j| self.heads.get(j * len..(j + 1) * len))
+            .unwrap_or(&[])
     }
 
     /// Length of one slot's tail storage.
@@ -332,6 +472,7 @@ impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
             loads: N,
             ring_len: R,
             mode_capacity: M,
+            heads: Default::default(),
         }
     }
 
@@ -382,6 +523,146 @@ impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
     }
 }
 
+/// The const-generic storage of a speed-scheduled state with the head
+/// cache of [`SpeedBlend::LinearHead`]: a [`SpeedState<N, R, M>`] plus
+/// `C = 3·N·N·H` cache values (three phase slots), checked at [`Self::new`].
+/// `N·(R + 4M)·4 + 4·C` bytes plus a few words; no allocation.
+///
+/// ```
+/// # #[repr(C, align(4))]
+/// # struct Aligned<B: ?Sized>(B);
+/// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+/// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+/// use railgreen_core::{Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, TableSet};
+/// let set = TableSet::from_bytes(&SET.0)?; // N = 1, H = 2, M = 1: C = 3·1·1·2
+/// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+/// let schedule = SpeedKernel::new(&kernels)?.try_with_blend(SpeedBlend::LinearHead)?;
+/// assert!(SpeedHeadState::<1, 4, 1, 4>::new(&schedule).is_err()); // C ≠ 6
+/// let mut state = SpeedHeadState::<1, 4, 1, 6>::new(&schedule)?;
+/// let (w, _) = state.step(&schedule, [1.0], 1.5e-3)?; // 15 m/s
+/// assert!((w[0] - 3e-9).abs() < 1e-14); // lag 0 half way between 2e-9 and 4e-9 m/N
+/// # Ok::<(), Box<dyn core::error::Error>>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct SpeedHeadState<const N: usize, const R: usize, const M: usize, const C: usize> {
+    ring: [[f32; R]; N],
+    tails: [[[[f32; M]; 2]; N]; 2],
+    heads: [f32; C],
+    cursor: SpeedCursor,
+}
+
+impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedHeadState<N, R, M, C> {
+    /// An unloaded track at phase 0 with an empty head cache, checked
+    /// against the schedule's shape.
+    ///
+    /// Errors: [`KernelError::ShapeMismatch`] if `N`, `R` or `M` does not
+    /// fit, [`KernelError::HeadCacheMismatch`] if `C ≠ 3·N·N·H`.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, KernelError, SpeedHeadState, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// let e = SpeedHeadState::<1, 4, 1, 8>::new(&schedule).err();
+    /// assert_eq!(e, Some(KernelError::HeadCacheMismatch { needed: 6, len: 8 }));
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn new(schedule: &SpeedKernel<'_, '_>) -> Result<Self, KernelError> {
+        schedule.shape(N, R, M)?;
+        let needed = schedule.head_cache_len();
+        if C != needed {
+            return Err(KernelError::HeadCacheMismatch { needed, len: C });
+        }
+        Ok(Self {
+            ring: [[0.0; R]; N],
+            tails: [[[[0.0; M]; 2]; N]; 2],
+            heads: [0.0; C],
+            cursor: SpeedCursor::default(),
+        })
+    }
+
+    /// The size-erased view of this storage, head cache included.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::LinearHead);
+    /// let mut state = SpeedHeadState::<1, 4, 1, 6>::new(&schedule)?;
+    /// schedule.prime_heads(&mut state.view(), 1.5e-3)?;
+    /// assert!(state.cursor().head_slots().iter().all(|s| s.is_some_and(|(_, done)| done)));
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn view(&mut self) -> SpeedStateView<'_> {
+        SpeedStateView {
+            ring: self.ring.as_flattened_mut(),
+            tails: self
+                .tails
+                .as_flattened_mut()
+                .as_flattened_mut()
+                .as_flattened_mut(),
+            cursor: &mut self.cursor,
+            loads: N,
+            ring_len: R,
+            mode_capacity: M,
+            heads: &mut self.heads,
+        }
+    }
+
+    /// The state's cursor.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedHeadState, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let state = SpeedHeadState::<1, 4, 1, 6>::new(&SpeedKernel::new(&kernels)?)?;
+    /// assert_eq!(state.cursor().head_slots(), [None; 3]);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn cursor(&self) -> &SpeedCursor {
+        &self.cursor
+    }
+
+    /// One step ([`SpeedKernel::step`]) with array loads and outputs.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?; // 10 and 20 m/s
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?.try_with_blend(SpeedBlend::LinearHead)?;
+    /// let mut state = SpeedHeadState::<1, 4, 1, 6>::new(&schedule)?;
+    /// let (w, step) = state.step(&schedule, [1.0], 1.0e-3)?; // 10 m/s: the 10 m/s table
+    /// assert_eq!((w[0], step.table_index), (2e-9, 0));
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn step(
+        &mut self,
+        schedule: &SpeedKernel<'_, '_>,
+        loads: [f32; N],
+        travelled_m: f32,
+    ) -> Result<([f32; N], SpeedStep), KernelError> {
+        let mut out = [0.0; N];
+        let step = schedule.step(&mut self.view(), &loads, travelled_m, &mut out)?;
+        Ok((out, step))
+    }
+}
+
 /// A speed-scheduled state sized at run time (feature `std`): the host's
 /// storage for any schedule, no const generics.
 ///
@@ -405,6 +686,7 @@ impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
 pub struct HeapSpeedState {
     ring: std::vec::Vec<f32>,
     tails: std::vec::Vec<f32>,
+    heads: std::vec::Vec<f32>,
     cursor: SpeedCursor,
     loads: usize,
     ring_len: usize,
@@ -414,7 +696,8 @@ pub struct HeapSpeedState {
 #[cfg(feature = "std")]
 impl HeapSpeedState {
     /// An unloaded track at phase 0, sized for `schedule`: rings of 2·H,
-    /// slots for its largest table's modes.
+    /// slots for its largest table's modes, and the head cache of
+    /// [`SpeedBlend::LinearHead`] (3·N·N·H values, whatever the blend).
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -433,6 +716,7 @@ impl HeapSpeedState {
         Self {
             ring: std::vec![0.0; n * 2 * h],
             tails: std::vec![0.0; 2 * n * 2 * m],
+            heads: std::vec![0.0; 3 * n * n * h],
             cursor: SpeedCursor::default(),
             loads: n,
             ring_len: 2 * h,
@@ -462,6 +746,7 @@ impl HeapSpeedState {
             loads: self.loads,
             ring_len: self.ring_len,
             mode_capacity: self.mode_capacity,
+            heads: &mut self.heads,
         }
     }
 
@@ -485,7 +770,7 @@ impl HeapSpeedState {
 }
 
 impl<'k, 't> SpeedKernel<'k, 't> {
-    /// The schedule of `kernels` (increasing speed; same N, H, dt and bay),
+    /// The schedule of `kernels` (increasing speed; same N, P, H, dt and bay),
     /// nearest-speed output, standstill only at zero travelled distance.
     ///
     /// Errors: [`KernelError::ScheduleMismatch`] naming the first kernel that
@@ -516,6 +801,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             let t = k.table();
             let fits = k.n_loads() == first.n_loads()
                 && k.n_lags() == first.n_lags()
+                && t.n_phases() == t0.n_phases()
                 && t.dt_s().to_bits() == t0.dt_s().to_bits()
                 && t.sleeper_bay_m().to_bits() == t0.sleeper_bay_m().to_bits()
                 && (index == 0 || t.phase_step() > previous_step);
@@ -525,6 +811,17 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             previous_step = t.phase_step();
             max_modes = max_modes.max(k.n_modes());
         }
+        let (n, lags, phases) = (first.n_loads(), first.n_lags(), t0.n_phases());
+        // The fewest steps a stored phase lasts, at the highest speed that
+        // `check_speed` lets through (widened like it by 1e-5).
+        let q_max = previous_step.saturating_add(previous_step / 100_000);
+        let min_steps_per_phase = Self::phase_len_q(phases) / u64::from(q_max.max(1));
+        // Phase indices are kept as u16 in the cursor.
+        let head_chunk = if min_steps_per_phase == 0 || phases > usize::from(u16::MAX) + 1 {
+            0
+        } else {
+            (n * n * lags).div_ceil(usize::try_from(min_steps_per_phase).unwrap_or(usize::MAX))
+        };
         Ok(Self {
             kernels,
             n: first.n_loads(),
@@ -533,7 +830,14 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             q_per_m: PHASE_ONE_F32 / t0.sleeper_bay_m() as f32,
             standstill_q: 1,
             blend: SpeedBlend::Nearest,
+            phases,
+            head_chunk,
         })
+    }
+
+    /// Length of one stored phase in Q0.32 bays, ⌊2^32 / P⌋.
+    fn phase_len_q(phases: usize) -> u64 {
+        (1u64 << 32) / (phases.max(1) as u64)
     }
 
     /// The same schedule with output `blend`.
@@ -552,8 +856,136 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// assert!((w[0] - 3e-9).abs() < 1e-14);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
+    ///
+    /// A [`SpeedBlend::LinearHead`] schedule of a set too fast for it refuses
+    /// every step with [`KernelError::HeadCacheCannotKeepUp`];
+    /// [`Self::try_with_blend`] says so at once.
     pub fn with_blend(self, blend: SpeedBlend) -> Self {
         Self { blend, ..self }
+    }
+
+    /// [`Self::with_blend`], refusing a blend the set cannot run.
+    ///
+    /// Errors: [`KernelError::HeadCacheCannotKeepUp`] for
+    /// [`SpeedBlend::LinearHead`] if at the set's highest speed (widened by
+    /// 1e-5 for odometry rounding) a step may cross a whole stored phase.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedBlend, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?; // P = 2, top speed 20 m/s: 150 steps a phase
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?.try_with_blend(SpeedBlend::LinearHead)?;
+    /// assert_eq!(schedule.blend(), SpeedBlend::LinearHead);
+    /// assert_eq!(schedule.head_weights_per_step(), Some(1)); // ⌈N·N·H / 150⌉
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn try_with_blend(self, blend: SpeedBlend) -> Result<Self, KernelError> {
+        let schedule = self.with_blend(blend);
+        schedule.check_head_blend()?;
+        Ok(schedule)
+    }
+
+    /// The output blend.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedBlend, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// assert_eq!(SpeedKernel::new(&kernels)?.blend(), SpeedBlend::Nearest);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn blend(&self) -> SpeedBlend {
+        self.blend
+    }
+
+    /// Head weights the [`SpeedBlend::LinearHead`] blender writes per moving
+    /// step, ⌈N·N·H / s⌉ with s the fewest steps a stored phase lasts at the
+    /// set's highest speed; `None` if the set is too fast (s < 1).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?; // N = 1, H = 2
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// assert_eq!(SpeedKernel::new(&kernels)?.head_weights_per_step(), Some(1));
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn head_weights_per_step(&self) -> Option<usize> {
+        (self.head_chunk > 0).then_some(self.head_chunk)
+    }
+
+    /// Values of the [`SpeedBlend::LinearHead`] head cache: 3·N·N·H.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?; // N = 1, H = 2
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// assert_eq!(SpeedKernel::new(&kernels)?.head_cache_len(), 6);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn head_cache_len(&self) -> usize {
+        3 * self.n * self.n * self.lags
+    }
+
+    /// Blends the head cache in full for the phase and the speed of
+    /// `travelled_m` (m per tick), as the first moving step would
+    /// (3·N·N·H weights): call it before a timed loop so that every step of
+    /// the loop costs the same. At a standstill it blends the lowest table's
+    /// rows. Like a step it may put the bracket's tables in the tail slots;
+    /// the history and phase are unchanged. Does nothing for the other blends.
+    ///
+    /// Errors (state unchanged): [`KernelError::HeadCacheMismatch`],
+    /// [`KernelError::HeadCacheCannotKeepUp`], [`KernelError::ShapeMismatch`],
+    /// [`KernelError::BadTravelledDistance`], [`KernelError::SpeedOutOfRange`].
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?; // N = 1, H = 2, M = 1
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?.try_with_blend(SpeedBlend::LinearHead)?;
+    /// let mut state = SpeedHeadState::<1, 4, 1, 6>::new(&schedule)?;
+    /// let mut view = state.view();
+    /// schedule.prefill(&mut view, &[1e5], 1.5e-3)?;
+    /// schedule.prime_heads(&mut view, 1.5e-3)?; // the one-time blend, outside the loop
+    /// let mut w = [0.0f32];
+    /// for _ in 0..1000 {
+    ///     schedule.step(&mut view, &[1e5], 1.5e-3, &mut w)?; // chunk-sized blends only
+    /// }
+    /// assert_eq!(view.cursor().head_offset(), 1000 % 2); // one weight a step, N·N·H = 2
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn prime_heads(
+        &self,
+        state: &mut SpeedStateView<'_>,
+        travelled_m: f32,
+    ) -> Result<(), KernelError> {
+        if self.blend != SpeedBlend::LinearHead {
+            return Ok(());
+        }
+        self.shape(state.loads, state.ring_len, state.mode_capacity)?;
+        self.check_heads(state)?;
+        let plan = self.plan(state, travelled_m)?;
+        self.prime(state, &plan);
+        Ok(())
     }
 
     /// The same schedule with steps slower than `speed_m_per_s` taken as a
@@ -644,9 +1076,14 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// two) constant-speed dot products, two tail updates, a binary search
     /// over the S speeds.
     ///
+    /// [`SpeedBlend::LinearHead`]: one dot product on the cached head rows
+    /// plus a fixed-size blend ahead (the first moving step after a reset
+    /// or prefill also blends the whole cache, once).
+    ///
     /// Errors (state unchanged): [`KernelError::ShapeMismatch`],
     /// [`KernelError::NonFiniteLoad`], [`KernelError::BadTravelledDistance`],
-    /// [`KernelError::SpeedOutOfRange`].
+    /// [`KernelError::SpeedOutOfRange`], and for [`SpeedBlend::LinearHead`]
+    /// [`KernelError::HeadCacheMismatch`], [`KernelError::HeadCacheCannotKeepUp`].
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -676,8 +1113,10 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         self.shape(state.loads, state.ring_len, state.mode_capacity)?;
         self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
         self.shape(out.len(), state.ring_len, state.mode_capacity)?;
+        self.check_heads(state)?;
         Kernel::check(loads)?;
         let plan = self.plan(state, travelled_m)?;
+        self.ensure_heads(state, &plan);
         let step = self.output(state, loads, &plan, out);
         self.advance_with(state, loads, &plan);
         Ok(step)
@@ -696,7 +1135,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     ///
     /// Errors (state unchanged): [`KernelError::ShapeMismatch`] (also for
     /// `history.len() ≠ N` or `instant.len() ≠ N²`),
-    /// [`KernelError::BadTravelledDistance`], [`KernelError::SpeedOutOfRange`].
+    /// [`KernelError::BadTravelledDistance`], [`KernelError::SpeedOutOfRange`],
+    /// and those of the head cache ([`Self::step`]).
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -739,7 +1179,9 @@ impl<'k, 't> SpeedKernel<'k, 't> {
                 mode_capacity: state.mode_capacity,
             });
         }
+        self.check_heads(state)?;
         let plan = self.plan(state, travelled_m)?;
+        self.ensure_heads(state, &plan);
         if plan.standstill {
             history.fill(0.0);
             if let Some(k0) = self.kernels.first() {
@@ -748,6 +1190,22 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             return Ok(STANDSTILL);
         }
         let choice = self.choose(state, &plan);
+        if self.blend == SpeedBlend::LinearHead {
+            if let Some((kernel, slot)) = choice.first {
+                let parts = state.parts(slot);
+                let rows = kernel.phase_rows(parts.cursor.phase);
+                let heads = self.cached_heads(state, rows);
+                for (k, h) in history.iter_mut().enumerate() {
+                    *h = kernel.cached_history_at(&parts, rows, heads, k);
+                }
+                let (_, _, f) = rows;
+                for (j, a) in instant.iter_mut().enumerate() {
+                    let (a0, a1) = Kernel::cached_lag0(heads, self.lags, j);
+                    *a = (1.0 - f) * a0 + f * a1;
+                }
+            }
+            return Ok(choice.step);
+        }
         if let Some((kernel, slot)) = choice.first {
             let parts = state.parts(slot);
             kernel.history_into(&parts, history);
@@ -801,6 +1259,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     ) -> Result<(), KernelError> {
         self.shape(state.loads, state.ring_len, state.mode_capacity)?;
         self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
+        self.check_heads(state)?;
         Kernel::check(loads)?;
         let plan = self.plan(state, travelled_m)?;
         self.advance_with(state, loads, &plan);
@@ -810,7 +1269,9 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// Resets `state` to the steady state of the constant `loads` (N) acting
     /// forever at the speed of `travelled_m` (m per tick): every ring sample
     /// is `loads`, and the tails of the bracket's two tables are in their
-    /// steady state (warm). Step count and phase start at 0.
+    /// steady state (warm). Step count and phase start at 0; the head cache
+    /// of [`SpeedBlend::LinearHead`] is emptied (the next moving step, or
+    /// [`Self::prime_heads`], blends it in full).
     ///
     /// Errors (state unchanged): those of [`Self::step`].
     ///
@@ -840,6 +1301,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     ) -> Result<(), KernelError> {
         self.shape(state.loads, state.ring_len, state.mode_capacity)?;
         self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
+        self.check_heads(state)?;
         Kernel::check(loads)?;
         // Checked on a fresh cursor first, so that a refusal leaves the state as it was.
         self.check_speed(travelled_m)?;
@@ -930,9 +1392,178 @@ impl<'k, 't> SpeedKernel<'k, 't> {
                 *w = w.saturating_add(1);
             }
         }
+        if self.blend == SpeedBlend::LinearHead && !plan.standstill {
+            self.blend_ahead(state, plan);
+        }
         let c = &mut state.cursor.cursor;
         c.phase = c.phase.wrapping_add(plan.q);
         c.steps = c.steps.wrapping_add(1);
+    }
+
+    /// Refuses [`SpeedBlend::LinearHead`] on a set too fast for it.
+    fn check_head_blend(&self) -> Result<(), KernelError> {
+        if self.blend != SpeedBlend::LinearHead || self.head_chunk > 0 {
+            return Ok(());
+        }
+        let last = self.kernels.len().saturating_sub(1);
+        let phase_len = u32::try_from(Self::phase_len_q(self.phases)).unwrap_or(u32::MAX);
+        Err(KernelError::HeadCacheCannotKeepUp {
+            max_mm_per_s: self.speed_mm_per_s(self.phase_step(last)),
+            limit_mm_per_s: self.speed_mm_per_s(phase_len),
+        })
+    }
+
+    /// Refuses a [`SpeedBlend::LinearHead`] step the state or set cannot run.
+    fn check_heads(&self, state: &SpeedStateView<'_>) -> Result<(), KernelError> {
+        if self.blend != SpeedBlend::LinearHead {
+            return Ok(());
+        }
+        self.check_head_blend()?;
+        let needed = self.head_cache_len();
+        if state.heads.len() != needed {
+            return Err(KernelError::HeadCacheMismatch {
+                needed,
+                len: state.heads.len(),
+            });
+        }
+        Ok(())
+    }
+
+    /// The speed weight g = (q − q_lo)/(q_hi − q_lo) of a tick in its bracket (0 ≤ g ≤ 1).
+    fn bracket_weight(&self, plan: &Plan) -> f32 {
+        let (q_lo, q_hi) = (self.phase_step(plan.lo), self.phase_step(plan.hi));
+        if q_hi > q_lo {
+            (plan.q.saturating_sub(q_lo) as f32 / (q_hi - q_lo) as f32).min(1.0)
+        } else {
+            0.0
+        }
+    }
+
+    /// The stored phases p0, p1 of the state's phase and p2 = p1 + 1 (mod P).
+    fn cache_phases(&self, state: &SpeedStateView<'_>) -> [usize; 3] {
+        let (p0, p1, _) = self
+            .kernels
+            .first()
+            .map_or((0, 0, 0.0), |k| k.phase_rows(state.cursor.cursor.phase));
+        let p2 = if p1 + 1 >= self.phases { 0 } else { p1 + 1 };
+        [p0, p1, p2]
+    }
+
+    /// The cache slots of p0 and p1 (empty slices if not cached: never
+    /// after [`Self::ensure_heads`]).
+    fn cached_heads<'a>(
+        &self,
+        state: &'a SpeedStateView<'_>,
+        (p0, p1, _): (usize, usize, f32),
+    ) -> (&'a [f32], &'a [f32]) {
+        (
+            state.head_slot(state.head_slot_of(p0)),
+            state.head_slot(state.head_slot_of(p1)),
+        )
+    }
+
+    /// Before a moving [`SpeedBlend::LinearHead`] output: if the cache does
+    /// not hold p0 and p1 in full (after a reset, a prefill, or a stop that
+    /// moved the phase on), blends all three slots now (the one-time cost).
+    fn ensure_heads(&self, state: &mut SpeedStateView<'_>, plan: &Plan) {
+        if self.blend != SpeedBlend::LinearHead || plan.standstill {
+            return;
+        }
+        let [p0, p1, _] = self.cache_phases(state);
+        if state.head_slot_of(p0).is_none() || state.head_slot_of(p1).is_none() {
+            self.prime(state, plan);
+        }
+    }
+
+    /// Blends slots 0, 1, 2 in full with p0, p1, p2 at the tick's speed.
+    fn prime(&self, state: &mut SpeedStateView<'_>, plan: &Plan) {
+        let phases = self.cache_phases(state);
+        let len = state.head_slot_len();
+        for (j, p) in phases.into_iter().enumerate() {
+            self.blend_heads(state, plan, j, p, 0, len);
+            let c = &mut *state.cursor;
+            if let (Some(ph), Some(done)) = (c.head_phases.get_mut(j), c.head_complete.get_mut(j)) {
+                *ph = u16::try_from(p).ok();
+                *done = true;
+            }
+        }
+        state.cursor.head_offset = 0;
+    }
+
+    /// After a moving [`SpeedBlend::LinearHead`] output: blends the fixed
+    /// chunk of the slot of p2 at the tick's speed, taking the slot of the
+    /// phase just left when the train has entered a new one; wraps and
+    /// refreshes after the slot is complete, so that every step does the same work.
+    fn blend_ahead(&self, state: &mut SpeedStateView<'_>, plan: &Plan) {
+        self.ensure_heads(state, plan);
+        let [p0, p1, p2] = self.cache_phases(state);
+        let (s0, s1) = (state.head_slot_of(p0), state.head_slot_of(p1));
+        let c = &mut *state.cursor;
+        // Slots are assigned explicitly (not p mod 3: P need not be a multiple of 3).
+        let target = match c
+            .head_phases
+            .iter()
+            .position(|&h| h.map(usize::from) == Some(p2))
+        {
+            Some(j) => j,
+            None => {
+                let j = (0..3)
+                    .find(|&j| Some(j) != s0 && Some(j) != s1)
+                    .unwrap_or(2);
+                if let (Some(ph), Some(done)) =
+                    (c.head_phases.get_mut(j), c.head_complete.get_mut(j))
+                {
+                    *ph = u16::try_from(p2).ok();
+                    *done = false;
+                }
+                c.head_offset = 0;
+                j
+            }
+        };
+        let len = state.head_slot_len();
+        let mut left = self.head_chunk;
+        while left > 0 && len > 0 {
+            let start = state.cursor.head_offset.min(len);
+            let n = left.min(len - start);
+            self.blend_heads(state, plan, target, p2, start, n);
+            left -= n;
+            let c = &mut *state.cursor;
+            c.head_offset = start + n;
+            if c.head_offset >= len {
+                c.head_offset = 0;
+                if let Some(done) = c.head_complete.get_mut(target) {
+                    *done = true;
+                }
+            }
+        }
+    }
+
+    /// Blends weights `start..start + n` of stored phase `p` into slot `j`
+    /// at the speed weight of the tick's bracket.
+    fn blend_heads(
+        &self,
+        state: &mut SpeedStateView<'_>,
+        plan: &Plan,
+        j: usize,
+        p: usize,
+        start: usize,
+        n: usize,
+    ) {
+        let g = self.bracket_weight(plan);
+        let len = state.head_slot_len();
+        if let (Some(a), Some(b), Some(out)) = (
+            self.kernels.get(plan.lo),
+            self.kernels.get(plan.hi),
+            state
+                .heads
+                .get_mut(j * len + start..(j * len + start).saturating_add(n)),
+        ) {
+            Kernel::blend_head_into(a, b, p, g, start, out);
+        }
+        #[cfg(test)]
+        {
+            state.cursor.heads_blended += n as u64;
+        }
     }
 
     /// Phase advance of `travelled_m` in Q0.32 bays (whole bays dropped).
@@ -1004,14 +1635,9 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// The tables a (moving) tick's output comes from: the first with its
     /// slot, and the second with its slot and weight when blending.
     fn choose(&self, state: &SpeedStateView<'_>, plan: &Plan) -> Choice<'k, 't> {
-        let (q, lo, hi) = (plan.q, plan.lo, plan.hi);
+        let (lo, hi) = (plan.lo, plan.hi);
         let [slot_lo, slot_hi] = plan.slots;
-        let (q_lo, q_hi) = (self.phase_step(lo), self.phase_step(hi));
-        let g = if q_hi > q_lo {
-            (q.saturating_sub(q_lo) as f32 / (q_hi - q_lo) as f32).min(1.0)
-        } else {
-            0.0
-        };
+        let g = self.bracket_weight(plan);
         let (warm_lo, warm_hi) = (self.warm(state, slot_lo, lo), self.warm(state, slot_hi, hi));
         let nearer_hi = g > 0.5;
         // A cold table is used only if the other one is no better off.
@@ -1061,6 +1687,18 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             return STANDSTILL;
         }
         let choice = self.choose(state, plan);
+        if self.blend == SpeedBlend::LinearHead {
+            // The head from the cache, the tail from the table Nearest would use.
+            if let Some((kernel, slot)) = choice.first {
+                let parts = state.parts(slot);
+                let rows = kernel.phase_rows(parts.cursor.phase);
+                let heads = self.cached_heads(state, rows);
+                for (k, w_k) in out.iter_mut().enumerate() {
+                    *w_k = kernel.cached_response_at(&parts, rows, heads, loads, k);
+                }
+            }
+            return choice.step;
+        }
         if let Some((kernel, slot)) = choice.first {
             kernel.response_into(&state.parts(slot), loads, out);
         }
@@ -1116,31 +1754,59 @@ mod tests {
 
     /// A random-ish table: N = 2, P = 4, H = 6, two poles, at `speed` (dt = 1e-4 s).
     fn table(speed: f64, seed: f64) -> Vec<u8> {
+        table_with_tail(speed, seed, true)
+    }
+
+    /// The head weights of [`table`] (P·N·N·H, row (p·N + k)·N + i, lag 0 first).
+    fn head_weights(seed: f64) -> Vec<f64> {
+        (0..4 * 2 * 2 * 6)
+            .map(|j| 1e-9 * (0.3 + (j as f64 * 0.7 * seed).cos()))
+            .collect()
+    }
+
+    /// [`table`], or its head alone (M = 0, a version-1 table) if `!tail`.
+    fn table_with_tail(speed: f64, seed: f64, tail: bool) -> Vec<u8> {
         let spec = Spec {
             n: 2,
             p: 4,
             l: 6,
             speed,
             storage: Storage::F32,
-            modes: Some((
-                std::vec![[0.9, 0.2], [0.5, 0.0]],
-                (0..4 * 2 * 2 * 4)
-                    .map(|j| 1e-10 * ((j as f64 * seed).sin()))
-                    .collect(),
-            )),
+            modes: tail.then(|| {
+                (
+                    std::vec![[0.9, 0.2], [0.5, 0.0]],
+                    (0..4 * 2 * 2 * 4)
+                        .map(|j| 1e-10 * ((j as f64 * seed).sin()))
+                        .collect(),
+                )
+            }),
             ..Spec::default()
         };
-        let w: Vec<f64> = (0..4 * 2 * 2 * 6)
-            .map(|j| 1e-9 * (0.3 + (j as f64 * 0.7 * seed).cos()))
-            .collect();
-        encode(&spec, &w)
+        encode(&spec, &head_weights(seed))
     }
+
+    /// The seeds of [`three_tables`].
+    const SEEDS: [f64; 3] = [1.0, 1.3, 1.7];
+
+    /// Head-only tables (M = 0) at `speeds` with the seeds of [`three_tables`].
+    fn tables_without_tails(speeds: [f64; 3]) -> Vec<AlignedBuf> {
+        speeds
+            .iter()
+            .zip(SEEDS)
+            .map(|(&v, seed)| AlignedBuf::new(&table_with_tail(v, seed, false)))
+            .collect()
+    }
+
+    /// Head cache length of the test tables: 3·N·N·H = 3·2·2·6.
+    const C: usize = 72;
 
     /// Tables at 10, 20 and 30 m/s with different weights.
     fn three_tables() -> Vec<AlignedBuf> {
-        [(10.0, 1.0), (20.0, 1.3), (30.0, 1.7)]
-            .map(|(v, seed)| AlignedBuf::new(&table(v, seed)))
-            .into()
+        [10.0, 20.0, 30.0]
+            .iter()
+            .zip(SEEDS)
+            .map(|(&v, seed)| AlignedBuf::new(&table(v, seed)))
+            .collect()
     }
 
     fn views(bytes: &[AlignedBuf]) -> Vec<Table<'_>> {
@@ -1205,10 +1871,14 @@ mod tests {
         let bytes = three_tables();
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
-        for blend in [SpeedBlend::Nearest, SpeedBlend::Linear] {
+        for blend in [
+            SpeedBlend::Nearest,
+            SpeedBlend::Linear,
+            SpeedBlend::LinearHead,
+        ] {
             let schedule = SpeedKernel::new(&kernels).unwrap().with_blend(blend);
-            let mut stepped = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
-            let mut split = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+            let mut stepped = SpeedHeadState::<2, 12, 2, C>::new(&schedule).unwrap();
+            let mut split = SpeedHeadState::<2, 12, 2, C>::new(&schedule).unwrap();
             for n in 0..300 {
                 // 10 -> 30 m/s over the run, 0.1 ms ticks; a standstill tick at n = 50
                 let v = if n == 50 {
@@ -1235,6 +1905,7 @@ mod tests {
                 }
                 schedule.advance(&mut view, &loads, travelled).unwrap();
                 assert_eq!(split.cursor(), stepped.cursor(), "step {n}");
+                assert_eq!(split.heads, stepped.heads, "step {n}");
             }
         }
     }
@@ -1402,6 +2073,266 @@ mod tests {
                 "{got} vs {expected}"
             );
         }
+    }
+
+    /// At a table's own speed (g = 0 in the bracket above it; g = 1 at the
+    /// top table) the cached heads are that table's rows copied exactly and
+    /// the tail is the one `Nearest` uses: the same output bit for bit.
+    #[test]
+    fn linear_head_at_a_table_speed_is_nearest_bit_for_bit() {
+        let bytes = three_tables();
+        let tables = views(&bytes);
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let nearest = SpeedKernel::new(&kernels).unwrap();
+        let head = nearest.try_with_blend(SpeedBlend::LinearHead).unwrap();
+        for (s, kernel) in kernels.iter().enumerate() {
+            let travelled = travelled_for(&nearest, kernel.table().phase_step());
+            let mut a = SpeedState::<2, 12, 2>::new(&nearest).unwrap();
+            let mut b = SpeedHeadState::<2, 12, 2, C>::new(&head).unwrap();
+            if s == 1 {
+                // also from a prefilled history (the cache is primed at the first step)
+                nearest
+                    .prefill(&mut a.view(), &[3e4, 1e4], travelled)
+                    .unwrap();
+                head.prefill(&mut b.view(), &[3e4, 1e4], travelled).unwrap();
+            }
+            // 1200 steps: more than two turns of the P = 4 phases at 10 m/s
+            for n in 0..1200 {
+                let loads = [
+                    (n as f32 * 0.37).sin() * 1e4,
+                    5e3 + (n as f32 * 0.11).cos() * 1e3,
+                ];
+                let (w_a, step_a) = a.step(&nearest, loads, travelled).unwrap();
+                let (w_b, step_b) = b.step(&head, loads, travelled).unwrap();
+                assert_eq!(step_a, step_b, "speed {s}, step {n}");
+                assert_eq!(step_b.table_index, s);
+                assert_eq!(w_a, w_b, "speed {s}, step {n}");
+            }
+        }
+    }
+
+    /// Without tails (M = 0) `LinearHead` differs from `Linear` only by the
+    /// age of its cached rows and by rounding. A row of phase p is blended
+    /// while the train is in phase p − 2 and used until it leaves phase p,
+    /// so it is at most 3 phase durations (+ 1 step) old; along a ramp of
+    /// a m/s per step its speed lags by at most a·age, and each weight is
+    /// off by at most that times its slope |W_{s+1} − W_s| / (V_{s+1} − V_s).
+    #[test]
+    fn linear_head_follows_linear_within_the_freshness_of_its_rows() {
+        let bytes = tables_without_tails([10.0, 20.0, 30.0]);
+        let tables = views(&bytes);
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let linear = SpeedKernel::new(&kernels)
+            .unwrap()
+            .with_blend(SpeedBlend::Linear);
+        let head = linear.try_with_blend(SpeedBlend::LinearHead).unwrap();
+        let (n_steps, v0, v1, dt) = (3000, 10.0f64, 30.0f64, 1e-4);
+        let accel_per_step = (v1 - v0) / n_steps as f64;
+        // Longest phase on the ramp: at 10 m/s, (d / P) / (v·dt) steps.
+        let steps_per_phase = (0.6 / 4.0 / (v0 * dt)).ceil() + 1.0;
+        let dv_max = accel_per_step * (3.0 * steps_per_phase + 1.0);
+        // slope[p][k][i][l]: the largest |ΔW|/ΔV over the two brackets (s/m·m/N)
+        let w: Vec<Vec<f64>> = SEEDS
+            .iter()
+            .map(|&seed| {
+                head_weights(seed)
+                    .iter()
+                    .map(|&x| x as f32 as f64)
+                    .collect()
+            })
+            .collect();
+        let slope: Vec<f64> = (0..w[0].len())
+            .map(|j| ((w[1][j] - w[0][j]).abs().max((w[2][j] - w[1][j]).abs())) / 10.0)
+            .collect();
+        let mut a = SpeedState::<2, 12, 0>::new(&linear).unwrap();
+        let mut b = SpeedHeadState::<2, 12, 0, C>::new(&head).unwrap();
+        let mut past: Vec<[f32; 2]> = Vec::new(); // newest first
+        let (mut worst, mut seen) = (0.0f64, 0.0f64);
+        for n in 0..n_steps {
+            let v = v0 + accel_per_step * n as f64;
+            let travelled = (v * dt) as f32;
+            let loads = [(n as f32 * 0.37).sin() * 1e4, 5e3];
+            past.insert(0, loads);
+            past.truncate(6);
+            let (p0, p1, _) = kernels[0].phase_rows(a.cursor().cursor().phase_q32());
+            let (w_a, _) = a.step(&linear, loads, travelled).unwrap();
+            let (w_b, _) = b.step(&head, loads, travelled).unwrap();
+            for k in 0..2 {
+                // Σ_i Σ_l slope·|x| over both stored phases, and Σ|W||x| for rounding
+                let (mut lag, mut size) = (0.0, 0.0);
+                for (l, x) in past.iter().enumerate() {
+                    for i in 0..2 {
+                        let x = x[i].abs() as f64;
+                        let j = |p: usize| ((p * 2 + k) * 2 + i) * 6 + l;
+                        lag += slope[j(p0)].max(slope[j(p1)]) * x;
+                        size += w
+                            .iter()
+                            .map(|w| w[j(p0)].abs().max(w[j(p1)].abs()))
+                            .fold(0.0, f64::max)
+                            * x;
+                    }
+                }
+                let bound = dv_max * lag + 1e-5 * size;
+                let err = (w_a[k] as f64 - w_b[k] as f64).abs();
+                assert!(err <= bound, "step {n}, load {k}: {err:e} > {bound:e}");
+                worst = worst.max(err / bound);
+                seen = seen.max(err);
+            }
+        }
+        // the rows do lag: far above rounding, yet inside the bound
+        assert!(seen > 1e-9, "largest difference {seen:e}");
+        std::println!("LinearHead vs Linear: worst err/bound {worst:.3}, largest {seen:e} m");
+    }
+
+    /// Every moving step blends exactly `head_weights_per_step` weights ahead
+    /// (the offset moves on by that, mod N·N·H), through jumps of speed
+    /// within the set; the cache holds p0 and p1 in full before each step;
+    /// a first step (fresh, after `reset`, or at any phase the state was
+    /// left at by another blend) blends the three slots once, after which
+    /// the output is `Linear`'s to rounding (M = 0: no tail to differ).
+    #[test]
+    fn linear_head_blends_a_fixed_chunk_per_step_and_primes_once() {
+        // 100..300 m/s: 5 steps a phase at the top, so the chunk is > 1
+        let bytes = tables_without_tails([100.0, 200.0, 300.0]);
+        let tables = views(&bytes);
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let linear = SpeedKernel::new(&kernels)
+            .unwrap()
+            .with_blend(SpeedBlend::Linear);
+        let head = linear.try_with_blend(SpeedBlend::LinearHead).unwrap();
+        let chunk = head.head_weights_per_step().unwrap();
+        let slot = C / 3;
+        // ⌊(2^32/4) / (q_300·(1 + 1e-5))⌋ = 4 steps: ⌈24/4⌉
+        assert_eq!(chunk, 6);
+        let mut b = SpeedHeadState::<2, 12, 0, C>::new(&head).unwrap();
+        let mut a = SpeedState::<2, 12, 0>::new(&linear).unwrap();
+        // left at an arbitrary phase by another blend on the same storage
+        for n in 0..37 {
+            let loads = [(n as f32).sin() * 1e4, 5e3];
+            a.step(&linear, loads, 1.7e-2).unwrap();
+            b.step(&linear, loads, 1.7e-2).unwrap();
+        }
+        assert_eq!(b.cursor.heads_blended, 0);
+        let speeds = |n: usize| match (n / 50) % 4 {
+            0 => 3.0e-2, // 300 m/s (the top), then jumps
+            1 => 1.0e-2,
+            2 => 2.45e-2,
+            _ => 1.5e-2,
+        };
+        for round in 0..2 {
+            for n in 0..400 {
+                let travelled = speeds(n);
+                let loads = [(n as f32 * 0.37).sin() * 1e4, 5e3];
+                let (p0, p1, _) = kernels[0].phase_rows(b.cursor().cursor().phase_q32());
+                let before = *b.cursor();
+                let (w_a, _) = a.step(&linear, loads, travelled).unwrap();
+                let (w_b, _) = b.step(&head, loads, travelled).unwrap();
+                let blended = b.cursor.heads_blended - before.heads_blended;
+                if n == 0 {
+                    // the prime, then the step's own chunk
+                    assert_eq!(blended, (3 * slot + chunk) as u64, "round {round}");
+                    for k in 0..2 {
+                        let scale = w_a[k].abs().max(1e-6);
+                        assert!(
+                            (w_a[k] - w_b[k]).abs() <= 1e-5 * scale,
+                            "{w_a:?} vs {w_b:?}"
+                        );
+                    }
+                } else {
+                    assert_eq!(blended, chunk as u64, "round {round}, step {n}");
+                    let slots = before.head_slots();
+                    for p in [p0, p1] {
+                        assert!(slots.contains(&Some((p, true))), "step {n}: {slots:?}");
+                    }
+                    // on in the slot of p2, or from 0 in the slot just taken for it
+                    let p2 = (p1 + 1) % 4;
+                    let held = slots.iter().flatten().any(|&(p, _)| p == p2);
+                    let from = if held { before.head_offset() } else { 0 };
+                    assert_eq!(b.cursor().head_offset(), (from + chunk) % slot, "step {n}");
+                }
+            }
+            // back to an unloaded track at phase 0: the next step primes again
+            b.view().reset();
+            a.view().reset();
+        }
+        // a stop that moves the phase on past the cache (a crawl taken as
+        // standstill) blends nothing; moving off primes once
+        let crawl = head.with_standstill_below(50.0);
+        let before = b.cursor.heads_blended;
+        for _ in 0..100 {
+            b.step(&crawl, [1e4, 5e3], 4e-3).unwrap(); // 40 m/s: 1.7 phases over the stop
+        }
+        assert_eq!(b.cursor.heads_blended, before);
+        b.step(&crawl, [1e4, 5e3], 1.5e-2).unwrap();
+        assert_eq!(b.cursor.heads_blended - before, (3 * slot + chunk) as u64);
+    }
+
+    /// `LinearHead` without a head cache (or with one of another H) is
+    /// refused and the state kept; a set where a step may cross a stored
+    /// phase is refused at `try_with_blend` and at every step.
+    #[test]
+    fn linear_head_refuses_a_missing_cache_and_a_set_too_fast() {
+        let bytes = three_tables();
+        let tables = views(&bytes);
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let head = SpeedKernel::new(&kernels)
+            .unwrap()
+            .with_blend(SpeedBlend::LinearHead);
+        let mut s = SpeedState::<2, 12, 2>::new(&head).unwrap();
+        let before = s.clone();
+        let missing = Some(KernelError::HeadCacheMismatch { needed: C, len: 0 });
+        let mut out = [0.0f32; 2];
+        let (mut h, mut inst) = ([0.0f32; 2], [0.0f32; 4]);
+        let mut view = s.view();
+        assert_eq!(
+            head.step(&mut view, &[1e4, 0.0], 1.5e-3, &mut out).err(),
+            missing
+        );
+        assert_eq!(
+            head.rail_terms(&mut view, 1.5e-3, &mut h, &mut inst).err(),
+            missing
+        );
+        assert_eq!(head.advance(&mut view, &[1e4, 0.0], 1.5e-3).err(), missing);
+        assert_eq!(head.prefill(&mut view, &[1e4, 0.0], 1.5e-3).err(), missing);
+        assert_eq!(head.prime_heads(&mut view, 1.5e-3).err(), missing);
+        assert_eq!(s.cursor(), before.cursor());
+        assert_eq!((s.ring, s.tails), (before.ring, before.tails));
+        // a cache for H = 3 (not the set's 6) fits the view, not the schedule
+        let mut small = [0.0f32; 3 * 2 * 2 * 3];
+        let mut view = s.view().with_head_cache(&mut small).unwrap();
+        let e = head.step(&mut view, &[1e4, 0.0], 1.5e-3, &mut out).err();
+        assert_eq!(
+            e,
+            Some(KernelError::HeadCacheMismatch { needed: C, len: 36 })
+        );
+        assert!(s.view().with_head_cache(&mut [0.0; 71]).is_none());
+        assert_eq!(s.cursor(), before.cursor());
+        // Nearest and Linear need no cache
+        let mut view = s.view();
+        head.with_blend(SpeedBlend::Nearest)
+            .step(&mut view, &[1e4, 0.0], 1.5e-3, &mut out)
+            .unwrap();
+        // 1000..2000 m/s, P = 4: a step of 2000 m/s crosses 1/3 of the bay > 1/4
+        let fast: Vec<AlignedBuf> = [1000.0, 2000.0]
+            .map(|v| AlignedBuf::new(&table(v, 1.0)))
+            .into();
+        let fast_tables = views(&fast);
+        let fast_kernels: Vec<Kernel> = fast_tables.iter().map(Kernel::new).collect();
+        let nearest = SpeedKernel::new(&fast_kernels).unwrap();
+        assert_eq!(nearest.head_weights_per_step(), None);
+        let too_fast = Some(KernelError::HeadCacheCannotKeepUp {
+            max_mm_per_s: 2_000_000,
+            limit_mm_per_s: 1_500_000,
+        });
+        assert_eq!(
+            nearest.try_with_blend(SpeedBlend::LinearHead).err(),
+            too_fast
+        );
+        assert!(nearest.try_with_blend(SpeedBlend::Linear).is_ok());
+        let head = nearest.with_blend(SpeedBlend::LinearHead);
+        let mut s = SpeedHeadState::<2, 12, 2, C>::new(&head).unwrap();
+        assert_eq!(s.step(&head, [1e4, 0.0], 0.15).err(), too_fast);
+        assert_eq!(s.cursor(), &SpeedCursor::default());
     }
 
     #[test]
