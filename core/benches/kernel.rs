@@ -14,7 +14,8 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use railgreen_core::{
-    Coupling, Kernel, SpeedBlend, SpeedKernel, SpeedState, State, Storage, Table, Wheel,
+    Coupling, Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, SpeedState, State, Storage, Table,
+    Wheel,
 };
 use std::hint::black_box;
 use std::time::Duration;
@@ -340,6 +341,25 @@ fn speed_schedule(c: &mut Criterion) {
             })
         });
     }
+    // Heads linear in speed from the state's cache (3·N·N·H = 3072 values),
+    // blended ahead a fixed chunk per step; primed by the warm-up steps.
+    let schedule = schedule
+        .try_with_blend(SpeedBlend::LinearHead)
+        .expect("the set keeps up");
+    let mut s: Box<SpeedHeadState<2, 512, 62, 3072>> =
+        Box::new(SpeedHeadState::new(&schedule).expect("shape"));
+    let travelled = (24.5 * DT) as f32;
+    for j in 0..8000 {
+        s.step(&schedule, loads::<2>(j), travelled)
+            .expect("in range");
+    }
+    g.bench_function("linear_head", |b| {
+        let mut j = 0u32;
+        b.iter(|| {
+            j = j.wrapping_add(1);
+            s.step(&schedule, black_box(loads::<2>(j)), black_box(travelled))
+        })
+    });
     g.finish();
 }
 
