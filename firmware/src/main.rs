@@ -31,7 +31,11 @@ use railgreen_core::KernelError;
 #[cfg(feature = "estimator")]
 use railgreen_core::{EstimateError, EstimateStep, Estimator};
 #[cfg(feature = "speed")]
-use railgreen_core::{SpeedBlend, SpeedKernel, SpeedState, SpeedStep, TableSet};
+use railgreen_core::{SpeedBlend, SpeedKernel, SpeedStep, TableSet};
+#[cfg(feature = "linear-head")]
+use railgreen_core::SpeedHeadState;
+#[cfg(all(feature = "speed", not(feature = "linear-head")))]
+use railgreen_core::SpeedState;
 #[cfg(not(feature = "speed"))]
 use railgreen_core::{State, Table};
 
@@ -66,12 +70,19 @@ fn railgreen_step(k: &Kernel<'static>, s: &mut S, p: [f32; N]) -> Result<[f32; N
     s.step(k, p)
 }
 
-#[cfg(feature = "speed")]
+#[cfg(all(feature = "speed", not(feature = "linear-head")))]
 type SS = SpeedState<N, R, M>;
 
-/// The speed kernel's output: linear in speed with the feature `linear`.
+/// With `linear-head`: the state with its head cache of 3·N·N·H values.
+#[cfg(feature = "linear-head")]
+type SS = SpeedHeadState<N, R, M, { 3 * N * N * (R / 2) }>;
+
+/// The speed kernel's output: linear in speed with the feature `linear`,
+/// linear heads from the state's cache with `linear-head`.
 #[cfg(feature = "speed")]
-const BLEND: SpeedBlend = if cfg!(feature = "linear") {
+const BLEND: SpeedBlend = if cfg!(feature = "linear-head") {
+    SpeedBlend::LinearHead
+} else if cfg!(feature = "linear") {
     SpeedBlend::Linear
 } else {
     SpeedBlend::Nearest
@@ -132,8 +143,8 @@ fn run_speed() -> ! {
             fail()
         }
     }
-    let schedule = match SpeedKernel::new(&kernels) {
-        Ok(k) => k.with_blend(BLEND),
+    let schedule = match SpeedKernel::new(&kernels).and_then(|k| k.try_with_blend(BLEND)) {
+        Ok(k) => k,
         Err(e) => {
             hprintln!("error schedule {}", e);
             fail()
@@ -168,6 +179,13 @@ fn run_speed() -> ! {
     // counted steps are the steady ones.
     if let Err(e) = state.step(&schedule, [0.0; N], travelled) {
         hprintln!("error step {}", e);
+        fail()
+    }
+    // LinearHead: the head cache blended in full here (3·N·N·H weights),
+    // outside the loop; each counted step then blends a fixed chunk ahead.
+    // (The step above primed it already; a real-time loop calls this.)
+    if let Err(e) = schedule.prime_heads(&mut state.view(), travelled) {
+        hprintln!("error prime {}", e);
         fail()
     }
     for n in 0..STEPS {
