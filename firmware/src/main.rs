@@ -28,14 +28,14 @@ use cortex_m_semihosting::{debug, hprintln};
 use railgreen_core::Kernel;
 #[cfg(not(feature = "estimator"))]
 use railgreen_core::KernelError;
-#[cfg(feature = "estimator")]
-use railgreen_core::{EstimateError, EstimateStep, Estimator};
-#[cfg(feature = "speed")]
-use railgreen_core::{SpeedBlend, SpeedKernel, SpeedStep, TableSet};
 #[cfg(feature = "linear-head")]
 use railgreen_core::SpeedHeadState;
 #[cfg(all(feature = "speed", not(feature = "linear-head")))]
 use railgreen_core::SpeedState;
+#[cfg(feature = "estimator")]
+use railgreen_core::{EstimateError, EstimateStep, Estimator};
+#[cfg(feature = "speed")]
+use railgreen_core::{SpeedBlend, SpeedKernel, SpeedStep, TableSet};
 #[cfg(not(feature = "speed"))]
 use railgreen_core::{State, Table};
 
