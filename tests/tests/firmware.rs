@@ -148,6 +148,8 @@ enum Variant {
     Speed,
     /// The same, linear in speed (feature `linear`).
     SpeedLinear,
+    /// The same, heads linear in speed from the state's cache (feature `linear-head`).
+    SpeedLinearHead,
 }
 
 /// Builds the firmware around `table` (default `tables/small.rgt`) running `steps` steps and
@@ -177,6 +179,7 @@ fn build_firmware_with(table: Option<&Path>, steps: u64, variant: Variant) -> Pa
             Variant::Estimator => &["--features", "estimator"][..],
             Variant::Speed => &["--features", "speed"][..],
             Variant::SpeedLinear => &["--features", "linear"][..],
+            Variant::SpeedLinearHead => &["--features", "linear-head"][..],
         })
         // Settings of the enclosing host build must not leak into the
         // cross build (firmware/.cargo/config.toml has its own).
@@ -425,6 +428,19 @@ fn firmware_step_has_a_fixed_instruction_count() {
 /// 4-byte BL), callees included; asserts `steps` steps with the same count,
 /// returns it.
 fn instructions_per_step(elf: &Path, steps: u64) -> u64 {
+    let counts = instruction_counts(elf, steps);
+    let first = counts[0];
+    assert!(
+        counts.iter().all(|&c| c == first),
+        "instructions per step vary: min {} max {}",
+        counts.iter().min().unwrap(),
+        counts.iter().max().unwrap()
+    );
+    first
+}
+
+/// The instructions executed by each of the `steps` calls of `railgreen_step`.
+fn instruction_counts(elf: &Path, steps: u64) -> Vec<u64> {
     let (entry, size) =
         elf32_symbol(&std::fs::read(elf).expect("read ELF"), "railgreen_step").expect("symbol");
     assert!(size > 0);
@@ -480,14 +496,7 @@ fn instructions_per_step(elf: &Path, steps: u64) -> u64 {
     let counts = reader.join().expect("log reader");
     let _ = std::fs::remove_file(&fifo);
     assert_eq!(counts.len() as u64, steps, "one entry and return per step");
-    let first = counts[0];
-    assert!(
-        counts.iter().all(|&c| c == first),
-        "instructions per step vary: min {} max {}",
-        counts.iter().min().unwrap(),
-        counts.iter().max().unwrap()
-    );
-    first
+    counts
 }
 
 /// (major, minor) of `qemu-system-arm --version`.
@@ -587,16 +596,27 @@ fn firmware_estimator_matches_host_bit_for_bit() {
     }
 }
 
+/// The `LinearHead` speed step's ratio to the constant-speed step on the
+/// M7, as measured on the paper set at 50 m/s (15,113 vs 11,541
+/// instructions: 1.31×; its 128 blended weights a step cost about 1,360
+/// instructions over `Nearest`), plus a margin: a regression guard, not
+/// a budget (issue 14's 1.2× is not met at 80 m/s with P = 32).
+const LINEAR_HEAD_REGRESSION_GUARD: f64 = 1.35;
+
 /// The speed-scheduled kernel on the M7: a set of the two paper tables
 /// (20 and 80 m/s) in flash, stepped at 50 m/s (both bracket tails live),
 /// bit for bit with the host's `SpeedKernel` for both outputs, and the fixed
 /// instruction count of each against the constant-speed step on the 20 m/s
 /// table: the nearest output within issue 14's 1.2×; the linear one (two
-/// tables' dot products) measured, bounded by 2.2× as a regression guard.
+/// tables' dot products) measured, bounded by 2.2× as a regression guard;
+/// linear heads from the cache (`LinearHead`, primed before the counted
+/// steps) bounded by its measured ratio as a regression guard. Its steps
+/// blend the same number of weights each, but its slot bookkeeping costs a
+/// few instructions more on some: its count is the largest, the spread bounded.
 #[test]
 #[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test --workspace --test integration -- --ignored firmware::`"]
 fn firmware_speed_kernel_matches_host_within_the_step_budget() {
-    use railgreen_core::{SpeedBlend, SpeedKernel, SpeedState, TableSet};
+    use railgreen_core::{HeapSpeedState, SpeedBlend, SpeedKernel, TableSet};
     let (slow, _) = paper_table(20.0);
     let (fast, _) = paper_table(80.0);
     let set = railgreen_precompute::table::set::encode_table_set(&[slow.clone(), fast])
@@ -617,6 +637,11 @@ fn firmware_speed_kernel_matches_host_within_the_step_budget() {
     for (variant, blend, bound) in [
         (Variant::Speed, SpeedBlend::Nearest, 1.2),
         (Variant::SpeedLinear, SpeedBlend::Linear, 2.2),
+        (
+            Variant::SpeedLinearHead,
+            SpeedBlend::LinearHead,
+            LINEAR_HEAD_REGRESSION_GUARD,
+        ),
     ] {
         let elf = build_firmware_with(Some(&set_path), steps, variant);
         let out = run_qemu(&elf, &[]);
@@ -630,20 +655,36 @@ fn firmware_speed_kernel_matches_host_within_the_step_budget() {
         let (_, lines) = parse_steps(&out, steps);
         let schedule = SpeedKernel::new(&kernels)
             .expect("schedule")
-            .with_blend(blend);
-        let mut state: Box<SpeedState<N, 512, 128>> =
-            Box::new(SpeedState::new(&schedule).expect("state"));
-        state
-            .step(&schedule, [0.0; N], travelled)
+            .try_with_blend(blend)
+            .expect("blend");
+        // as the firmware: a slot-filling step, the head cache primed
+        let mut state = HeapSpeedState::new(&schedule);
+        let mut view = state.view();
+        let mut out = [0.0f32; N];
+        schedule
+            .step(&mut view, &[0.0; N], travelled, &mut out)
             .expect("slot-filling step");
+        schedule.prime_heads(&mut view, travelled).expect("prime");
         assert_steps_bit_for_bit(&lines, dt, &format!("{blend:?}"), |p| {
-            state.step(&schedule, p, travelled).expect("host step").0
+            schedule
+                .step(&mut view, &p, travelled, &mut out)
+                .expect("host step");
+            out
         });
-        let speed = instructions_per_step(&elf, steps);
+        let counts = instruction_counts(&elf, steps);
+        let (min, speed) = (*counts.iter().min().unwrap(), *counts.iter().max().unwrap());
+        if blend == SpeedBlend::LinearHead {
+            assert!(
+                speed - min <= speed / 100,
+                "LinearHead steps vary more than its bookkeeping: {min}..{speed}"
+            );
+        } else {
+            assert_eq!(min, speed, "{blend:?}: instructions per step vary");
+        }
         let ratio = speed as f64 / constant as f64;
         eprintln!(
-            "firmware: speed-scheduled step ({blend:?}) {speed} instructions, constant-speed \
-             step {constant} ({ratio:.3}x), {steps} steps bit-identical to host"
+            "firmware: speed-scheduled step ({blend:?}) {speed} instructions (least {min}), \
+             constant-speed step {constant} ({ratio:.3}x), {steps} steps bit-identical to host"
         );
         assert!(
             ratio <= bound,
