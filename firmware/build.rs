@@ -1,6 +1,6 @@
 //! Puts `memory.x` on the linker search path for cortex-m-rt's `link.x`, and
 //! embeds the table named by `RAILGREEN_TABLE` (default `tables/small.rgt`):
-//! copies it to `OUT_DIR/table.rgt` and writes its shape (N, R = 2·H, M)
+//! copies it to `OUT_DIR/table.rgt` and writes its shape (N, P, R = 2·H, M)
 //! and the step count (`RAILGREEN_STEPS`, default 300) to `OUT_DIR/shape.rs`.
 //! A table set (`.rgs`, for the feature `speed`) is embedded whole; its
 //! shape is its first table's, M the most modes of any, S its speed count.
@@ -44,7 +44,7 @@ fn main() {
         let version = u16::from_le_bytes([t[8], t[9]]);
         if version >= 2 { u32_at(t, 112) } else { 0 }
     };
-    let (n, h) = (u32_at(first, 16), u32_at(first, 24));
+    let (n, p, h) = (u32_at(first, 16), u32_at(first, 20), u32_at(first, 24));
     let m = tables.iter().map(|t| modes(t)).max().unwrap_or(0);
     let steps: u64 = env::var("RAILGREEN_STEPS")
         .ok()
@@ -55,6 +55,7 @@ fn main() {
         out.join("shape.rs"),
         format!(
             "/// Loads N of the embedded table.\npub const N: usize = {n};\n\
+             /// Stored phases P per sleeper bay.\npub const P: usize = {p};\n\
              /// Ring samples per load, 2·H.\npub const R: usize = {};\n\
              /// Tail modes M of the embedded table.\npub const M: usize = {m};\n\
              /// Steps run.\npub const STEPS: u64 = {steps};\n\

@@ -341,12 +341,10 @@ fn speed_schedule(c: &mut Criterion) {
             })
         });
     }
-    // Heads linear in speed from the state's cache (3·N·N·H = 3072 values),
-    // blended ahead a fixed chunk per step; primed by the warm-up steps.
-    let schedule = schedule
-        .try_with_blend(SpeedBlend::LinearHead)
-        .expect("the set keeps up");
-    let mut s: Box<SpeedHeadState<2, 512, 62, 3072>> =
+    // Heads linear in speed from the state's cache (P·N·N·H = 32768 values),
+    // re-blended a fixed chunk per step; primed by the warm-up steps.
+    let schedule = schedule.with_blend(SpeedBlend::LinearHead);
+    let mut s: Box<SpeedHeadState<2, 512, 62, 32768>> =
         Box::new(SpeedHeadState::new(&schedule).expect("shape"));
     let travelled = (24.5 * DT) as f32;
     for j in 0..8000 {

@@ -312,23 +312,14 @@ pub enum KernelError {
         index: usize,
     },
     /// A [`SpeedBlend::LinearHead`](crate::SpeedBlend::LinearHead) step
-    /// needs a head cache of 3·N·N·H values in its state
+    /// needs a head cache of P·N·N·H values in its state
     /// ([`SpeedStateView::with_head_cache`](crate::SpeedStateView::with_head_cache)),
     /// and the state has none or one of another length.
     HeadCacheMismatch {
-        /// Values the schedule's head cache needs: 3·N·N·H.
+        /// Values the schedule's head cache needs: P·N·N·H.
         needed: usize,
         /// Values the state's head cache holds (0: none).
         len: usize,
-    },
-    /// [`SpeedBlend::LinearHead`](crate::SpeedBlend::LinearHead) cannot
-    /// keep its head cache ahead of the train: at the set's highest speed a
-    /// step may cross a whole stored phase (fewer than one step per phase).
-    HeadCacheCannotKeepUp {
-        /// Highest speed of the schedule, mm/s.
-        max_mm_per_s: i64,
-        /// Speed at which a step advances one stored phase (d/(P·dt)), mm/s.
-        limit_mm_per_s: i64,
     },
 }
 
@@ -373,18 +364,8 @@ impl fmt::Display for KernelError {
             ),
             Self::HeadCacheMismatch { needed, len } => write!(
                 f,
-                "the linear-head blend needs a head cache of {needed} values (3·N·N·H) in the \
+                "the linear-head blend needs a head cache of {needed} values (P·N·N·H) in the \
                  state, which has {len}; kernel state left unchanged"
-            ),
-            Self::HeadCacheCannotKeepUp {
-                max_mm_per_s,
-                limit_mm_per_s,
-            } => write!(
-                f,
-                "the linear-head blend cannot keep its head cache ahead: the set's highest speed \
-                 {:.3} m/s is not below {:.3} m/s, where a step crosses a whole stored phase",
-                *max_mm_per_s as f64 / 1e3,
-                *limit_mm_per_s as f64 / 1e3
             ),
         }
     }

@@ -150,12 +150,84 @@ fn blend_seg<A: Weight, B: Weight>(
     }
 }
 
+/// [`blend_seg`] for two f32 tables: `out_j = (1 − g)·a_j + g·b_j` without
+/// the unit scales (two multiplies fewer per weight on the M7; the same
+/// bits, as x·1 = x).
+#[inline(always)]
+fn blend_seg_f32(a: Option<&[f32]>, b: Option<&[f32]>, g: f32, out: &mut [f32]) {
+    let (a, b) = (a.unwrap_or(&[]), b.unwrap_or(&[]));
+    let h = 1.0 - g;
+    if a.len() < out.len() || b.len() < out.len() {
+        out.fill(0.0);
+    }
+    for ((o, &a), &b) in out.iter_mut().zip(a).zip(b) {
+        *o = h * a + g * b;
+    }
+}
+
 /// Sum of the lanes, `(s0 + s2) + (s1 + s3)`: halves lane by lane first,
 /// which keeps the accumulators in their vector layout on the host.
 #[inline(always)]
 fn reduce(s: [f32; LANES]) -> f32 {
     let [s0, s1, s2, s3] = s;
     (s0 + s2) + (s1 + s3)
+}
+
+/// One step of a tail recursion s ← z·s + x (x real, the sample leaving
+/// the head): `(Re s, Im s)` after the step.
+#[inline(always)]
+fn advance(zr: f32, zi: f32, sr: f32, si: f32, x: f32) -> (f32, f32) {
+    (zr * sr - zi * si + x, zr * si + zi * sr)
+}
+
+/// One load's tail recursions in one table: poles `(Re z, Im z)`, states
+/// `(Re s, Im s)` (M each) and the real sample `x` they take this step.
+struct TailLane<'a> {
+    zr: &'a [f32],
+    zi: &'a [f32],
+    sr: &'a mut [f32],
+    si: &'a mut [f32],
+    x: f32,
+}
+
+impl<'a> TailLane<'a> {
+    /// The lane of `kernel`'s M modes in one load's slot `[Re s | Im s | …]`.
+    #[inline(always)]
+    fn new(kernel: &'a Kernel<'_>, slot: &'a mut [f32], x: f32) -> Self {
+        let m = kernel.modes.len();
+        let (sr, si) = slot.get_mut(..2 * m).unwrap_or(&mut []).split_at_mut(m);
+        Self {
+            zr: kernel.modes.poles_re,
+            zi: kernel.modes.poles_im,
+            sr,
+            si,
+            x,
+        }
+    }
+}
+
+/// Advances one lane.
+#[inline(always)]
+fn advance_lane(a: TailLane<'_>) {
+    let poles = a.zr.iter().zip(a.zi);
+    for ((sr, si), (&zr, &zi)) in a.sr.iter_mut().zip(a.si.iter_mut()).zip(poles) {
+        (*sr, *si) = advance(zr, zi, *sr, *si, a.x);
+    }
+}
+
+/// Advances two lanes of the same poles (two loads of one table): each
+/// pole is loaded once.
+#[inline(always)]
+fn advance_lanes(a: TailLane<'_>, b: TailLane<'_>) {
+    let poles = a.zr.iter().zip(a.zi);
+    let states =
+        a.sr.iter_mut()
+            .zip(a.si.iter_mut())
+            .zip(b.sr.iter_mut().zip(b.si.iter_mut()));
+    for (((ar, ai), (br, bi)), (&zr, &zi)) in states.zip(poles) {
+        (*ar, *ai) = advance(zr, zi, *ar, *ai, a.x);
+        (*br, *bi) = advance(zr, zi, *br, *bi, b.x);
+    }
 }
 
 /// Where a state stands: ring write position, phase accumulator, step count.
@@ -596,7 +668,7 @@ impl<'t> Kernel<'t> {
 
     /// [`Self::response_at`] with the head (lag 0 included) from the cache
     /// slots `heads` of p0 and p1 ([`Self::cached_history_at`]).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn cached_response_at(
         &self,
         s: &Parts<'_>,
@@ -623,41 +695,39 @@ impl<'t> Kernel<'t> {
     }
 
     /// Writes `(1 − g)·W_a + g·W_b` of head weights `start..start + out.len()`
-    /// of phase `p` (index (k·N + i)·H + l within the phase) of tables `a`
+    /// (index ((p·N + k)·N + i)·H + l, the payload's own order) of tables `a`
     /// and `b` (same N, H, P) into `out`; i16 weights times their row scale.
-    /// g = 0 copies `a` and g = 1 copies `b` exactly (finite weights).
-    pub(crate) fn blend_head_into(
-        a: &Self,
-        b: &Self,
-        p: usize,
-        g: f32,
-        start: usize,
-        out: &mut [f32],
-    ) {
+    /// g = 0 copies `a` and g = 1 copies `b` exactly (finite weights). Two
+    /// f32 tables blend as one run of weights, across rows and phases.
+    pub(crate) fn blend_head_into(a: &Self, b: &Self, g: f32, start: usize, out: &mut [f32]) {
+        let span = start..start.saturating_add(out.len());
+        if let (Payload::F32(wa), Payload::F32(wb)) = (a.table.payload(), b.table.payload()) {
+            blend_seg_f32(wa.get(span.clone()), wb.get(span), g, out);
+            return;
+        }
         let h = a.lags.max(1);
-        let base = p * a.n * a.n;
         let mut j = start;
         let mut rest = out;
         while !rest.is_empty() {
-            let (row, l) = (j / h, j % h);
+            let (r, l) = (j / h, j % h);
             let len = (h - l).min(rest.len());
             let (seg, tail) = rest.split_at_mut(len);
-            let r = base + row;
-            let lags = r * h + l..r * h + l + len;
+            let lags = j..j + len;
+            let scale = |scales: &[f32]| scales.get(r).copied().unwrap_or(0.0);
             match (a.table.payload(), b.table.payload()) {
                 (Payload::F32(wa), Payload::F32(wb)) => {
-                    blend_seg(1.0, wa.get(lags.clone()), 1.0, wb.get(lags), g, seg)
+                    blend_seg_f32(wa.get(lags.clone()), wb.get(lags), g, seg)
                 }
                 (Payload::F32(wa), Payload::I16 { scales, values }) => blend_seg(
                     1.0,
                     wa.get(lags.clone()),
-                    scales.get(r).copied().unwrap_or(0.0),
+                    scale(scales),
                     values.get(lags),
                     g,
                     seg,
                 ),
                 (Payload::I16 { scales, values }, Payload::F32(wb)) => blend_seg(
-                    scales.get(r).copied().unwrap_or(0.0),
+                    scale(scales),
                     values.get(lags.clone()),
                     1.0,
                     wb.get(lags),
@@ -671,9 +741,9 @@ impl<'t> Kernel<'t> {
                         values: vb,
                     },
                 ) => blend_seg(
-                    scales.get(r).copied().unwrap_or(0.0),
+                    scale(scales),
                     values.get(lags.clone()),
-                    sb.get(r).copied().unwrap_or(0.0),
+                    scale(sb),
                     vb.get(lags),
                     g,
                     seg,
@@ -810,6 +880,12 @@ impl<'t> Kernel<'t> {
 
     /// Feeds the sample leaving the head (lag H − 1 at ring position
     /// `pos`) of every load into this table's tail recursions in `modes`.
+    ///
+    /// Loads go in pairs so that each pole is loaded once for two
+    /// recursions (on the M7 about 10 instead of 14.5 instructions per mode
+    /// and load); the arithmetic of each recursion is the same, so are
+    /// the bits.
+    #[inline(always)]
     pub(crate) fn push_tails(
         &self,
         ring: &[f32],
@@ -818,18 +894,34 @@ impl<'t> Kernel<'t> {
         modes: &mut [f32],
         mode_capacity: usize,
     ) {
-        for i in 0..self.n {
-            let oldest = ring
-                .get(i * ring_len + pos + self.lags - 1)
-                .copied()
-                .unwrap_or(0.0);
-            let (re, im) = self.tail_mut(modes, i, mode_capacity);
-            let poles = self.modes.poles_re.iter().zip(self.modes.poles_im);
-            for ((re, im), (&zr, &zi)) in re.iter_mut().zip(im.iter_mut()).zip(poles) {
-                let (sr, si) = (*re, *im);
-                *re = zr * sr - zi * si + oldest;
-                *im = zr * si + zi * sr;
+        let sample = self.leaving_head(ring, ring_len, pos);
+        let mut slots = modes
+            .chunks_exact_mut((2 * mode_capacity).max(1))
+            .take(self.n)
+            .enumerate();
+        while let Some((i, a)) = slots.next() {
+            let a = TailLane::new(self, a, sample(i));
+            match slots.next() {
+                Some((j, b)) => advance_lanes(a, TailLane::new(self, b, sample(j))),
+                None => advance_lane(a),
             }
+        }
+    }
+
+    /// The sample of load `i` at lag H − 1 (ring position `pos`): the one
+    /// that leaves the head and enters the tail this step.
+    #[inline(always)]
+    fn leaving_head<'r>(
+        &self,
+        ring: &'r [f32],
+        ring_len: usize,
+        pos: usize,
+    ) -> impl Fn(usize) -> f32 + 'r {
+        let lags = self.lags;
+        move |i: usize| {
+            ring.get(i * ring_len + pos + lags - 1)
+                .copied()
+                .unwrap_or(0.0)
         }
     }
 

@@ -53,21 +53,20 @@ pub enum SpeedBlend {
     /// [`Self::Nearest`] picks it; both tails keep running): one dot product.
     ///
     /// The head weights `(1 − g)·W_lo + g·W_hi` (g = (v − V_lo)/(V_hi − V_lo),
-    /// so g = 0 and 1 copy a table's weights exactly) are blended ahead of
-    /// use into a cache of three phase slots of N·N·H `f32` in the state
+    /// so g = 0 and 1 copy a table's weights exactly) of every stored phase
+    /// are kept in a cache of P·N·N·H `f32` in the state
     /// ([`SpeedStateView::with_head_cache`], [`SpeedHeadState`],
-    /// `HeapSpeedState` (feature `std`)): while the train is in stored phase p the slots
-    /// hold p and p + 1, and every moving step blends a fixed number of
-    /// weights of p + 2 at that step's speed (⌈N²·H / s⌉, s the fewest steps
-    /// a phase lasts at the set's highest speed), so a step costs the same
-    /// whatever the speed. The rows in use were blended one to three phase
-    /// durations earlier: their speed lags the train's by what it gains in
-    /// that time. The first moving step after construction, a reset or a
-    /// prefill (or a stop that moved the phase past the cache) blends the
-    /// three slots in full (3·N²·H weights, once);
-    /// [`SpeedKernel::prime_heads`] does that ahead of a timed loop. Needs a
-    /// set slow enough for one step per stored phase
-    /// ([`SpeedKernel::try_with_blend`]).
+    /// `HeapSpeedState` (feature `std`)). Every moving step re-blends a
+    /// fixed number of its weights, round-robin, at that step's speed, so
+    /// each weight is renewed once per refresh period T
+    /// ([`SpeedKernel::with_head_refresh_steps`], by default 40 ms) and a
+    /// step costs the same whatever the speed: the speed a weight was
+    /// blended at lags the train's by at most what it gains in T (a·T:
+    /// 0.06 m/s at 1.5 m/s², 1.6 m/s at 40 m/s²). The rate is set by how
+    /// fast the speed changes, not by how fast the phase turns, so it holds
+    /// at any speed of the set. The first moving step after construction, a
+    /// reset or a prefill blends the whole cache (P·N·N·H weights, once);
+    /// [`SpeedKernel::prime_heads`] does that ahead of a timed loop.
     LinearHead,
 }
 
@@ -107,9 +106,12 @@ pub struct SpeedKernel<'k, 't> {
     blend: SpeedBlend,
     /// Stored phases P (the same in every table).
     phases: usize,
-    /// Head weights the [`SpeedBlend::LinearHead`] blender writes per moving
-    /// step; 0 if the set is too fast for one step per stored phase.
+    /// Head weights the [`SpeedBlend::LinearHead`] blender writes per
+    /// moving step (1 ..= P·N·N·H).
     head_chunk: usize,
+    /// Phase advances per step accepted as moving: the set's lowest and
+    /// highest, widened by 1e-5 of themselves for the rounding of odometry.
+    q_range: (u32, u32),
 }
 
 /// What a step of a [`SpeedKernel`] used.
@@ -147,11 +149,9 @@ pub struct SpeedCursor {
     /// Set by [`SpeedKernel::prefill`]: the ring holds a history from before
     /// step 0, so a table entering the bracket early has not seen it.
     prefilled: bool,
-    /// Stored phase held by each head-cache slot ([`SpeedBlend::LinearHead`]).
-    head_phases: [Option<u16>; 3],
-    /// Whether each head-cache slot has been blended in full.
-    head_complete: [bool; 3],
-    /// Next weight the blender writes in the slot of phase p0 + 2.
+    /// Whether the [`SpeedBlend::LinearHead`] cache has been blended in full.
+    heads_primed: bool,
+    /// Next weight the round-robin blender writes (index into the cache).
     head_offset: usize,
     /// Head weights blended since construction (tests count the work).
     #[cfg(test)]
@@ -179,8 +179,9 @@ impl SpeedCursor {
         self.tables.map(|t| t.map(usize::from))
     }
 
-    /// The stored phase each of the three head-cache slots holds and whether
-    /// it is blended in full ([`SpeedBlend::LinearHead`]; `None` if empty).
+    /// Whether the [`SpeedBlend::LinearHead`] head cache holds a full blend
+    /// (false after construction, a reset or a prefill until the next
+    /// moving step or [`SpeedKernel::prime_heads`]).
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -190,28 +191,20 @@ impl SpeedCursor {
     /// use railgreen_core::{Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, TableSet};
     /// let set = TableSet::from_bytes(&SET.0)?; // P = 2 phases, N = 1, H = 2
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let schedule = SpeedKernel::new(&kernels)?.try_with_blend(SpeedBlend::LinearHead)?;
-    /// let mut state = SpeedHeadState::<1, 4, 1, 6>::new(&schedule)?;
-    /// assert_eq!(state.cursor().head_slots(), [None; 3]);
-    /// schedule.prime_heads(&mut state.view(), 1.5e-3)?; // at phase 0: phases 0, 1, 0
-    /// assert_eq!(state.cursor().head_slots(), [Some((0, true)), Some((1, true)), Some((0, true))]);
+    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::LinearHead);
+    /// let mut state = SpeedHeadState::<1, 4, 1, 4>::new(&schedule)?;
+    /// assert!(!state.cursor().heads_primed());
+    /// schedule.prime_heads(&mut state.view(), 1.5e-3)?;
+    /// assert!(state.cursor().heads_primed());
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
-    pub fn head_slots(&self) -> [Option<(usize, bool)>; 3] {
-        let mut out = [None; 3];
-        for ((o, p), &c) in out
-            .iter_mut()
-            .zip(self.head_phases)
-            .zip(&self.head_complete)
-        {
-            *o = p.map(|p| (usize::from(p), c));
-        }
-        out
+    pub fn heads_primed(&self) -> bool {
+        self.heads_primed
     }
 
-    /// The next weight (index (k·N + i)·H + l) the head blender writes in
-    /// the slot of phase p0 + 2: it moves on by a fixed count every moving
-    /// step ([`SpeedBlend::LinearHead`]), wrapping at N·N·H.
+    /// The next weight (index ((p·N + k)·N + i)·H + l) the head blender
+    /// writes: it moves on by a fixed count every moving step
+    /// ([`SpeedBlend::LinearHead`]), wrapping at P·N·N·H.
     ///
     /// ```
     /// assert_eq!(railgreen_core::SpeedCursor::default().head_offset(), 0);
@@ -287,9 +280,10 @@ impl<'s> SpeedStateView<'s> {
     }
 
     /// The same view with `cache` as the head cache that
-    /// [`SpeedBlend::LinearHead`] needs: three slots of N·N·H values for the
-    /// schedule's H. `None` unless the length is 3·N·N·H for some H ≥ 1
-    /// with 2·H ≤ `ring_len` (a step checks that H is the schedule's).
+    /// [`SpeedBlend::LinearHead`] needs: P·N·N·H values, the blended head of
+    /// every stored phase ([`SpeedKernel::head_cache_len`]). `None` unless
+    /// the length is a non-zero multiple of N·N (a step checks that it is
+    /// the schedule's).
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -297,26 +291,23 @@ impl<'s> SpeedStateView<'s> {
     /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
     /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
     /// use railgreen_core::{Kernel, KernelError, SpeedBlend, SpeedCursor, SpeedKernel, SpeedStateView, TableSet};
-    /// let set = TableSet::from_bytes(&SET.0)?; // N = 1, H = 2, M = 1
+    /// let set = TableSet::from_bytes(&SET.0)?; // N = 1, P = 2, H = 2, M = 1
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let schedule = SpeedKernel::new(&kernels)?.try_with_blend(SpeedBlend::LinearHead)?;
+    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::LinearHead);
     /// let (mut ring, mut tails, mut cursor) = ([0.0f32; 4], [0.0f32; 4], SpeedCursor::default());
     /// let mut view = SpeedStateView::new(&mut ring, &mut tails, &mut cursor, 1, 4, 1).ok_or("sizes")?;
     /// let mut w = [0.0f32];
     /// let e = schedule.step(&mut view, &[1e5], 1.5e-3, &mut w).err(); // no cache
-    /// assert_eq!(e, Some(KernelError::HeadCacheMismatch { needed: 6, len: 0 }));
-    /// let mut cache = [0.0f32; 3 * 1 * 1 * 2]; // 3·N·N·H
+    /// assert_eq!(e, Some(KernelError::HeadCacheMismatch { needed: 4, len: 0 }));
+    /// let mut cache = [0.0f32; 2 * 1 * 1 * 2]; // P·N·N·H
     /// let mut view = view.with_head_cache(&mut cache).ok_or("cache size")?;
     /// schedule.step(&mut view, &[1e5], 1.5e-3, &mut w)?; // 15 m/s: lag 0 half way, 3e-9 m/N
     /// assert!((w[0] - 3e-4).abs() < 1e-9);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn with_head_cache(self, cache: &'s mut [f32]) -> Option<Self> {
-        let slot_rows = self.loads.checked_mul(self.loads)?.checked_mul(3)?;
-        let lags = cache.len().checked_div(slot_rows)?;
-        let fits = lags >= 1
-            && lags.checked_mul(slot_rows) == Some(cache.len())
-            && lags.checked_mul(2).is_some_and(|r| r <= self.ring_len);
+        let rows = self.loads.checked_mul(self.loads)?;
+        let fits = !cache.is_empty() && cache.len().checked_rem(rows) == Some(0);
         fits.then_some(Self {
             heads: cache,
             ..self
@@ -353,25 +344,14 @@ impl<'s> SpeedStateView<'s> {
         *self.cursor = SpeedCursor::default();
     }
 
-    /// Length of one head-cache slot (N·N·H; 0 without a cache).
-    fn head_slot_len(&self) -> usize {
-        self.heads.len() / 3
-    }
-
-    /// The complete head-cache slot holding stored phase `p`, if any.
-    fn head_slot_of(&self, p: usize) -> Option<usize> {
-        let c = &self.cursor;
-        (0..3).find(|&j| {
-            c.head_complete.get(j) == Some(&true)
-                && c.head_phases.get(j).copied().flatten().map(usize::from) == Some(p)
-        })
-    }
-
-    /// The weights of head-cache slot `j` (empty if there is none).
-    fn head_slot(&self, j: Option<usize>) -> &[f32] {
-        let len = self.head_slot_len();
-        j.and_then(|j| self.heads.get(j * len..(j + 1) * len))
-            .unwrap_or(&[])
+    /// The cached head rows of stored phase `p` (`len` = N·N·H weights, row
+    /// k·N + i, lag 0 first); empty unless the cache is primed.
+    fn phase_heads(&self, p: usize, len: usize) -> &[f32] {
+        if self.cursor.heads_primed {
+            self.heads.get(p * len..(p + 1) * len).unwrap_or(&[])
+        } else {
+            &[]
+        }
     }
 
     /// Length of one slot's tail storage.
@@ -525,8 +505,10 @@ impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
 
 /// The const-generic storage of a speed-scheduled state with the head
 /// cache of [`SpeedBlend::LinearHead`]: a [`SpeedState<N, R, M>`] plus
-/// `C = 3·N·N·H` cache values (three phase slots), checked at [`Self::new`].
-/// `N·(R + 4M)·4 + 4·C` bytes plus a few words; no allocation.
+/// `C = P·N·N·H` cache values (the blended head of every stored phase),
+/// checked at [`Self::new`]. `N·(R + 4M)·4 + 4·C` bytes plus a few words; no
+/// allocation (at N = 2, P = 32, H = 256 the cache is 128 KiB: put the state
+/// in a `static`, not on a small stack).
 ///
 /// ```
 /// # #[repr(C, align(4))]
@@ -534,11 +516,11 @@ impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
 /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
 /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
 /// use railgreen_core::{Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, TableSet};
-/// let set = TableSet::from_bytes(&SET.0)?; // N = 1, H = 2, M = 1: C = 3·1·1·2
+/// let set = TableSet::from_bytes(&SET.0)?; // N = 1, P = 2, H = 2, M = 1: C = 2·1·1·2
 /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-/// let schedule = SpeedKernel::new(&kernels)?.try_with_blend(SpeedBlend::LinearHead)?;
-/// assert!(SpeedHeadState::<1, 4, 1, 4>::new(&schedule).is_err()); // C ≠ 6
-/// let mut state = SpeedHeadState::<1, 4, 1, 6>::new(&schedule)?;
+/// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::LinearHead);
+/// assert!(SpeedHeadState::<1, 4, 1, 6>::new(&schedule).is_err()); // C ≠ 4
+/// let mut state = SpeedHeadState::<1, 4, 1, 4>::new(&schedule)?;
 /// let (w, _) = state.step(&schedule, [1.0], 1.5e-3)?; // 15 m/s
 /// assert!((w[0] - 3e-9).abs() < 1e-14); // lag 0 half way between 2e-9 and 4e-9 m/N
 /// # Ok::<(), Box<dyn core::error::Error>>(())
@@ -556,7 +538,7 @@ impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedHeadSt
     /// against the schedule's shape.
     ///
     /// Errors: [`KernelError::ShapeMismatch`] if `N`, `R` or `M` does not
-    /// fit, [`KernelError::HeadCacheMismatch`] if `C ≠ 3·N·N·H`.
+    /// fit, [`KernelError::HeadCacheMismatch`] if `C ≠ P·N·N·H`.
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -568,7 +550,7 @@ impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedHeadSt
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
     /// let schedule = SpeedKernel::new(&kernels)?;
     /// let e = SpeedHeadState::<1, 4, 1, 8>::new(&schedule).err();
-    /// assert_eq!(e, Some(KernelError::HeadCacheMismatch { needed: 6, len: 8 }));
+    /// assert_eq!(e, Some(KernelError::HeadCacheMismatch { needed: 4, len: 8 }));
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn new(schedule: &SpeedKernel<'_, '_>) -> Result<Self, KernelError> {
@@ -596,9 +578,9 @@ impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedHeadSt
     /// let set = TableSet::from_bytes(&SET.0)?;
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
     /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::LinearHead);
-    /// let mut state = SpeedHeadState::<1, 4, 1, 6>::new(&schedule)?;
+    /// let mut state = SpeedHeadState::<1, 4, 1, 4>::new(&schedule)?;
     /// schedule.prime_heads(&mut state.view(), 1.5e-3)?;
-    /// assert!(state.cursor().head_slots().iter().all(|s| s.is_some_and(|(_, done)| done)));
+    /// assert!(state.cursor().heads_primed());
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn view(&mut self) -> SpeedStateView<'_> {
@@ -627,8 +609,8 @@ impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedHeadSt
     /// use railgreen_core::{Kernel, SpeedHeadState, SpeedKernel, TableSet};
     /// let set = TableSet::from_bytes(&SET.0)?;
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let state = SpeedHeadState::<1, 4, 1, 6>::new(&SpeedKernel::new(&kernels)?)?;
-    /// assert_eq!(state.cursor().head_slots(), [None; 3]);
+    /// let state = SpeedHeadState::<1, 4, 1, 4>::new(&SpeedKernel::new(&kernels)?)?;
+    /// assert!(!state.cursor().heads_primed());
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn cursor(&self) -> &SpeedCursor {
@@ -645,8 +627,8 @@ impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedHeadSt
     /// use railgreen_core::{Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, TableSet};
     /// let set = TableSet::from_bytes(&SET.0)?; // 10 and 20 m/s
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let schedule = SpeedKernel::new(&kernels)?.try_with_blend(SpeedBlend::LinearHead)?;
-    /// let mut state = SpeedHeadState::<1, 4, 1, 6>::new(&schedule)?;
+    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::LinearHead);
+    /// let mut state = SpeedHeadState::<1, 4, 1, 4>::new(&schedule)?;
     /// let (w, step) = state.step(&schedule, [1.0], 1.0e-3)?; // 10 m/s: the 10 m/s table
     /// assert_eq!((w[0], step.table_index), (2e-9, 0));
     /// # Ok::<(), Box<dyn core::error::Error>>(())
@@ -696,8 +678,9 @@ pub struct HeapSpeedState {
 #[cfg(feature = "std")]
 impl HeapSpeedState {
     /// An unloaded track at phase 0, sized for `schedule`: rings of 2·H,
-    /// slots for its largest table's modes, and the head cache of
-    /// [`SpeedBlend::LinearHead`] (3·N·N·H values, whatever the blend).
+    /// slots for its largest table's modes, and for a
+    /// [`SpeedBlend::LinearHead`] schedule its head cache (P·N·N·H values;
+    /// none for the other blends).
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -716,7 +699,11 @@ impl HeapSpeedState {
         Self {
             ring: std::vec![0.0; n * 2 * h],
             tails: std::vec![0.0; 2 * n * 2 * m],
-            heads: std::vec![0.0; 3 * n * n * h],
+            heads: if schedule.blend == SpeedBlend::LinearHead {
+                std::vec![0.0; schedule.head_cache_len()]
+            } else {
+                std::vec::Vec::new()
+            },
             cursor: SpeedCursor::default(),
             loads: n,
             ring_len: 2 * h,
@@ -811,18 +798,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             previous_step = t.phase_step();
             max_modes = max_modes.max(k.n_modes());
         }
-        let (n, lags, phases) = (first.n_loads(), first.n_lags(), t0.n_phases());
-        // The fewest steps a stored phase lasts, at the highest speed that
-        // `check_speed` lets through (widened like it by 1e-5).
-        let q_max = previous_step.saturating_add(previous_step / 100_000);
-        let min_steps_per_phase = Self::phase_len_q(phases) / u64::from(q_max.max(1));
-        // Phase indices are kept as u16 in the cursor.
-        let head_chunk = if min_steps_per_phase == 0 || phases > usize::from(u16::MAX) + 1 {
-            0
-        } else {
-            (n * n * lags).div_ceil(usize::try_from(min_steps_per_phase).unwrap_or(usize::MAX))
-        };
-        Ok(Self {
+        let mut schedule = Self {
             kernels,
             n: first.n_loads(),
             lags: first.n_lags(),
@@ -830,14 +806,20 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             q_per_m: PHASE_ONE_F32 / t0.sleeper_bay_m() as f32,
             standstill_q: 1,
             blend: SpeedBlend::Nearest,
-            phases,
-            head_chunk,
-        })
-    }
-
-    /// Length of one stored phase in Q0.32 bays, ⌊2^32 / P⌋.
-    fn phase_len_q(phases: usize) -> u64 {
-        (1u64 << 32) / (phases.max(1) as u64)
+            phases: t0.n_phases(),
+            head_chunk: 1,
+            q_range: (0, 0),
+        };
+        let (q_min, q_max) = (t0.phase_step(), previous_step);
+        schedule.q_range = (
+            q_min - q_min / 100_000,
+            q_max.saturating_add(q_max / 100_000),
+        );
+        // A whole re-blend of the head cache every 40 ms by default
+        // (rounded; `as` saturates, and chunk_for takes at least one step).
+        let steps = (DEFAULT_HEAD_REFRESH_S / t0.dt_s() + 0.5) as u32;
+        schedule.head_chunk = schedule.chunk_for(steps);
+        Ok(schedule)
     }
 
     /// The same schedule with output `blend`.
@@ -856,37 +838,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// assert!((w[0] - 3e-9).abs() < 1e-14);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
-    ///
-    /// A [`SpeedBlend::LinearHead`] schedule of a set too fast for it refuses
-    /// every step with [`KernelError::HeadCacheCannotKeepUp`];
-    /// [`Self::try_with_blend`] says so at once.
     pub fn with_blend(self, blend: SpeedBlend) -> Self {
         Self { blend, ..self }
-    }
-
-    /// [`Self::with_blend`], refusing a blend the set cannot run.
-    ///
-    /// Errors: [`KernelError::HeadCacheCannotKeepUp`] for
-    /// [`SpeedBlend::LinearHead`] if at the set's highest speed (widened by
-    /// 1e-5 for odometry rounding) a step may cross a whole stored phase.
-    ///
-    /// ```
-    /// # #[repr(C, align(4))]
-    /// # struct Aligned<B: ?Sized>(B);
-    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
-    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
-    /// use railgreen_core::{Kernel, SpeedBlend, SpeedKernel, TableSet};
-    /// let set = TableSet::from_bytes(&SET.0)?; // P = 2, top speed 20 m/s: 150 steps a phase
-    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let schedule = SpeedKernel::new(&kernels)?.try_with_blend(SpeedBlend::LinearHead)?;
-    /// assert_eq!(schedule.blend(), SpeedBlend::LinearHead);
-    /// assert_eq!(schedule.head_weights_per_step(), Some(1)); // ⌈N·N·H / 150⌉
-    /// # Ok::<(), Box<dyn core::error::Error>>(())
-    /// ```
-    pub fn try_with_blend(self, blend: SpeedBlend) -> Result<Self, KernelError> {
-        let schedule = self.with_blend(blend);
-        schedule.check_head_blend()?;
-        Ok(schedule)
     }
 
     /// The output blend.
@@ -906,9 +859,10 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         self.blend
     }
 
-    /// Head weights the [`SpeedBlend::LinearHead`] blender writes per moving
-    /// step, ⌈N·N·H / s⌉ with s the fewest steps a stored phase lasts at the
-    /// set's highest speed; `None` if the set is too fast (s < 1).
+    /// The same schedule with the [`SpeedBlend::LinearHead`] cache re-blended
+    /// in full every `steps` moving steps (at least 1): ⌈P·N·N·H / steps⌉
+    /// weights a step. Fewer steps follow a faster change of speed more
+    /// closely and cost more per step; the default is the steps of 40 ms.
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -916,16 +870,29 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
     /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
     /// use railgreen_core::{Kernel, SpeedKernel, TableSet};
-    /// let set = TableSet::from_bytes(&SET.0)?; // N = 1, H = 2
+    /// let set = TableSet::from_bytes(&SET.0)?; // P = 2, N = 1, H = 2, dt = 0.1 ms
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// assert_eq!(SpeedKernel::new(&kernels)?.head_weights_per_step(), Some(1));
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// assert_eq!(schedule.head_weights_per_step(), 1); // 4 weights in 400 steps: ⌈4/400⌉
+    /// assert_eq!(schedule.with_head_refresh_steps(1).head_weights_per_step(), 4);
+    /// assert_eq!(schedule.with_head_refresh_steps(3).head_weights_per_step(), 2);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
-    pub fn head_weights_per_step(&self) -> Option<usize> {
-        (self.head_chunk > 0).then_some(self.head_chunk)
+    pub fn with_head_refresh_steps(self, steps: u32) -> Self {
+        Self {
+            head_chunk: self.chunk_for(steps),
+            ..self
+        }
     }
 
-    /// Values of the [`SpeedBlend::LinearHead`] head cache: 3·N·N·H.
+    /// Weights per step for a full re-blend in `steps` steps (1 ..= the cache).
+    fn chunk_for(&self, steps: u32) -> usize {
+        let len = self.head_cache_len().max(1);
+        len.div_ceil(usize::try_from(steps.max(1)).unwrap_or(usize::MAX))
+    }
+
+    /// Head weights the [`SpeedBlend::LinearHead`] blender writes per moving
+    /// step ([`Self::with_head_refresh_steps`]).
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -933,25 +900,42 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
     /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
     /// use railgreen_core::{Kernel, SpeedKernel, TableSet};
-    /// let set = TableSet::from_bytes(&SET.0)?; // N = 1, H = 2
+    /// let set = TableSet::from_bytes(&SET.0)?; // P = 2, N = 1, H = 2
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// assert_eq!(SpeedKernel::new(&kernels)?.head_cache_len(), 6);
+    /// assert_eq!(SpeedKernel::new(&kernels)?.head_weights_per_step(), 1);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn head_weights_per_step(&self) -> usize {
+        self.head_chunk
+    }
+
+    /// Values of the [`SpeedBlend::LinearHead`] head cache: P·N·N·H.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?; // P = 2, N = 1, H = 2
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// assert_eq!(SpeedKernel::new(&kernels)?.head_cache_len(), 4);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn head_cache_len(&self) -> usize {
-        3 * self.n * self.n * self.lags
+        self.phases * self.n * self.n * self.lags
     }
 
     /// Blends the head cache in full for the phase and the speed of
     /// `travelled_m` (m per tick), as the first moving step would
-    /// (3·N·N·H weights): call it before a timed loop so that every step of
+    /// (P·N·N·H weights): call it before a timed loop so that every step of
     /// the loop costs the same. At a standstill it blends the lowest table's
     /// rows. Like a step it may put the bracket's tables in the tail slots;
     /// the history and phase are unchanged. Does nothing for the other blends.
     ///
     /// Errors (state unchanged): [`KernelError::HeadCacheMismatch`],
-    /// [`KernelError::HeadCacheCannotKeepUp`], [`KernelError::ShapeMismatch`],
-    /// [`KernelError::BadTravelledDistance`], [`KernelError::SpeedOutOfRange`].
+    /// [`KernelError::ShapeMismatch`], [`KernelError::BadTravelledDistance`],
+    /// [`KernelError::SpeedOutOfRange`].
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -959,18 +943,18 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
     /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
     /// use railgreen_core::{Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, TableSet};
-    /// let set = TableSet::from_bytes(&SET.0)?; // N = 1, H = 2, M = 1
+    /// let set = TableSet::from_bytes(&SET.0)?; // N = 1, P = 2, H = 2, M = 1
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let schedule = SpeedKernel::new(&kernels)?.try_with_blend(SpeedBlend::LinearHead)?;
-    /// let mut state = SpeedHeadState::<1, 4, 1, 6>::new(&schedule)?;
+    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::LinearHead);
+    /// let mut state = SpeedHeadState::<1, 4, 1, 4>::new(&schedule)?;
     /// let mut view = state.view();
     /// schedule.prefill(&mut view, &[1e5], 1.5e-3)?;
     /// schedule.prime_heads(&mut view, 1.5e-3)?; // the one-time blend, outside the loop
     /// let mut w = [0.0f32];
-    /// for _ in 0..1000 {
-    ///     schedule.step(&mut view, &[1e5], 1.5e-3, &mut w)?; // chunk-sized blends only
+    /// for _ in 0..1001 {
+    ///     schedule.step(&mut view, &[1e5], 1.5e-3, &mut w)?; // one weight a step
     /// }
-    /// assert_eq!(view.cursor().head_offset(), 1000 % 2); // one weight a step, N·N·H = 2
+    /// assert_eq!(view.cursor().head_offset(), 1001 % 4); // round-robin over P·N·N·H = 4
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn prime_heads(
@@ -1083,7 +1067,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// Errors (state unchanged): [`KernelError::ShapeMismatch`],
     /// [`KernelError::NonFiniteLoad`], [`KernelError::BadTravelledDistance`],
     /// [`KernelError::SpeedOutOfRange`], and for [`SpeedBlend::LinearHead`]
-    /// [`KernelError::HeadCacheMismatch`], [`KernelError::HeadCacheCannotKeepUp`].
+    /// [`KernelError::HeadCacheMismatch`].
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -1336,14 +1320,9 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         }
         let q = self.phase_advance(travelled_m);
         let standstill = q < self.standstill_q;
-        let last = self.kernels.len().saturating_sub(1);
-        // The ends of the range, widened by 1e-5 of themselves for odometry rounding.
-        let (q_min, q_max) = (self.phase_step(0), self.phase_step(last));
-        let (q_min, q_max) = (
-            q_min - q_min / 100_000,
-            q_max.saturating_add(q_max / 100_000),
-        );
+        let (q_min, q_max) = self.q_range;
         if !standstill && (q < q_min || q > q_max) {
+            let last = self.kernels.len().saturating_sub(1);
             return Err(KernelError::SpeedOutOfRange {
                 speed_mm_per_s: self.speed_mm_per_s(q),
                 min_mm_per_s: self.speed_mm_per_s(self.phase_step(0)),
@@ -1370,6 +1349,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             lo,
             hi,
             slots,
+            g: self.bracket_weight(q, lo, hi),
         })
     }
 
@@ -1400,25 +1380,11 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         c.steps = c.steps.wrapping_add(1);
     }
 
-    /// Refuses [`SpeedBlend::LinearHead`] on a set too fast for it.
-    fn check_head_blend(&self) -> Result<(), KernelError> {
-        if self.blend != SpeedBlend::LinearHead || self.head_chunk > 0 {
-            return Ok(());
-        }
-        let last = self.kernels.len().saturating_sub(1);
-        let phase_len = u32::try_from(Self::phase_len_q(self.phases)).unwrap_or(u32::MAX);
-        Err(KernelError::HeadCacheCannotKeepUp {
-            max_mm_per_s: self.speed_mm_per_s(self.phase_step(last)),
-            limit_mm_per_s: self.speed_mm_per_s(phase_len),
-        })
-    }
-
-    /// Refuses a [`SpeedBlend::LinearHead`] step the state or set cannot run.
+    /// Refuses a [`SpeedBlend::LinearHead`] step on a state without its cache.
     fn check_heads(&self, state: &SpeedStateView<'_>) -> Result<(), KernelError> {
         if self.blend != SpeedBlend::LinearHead {
             return Ok(());
         }
-        self.check_head_blend()?;
         let needed = self.head_cache_len();
         if state.heads.len() != needed {
             return Err(KernelError::HeadCacheMismatch {
@@ -1430,135 +1396,68 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     }
 
     /// The speed weight g = (q − q_lo)/(q_hi − q_lo) of a tick in its bracket (0 ≤ g ≤ 1).
-    fn bracket_weight(&self, plan: &Plan) -> f32 {
-        let (q_lo, q_hi) = (self.phase_step(plan.lo), self.phase_step(plan.hi));
+    fn bracket_weight(&self, q: u32, lo: usize, hi: usize) -> f32 {
+        let (q_lo, q_hi) = (self.phase_step(lo), self.phase_step(hi));
         if q_hi > q_lo {
-            (plan.q.saturating_sub(q_lo) as f32 / (q_hi - q_lo) as f32).min(1.0)
+            let g = q.saturating_sub(q_lo) as f32 / (q_hi - q_lo) as f32;
+            // a comparison, not `f32::min` (a libm call on the M7)
+            if g > 1.0 { 1.0 } else { g }
         } else {
             0.0
         }
     }
 
-    /// The stored phases p0, p1 of the state's phase and p2 = p1 + 1 (mod P).
-    fn cache_phases(&self, state: &SpeedStateView<'_>) -> [usize; 3] {
-        let (p0, p1, _) = self
-            .kernels
-            .first()
-            .map_or((0, 0, 0.0), |k| k.phase_rows(state.cursor.cursor.phase));
-        let p2 = if p1 + 1 >= self.phases { 0 } else { p1 + 1 };
-        [p0, p1, p2]
-    }
-
-    /// The cache slots of p0 and p1 (empty slices if not cached: never
-    /// after [`Self::ensure_heads`]).
+    /// The cached head rows of stored phases p0 and p1 (empty slices if the
+    /// cache is not primed: never after [`Self::ensure_heads`]).
     fn cached_heads<'a>(
         &self,
         state: &'a SpeedStateView<'_>,
         (p0, p1, _): (usize, usize, f32),
     ) -> (&'a [f32], &'a [f32]) {
-        (
-            state.head_slot(state.head_slot_of(p0)),
-            state.head_slot(state.head_slot_of(p1)),
-        )
+        let len = self.n * self.n * self.lags;
+        (state.phase_heads(p0, len), state.phase_heads(p1, len))
     }
 
-    /// Before a moving [`SpeedBlend::LinearHead`] output: if the cache does
-    /// not hold p0 and p1 in full (after a reset, a prefill, or a stop that
-    /// moved the phase on), blends all three slots now (the one-time cost).
+    /// Before a moving [`SpeedBlend::LinearHead`] output: blends the whole
+    /// cache if it is not primed (after construction, a reset or a prefill).
     fn ensure_heads(&self, state: &mut SpeedStateView<'_>, plan: &Plan) {
-        if self.blend != SpeedBlend::LinearHead || plan.standstill {
-            return;
-        }
-        let [p0, p1, _] = self.cache_phases(state);
-        if state.head_slot_of(p0).is_none() || state.head_slot_of(p1).is_none() {
+        if self.blend == SpeedBlend::LinearHead && !plan.standstill && !state.cursor.heads_primed {
             self.prime(state, plan);
         }
     }
 
-    /// Blends slots 0, 1, 2 in full with p0, p1, p2 at the tick's speed.
+    /// Blends the whole cache at the tick's speed.
     fn prime(&self, state: &mut SpeedStateView<'_>, plan: &Plan) {
-        let phases = self.cache_phases(state);
-        let len = state.head_slot_len();
-        for (j, p) in phases.into_iter().enumerate() {
-            self.blend_heads(state, plan, j, p, 0, len);
-            let c = &mut *state.cursor;
-            if let (Some(ph), Some(done)) = (c.head_phases.get_mut(j), c.head_complete.get_mut(j)) {
-                *ph = u16::try_from(p).ok();
-                *done = true;
-            }
-        }
+        self.blend_heads(state, plan, 0, state.heads.len());
+        state.cursor.heads_primed = true;
         state.cursor.head_offset = 0;
     }
 
-    /// After a moving [`SpeedBlend::LinearHead`] output: blends the fixed
-    /// chunk of the slot of p2 at the tick's speed, taking the slot of the
-    /// phase just left when the train has entered a new one; wraps and
-    /// refreshes after the slot is complete, so that every step does the same work.
+    /// After a moving [`SpeedBlend::LinearHead`] output: re-blends the next
+    /// fixed chunk of the cache, round-robin, at the tick's speed.
     fn blend_ahead(&self, state: &mut SpeedStateView<'_>, plan: &Plan) {
         self.ensure_heads(state, plan);
-        let [p0, p1, p2] = self.cache_phases(state);
-        let (s0, s1) = (state.head_slot_of(p0), state.head_slot_of(p1));
-        let c = &mut *state.cursor;
-        // Slots are assigned explicitly (not p mod 3: P need not be a multiple of 3).
-        let target = match c
-            .head_phases
-            .iter()
-            .position(|&h| h.map(usize::from) == Some(p2))
-        {
-            Some(j) => j,
-            None => {
-                let j = (0..3)
-                    .find(|&j| Some(j) != s0 && Some(j) != s1)
-                    .unwrap_or(2);
-                if let (Some(ph), Some(done)) =
-                    (c.head_phases.get_mut(j), c.head_complete.get_mut(j))
-                {
-                    *ph = u16::try_from(p2).ok();
-                    *done = false;
-                }
-                c.head_offset = 0;
-                j
-            }
-        };
-        let len = state.head_slot_len();
-        let mut left = self.head_chunk;
-        while left > 0 && len > 0 {
+        let len = state.heads.len();
+        let mut left = self.head_chunk.min(len);
+        while left > 0 {
             let start = state.cursor.head_offset.min(len);
             let n = left.min(len - start);
-            self.blend_heads(state, plan, target, p2, start, n);
+            self.blend_heads(state, plan, start, n);
             left -= n;
-            let c = &mut *state.cursor;
-            c.head_offset = start + n;
-            if c.head_offset >= len {
-                c.head_offset = 0;
-                if let Some(done) = c.head_complete.get_mut(target) {
-                    *done = true;
-                }
-            }
+            let next = start + n;
+            state.cursor.head_offset = if next >= len { 0 } else { next };
         }
     }
 
-    /// Blends weights `start..start + n` of stored phase `p` into slot `j`
-    /// at the speed weight of the tick's bracket.
-    fn blend_heads(
-        &self,
-        state: &mut SpeedStateView<'_>,
-        plan: &Plan,
-        j: usize,
-        p: usize,
-        start: usize,
-        n: usize,
-    ) {
-        let g = self.bracket_weight(plan);
-        let len = state.head_slot_len();
+    /// Blends cache weights `start..start + n` (index ((p·N + k)·N + i)·H + l,
+    /// the tables' own order) at the speed weight of the tick's bracket.
+    fn blend_heads(&self, state: &mut SpeedStateView<'_>, plan: &Plan, start: usize, n: usize) {
         if let (Some(a), Some(b), Some(out)) = (
             self.kernels.get(plan.lo),
             self.kernels.get(plan.hi),
-            state
-                .heads
-                .get_mut(j * len + start..(j * len + start).saturating_add(n)),
+            state.heads.get_mut(start..start.saturating_add(n)),
         ) {
-            Kernel::blend_head_into(a, b, p, g, start, out);
+            Kernel::blend_head_into(a, b, plan.g, start, out);
         }
         #[cfg(test)]
         {
@@ -1580,6 +1479,14 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// Puts tables `lo` and `hi` in the two tail slots (a table new to a
     /// slot starts with an empty tail); returns the slot of each.
     fn assign_slots(&self, state: &mut SpeedStateView<'_>, lo: usize, hi: usize) -> [usize; 2] {
+        let held = state.cursor.tables.map(|t| t.map(usize::from));
+        // the common case: the bracket is where it was
+        if lo != hi && held == [Some(lo), Some(hi)] {
+            return [0, 1];
+        }
+        if lo != hi && held == [Some(hi), Some(lo)] {
+            return [1, 0];
+        }
         let len = state.slot_len();
         let steps = state.cursor.cursor.steps;
         let mut found = [usize::MAX; 2];
@@ -1637,7 +1544,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     fn choose(&self, state: &SpeedStateView<'_>, plan: &Plan) -> Choice<'k, 't> {
         let (lo, hi) = (plan.lo, plan.hi);
         let [slot_lo, slot_hi] = plan.slots;
-        let g = self.bracket_weight(plan);
+        let g = plan.g;
         let (warm_lo, warm_hi) = (self.warm(state, slot_lo, lo), self.warm(state, slot_hi, hi));
         let nearer_hi = g > 0.5;
         // A cold table is used only if the other one is no better off.
@@ -1722,6 +1629,8 @@ struct Plan {
     lo: usize,
     hi: usize,
     slots: [usize; 2],
+    /// The speed weight of `hi` in the bracket, g = (q − q_lo)/(q_hi − q_lo).
+    g: f32,
 }
 
 /// The table(s) a moving tick's output comes from.
@@ -1731,7 +1640,12 @@ struct Choice<'k, 't> {
     step: SpeedStep,
 }
 
+/// The default period of a full re-blend of the [`SpeedBlend::LinearHead`]
+/// cache, s: at 1.5 m/s² the weights' speed lags by ≤ 0.06 m/s.
+const DEFAULT_HEAD_REFRESH_S: f64 = 0.04;
+
 /// The [`SpeedStep`] of a standstill tick (the lowest table's static response).
+
 const STANDSTILL: SpeedStep = SpeedStep {
     table_index: 0,
     tail_warm: true,
@@ -1797,8 +1711,8 @@ mod tests {
             .collect()
     }
 
-    /// Head cache length of the test tables: 3·N·N·H = 3·2·2·6.
-    const C: usize = 72;
+    /// Head cache length of the test tables: P·N·N·H = 4·2·2·6.
+    const C: usize = 96;
 
     /// Tables at 10, 20 and 30 m/s with different weights.
     fn three_tables() -> Vec<AlignedBuf> {
@@ -2084,7 +1998,7 @@ mod tests {
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
         let nearest = SpeedKernel::new(&kernels).unwrap();
-        let head = nearest.try_with_blend(SpeedBlend::LinearHead).unwrap();
+        let head = nearest.with_blend(SpeedBlend::LinearHead);
         for (s, kernel) in kernels.iter().enumerate() {
             let travelled = travelled_for(&nearest, kernel.table().phase_step());
             let mut a = SpeedState::<2, 12, 2>::new(&nearest).unwrap();
@@ -2112,11 +2026,11 @@ mod tests {
     }
 
     /// Without tails (M = 0) `LinearHead` differs from `Linear` only by the
-    /// age of its cached rows and by rounding. A row of phase p is blended
-    /// while the train is in phase p − 2 and used until it leaves phase p,
-    /// so it is at most 3 phase durations (+ 1 step) old; along a ramp of
-    /// a m/s per step its speed lags by at most a·age, and each weight is
-    /// off by at most that times its slope |W_{s+1} − W_s| / (V_{s+1} − V_s).
+    /// age of its cached weights and by rounding. Each weight is re-blended
+    /// once every ⌈P·N·N·H / chunk⌉ steps, so it is at most that (+ 1 step)
+    /// old; along a ramp of a m/s per step its speed lags by at most a·age,
+    /// and each weight is off by at most that times its slope
+    /// |W_{s+1} − W_s| / (V_{s+1} − V_s).
     #[test]
     fn linear_head_follows_linear_within_the_freshness_of_its_rows() {
         let bytes = tables_without_tails([10.0, 20.0, 30.0]);
@@ -2125,12 +2039,13 @@ mod tests {
         let linear = SpeedKernel::new(&kernels)
             .unwrap()
             .with_blend(SpeedBlend::Linear);
-        let head = linear.try_with_blend(SpeedBlend::LinearHead).unwrap();
-        let (n_steps, v0, v1, dt) = (3000, 10.0f64, 30.0f64, 1e-4);
+        let head = linear.with_blend(SpeedBlend::LinearHead);
+        let (n_steps, v0, v1) = (3000, 10.0f64, 30.0f64);
         let accel_per_step = (v1 - v0) / n_steps as f64;
-        // Longest phase on the ramp: at 10 m/s, (d / P) / (v·dt) steps.
-        let steps_per_phase = (0.6 / 4.0 / (v0 * dt)).ceil() + 1.0;
-        let dv_max = accel_per_step * (3.0 * steps_per_phase + 1.0);
+        let chunk = head.head_weights_per_step();
+        assert_eq!(chunk, 1); // 96 weights, 40 ms = 400 steps of 0.1 ms
+        let dv_max = accel_per_step * (C.div_ceil(chunk) as f64 + 1.0);
+        let dt = 1e-4;
         // slope[p][k][i][l]: the largest |ΔW|/ΔV over the two brackets (s/m·m/N)
         let w: Vec<Vec<f64>> = SEEDS
             .iter()
@@ -2184,26 +2099,25 @@ mod tests {
         std::println!("LinearHead vs Linear: worst err/bound {worst:.3}, largest {seen:e} m");
     }
 
-    /// Every moving step blends exactly `head_weights_per_step` weights ahead
-    /// (the offset moves on by that, mod N·N·H), through jumps of speed
-    /// within the set; the cache holds p0 and p1 in full before each step;
-    /// a first step (fresh, after `reset`, or at any phase the state was
-    /// left at by another blend) blends the three slots once, after which
-    /// the output is `Linear`'s to rounding (M = 0: no tail to differ).
+    /// Every moving step re-blends exactly `head_weights_per_step` weights
+    /// (the offset moves on by that, mod P·N·N·H), through jumps of speed
+    /// within the set; a first step (fresh, after `reset`, or after another
+    /// blend ran on the same storage) blends the whole cache once, after
+    /// which the output is `Linear`'s to rounding (M = 0: no tail to differ);
+    /// a standstill blends nothing and moving off does not prime again.
     #[test]
     fn linear_head_blends_a_fixed_chunk_per_step_and_primes_once() {
-        // 100..300 m/s: 5 steps a phase at the top, so the chunk is > 1
         let bytes = tables_without_tails([100.0, 200.0, 300.0]);
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
         let linear = SpeedKernel::new(&kernels)
             .unwrap()
             .with_blend(SpeedBlend::Linear);
-        let head = linear.try_with_blend(SpeedBlend::LinearHead).unwrap();
-        let chunk = head.head_weights_per_step().unwrap();
-        let slot = C / 3;
-        // ⌊(2^32/4) / (q_300·(1 + 1e-5))⌋ = 4 steps: ⌈24/4⌉
-        assert_eq!(chunk, 6);
+        let head = linear
+            .with_blend(SpeedBlend::LinearHead)
+            .with_head_refresh_steps(16);
+        let chunk = head.head_weights_per_step();
+        assert_eq!(chunk, 6); // ⌈96 / 16⌉
         let mut b = SpeedHeadState::<2, 12, 0, C>::new(&head).unwrap();
         let mut a = SpeedState::<2, 12, 0>::new(&linear).unwrap();
         // left at an arbitrary phase by another blend on the same storage
@@ -2220,17 +2134,20 @@ mod tests {
             _ => 1.5e-2,
         };
         for round in 0..2 {
+            let mut offset = 0;
             for n in 0..400 {
                 let travelled = speeds(n);
                 let loads = [(n as f32 * 0.37).sin() * 1e4, 5e3];
-                let (p0, p1, _) = kernels[0].phase_rows(b.cursor().cursor().phase_q32());
                 let before = *b.cursor();
                 let (w_a, _) = a.step(&linear, loads, travelled).unwrap();
                 let (w_b, _) = b.step(&head, loads, travelled).unwrap();
                 let blended = b.cursor.heads_blended - before.heads_blended;
+                assert!(b.cursor().heads_primed());
+                offset = (offset + chunk) % C;
+                assert_eq!(b.cursor().head_offset(), offset, "step {n}");
                 if n == 0 {
                     // the prime, then the step's own chunk
-                    assert_eq!(blended, (3 * slot + chunk) as u64, "round {round}");
+                    assert_eq!(blended, (C + chunk) as u64, "round {round}");
                     for k in 0..2 {
                         let scale = w_a[k].abs().max(1e-6);
                         assert!(
@@ -2240,38 +2157,30 @@ mod tests {
                     }
                 } else {
                     assert_eq!(blended, chunk as u64, "round {round}, step {n}");
-                    let slots = before.head_slots();
-                    for p in [p0, p1] {
-                        assert!(slots.contains(&Some((p, true))), "step {n}: {slots:?}");
-                    }
-                    // on in the slot of p2, or from 0 in the slot just taken for it
-                    let p2 = (p1 + 1) % 4;
-                    let held = slots.iter().flatten().any(|&(p, _)| p == p2);
-                    let from = if held { before.head_offset() } else { 0 };
-                    assert_eq!(b.cursor().head_offset(), (from + chunk) % slot, "step {n}");
                 }
             }
             // back to an unloaded track at phase 0: the next step primes again
             b.view().reset();
             a.view().reset();
+            assert!(!b.cursor().heads_primed());
         }
-        // a stop that moves the phase on past the cache (a crawl taken as
-        // standstill) blends nothing; moving off primes once
+        // a stop (a crawl taken as standstill) blends nothing; moving off
+        // goes on with the chunk
         let crawl = head.with_standstill_below(50.0);
+        b.step(&crawl, [1e4, 5e3], 1.5e-2).unwrap(); // primes after the reset
         let before = b.cursor.heads_blended;
         for _ in 0..100 {
-            b.step(&crawl, [1e4, 5e3], 4e-3).unwrap(); // 40 m/s: 1.7 phases over the stop
+            b.step(&crawl, [1e4, 5e3], 4e-3).unwrap(); // 40 m/s: a standstill here
         }
         assert_eq!(b.cursor.heads_blended, before);
         b.step(&crawl, [1e4, 5e3], 1.5e-2).unwrap();
-        assert_eq!(b.cursor.heads_blended - before, (3 * slot + chunk) as u64);
+        assert_eq!(b.cursor.heads_blended - before, chunk as u64);
     }
 
-    /// `LinearHead` without a head cache (or with one of another H) is
-    /// refused and the state kept; a set where a step may cross a stored
-    /// phase is refused at `try_with_blend` and at every step.
+    /// `LinearHead` without a head cache (or with one of another length) is
+    /// refused and the state kept.
     #[test]
-    fn linear_head_refuses_a_missing_cache_and_a_set_too_fast() {
+    fn linear_head_refuses_a_missing_cache() {
         let bytes = three_tables();
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
@@ -2298,41 +2207,21 @@ mod tests {
         assert_eq!(s.cursor(), before.cursor());
         assert_eq!((s.ring, s.tails), (before.ring, before.tails));
         // a cache for H = 3 (not the set's 6) fits the view, not the schedule
-        let mut small = [0.0f32; 3 * 2 * 2 * 3];
+        let mut small = [0.0f32; 4 * 2 * 2 * 3];
         let mut view = s.view().with_head_cache(&mut small).unwrap();
         let e = head.step(&mut view, &[1e4, 0.0], 1.5e-3, &mut out).err();
         assert_eq!(
             e,
-            Some(KernelError::HeadCacheMismatch { needed: C, len: 36 })
+            Some(KernelError::HeadCacheMismatch { needed: C, len: 48 })
         );
-        assert!(s.view().with_head_cache(&mut [0.0; 71]).is_none());
+        assert!(s.view().with_head_cache(&mut [0.0; 95]).is_none());
+        assert!(s.view().with_head_cache(&mut []).is_none());
         assert_eq!(s.cursor(), before.cursor());
         // Nearest and Linear need no cache
         let mut view = s.view();
         head.with_blend(SpeedBlend::Nearest)
             .step(&mut view, &[1e4, 0.0], 1.5e-3, &mut out)
             .unwrap();
-        // 1000..2000 m/s, P = 4: a step of 2000 m/s crosses 1/3 of the bay > 1/4
-        let fast: Vec<AlignedBuf> = [1000.0, 2000.0]
-            .map(|v| AlignedBuf::new(&table(v, 1.0)))
-            .into();
-        let fast_tables = views(&fast);
-        let fast_kernels: Vec<Kernel> = fast_tables.iter().map(Kernel::new).collect();
-        let nearest = SpeedKernel::new(&fast_kernels).unwrap();
-        assert_eq!(nearest.head_weights_per_step(), None);
-        let too_fast = Some(KernelError::HeadCacheCannotKeepUp {
-            max_mm_per_s: 2_000_000,
-            limit_mm_per_s: 1_500_000,
-        });
-        assert_eq!(
-            nearest.try_with_blend(SpeedBlend::LinearHead).err(),
-            too_fast
-        );
-        assert!(nearest.try_with_blend(SpeedBlend::Linear).is_ok());
-        let head = nearest.with_blend(SpeedBlend::LinearHead);
-        let mut s = SpeedHeadState::<2, 12, 2, C>::new(&head).unwrap();
-        assert_eq!(s.step(&head, [1e4, 0.0], 0.15).err(), too_fast);
-        assert_eq!(s.cursor(), &SpeedCursor::default());
     }
 
     #[test]

@@ -73,9 +73,9 @@ fn railgreen_step(k: &Kernel<'static>, s: &mut S, p: [f32; N]) -> Result<[f32; N
 #[cfg(all(feature = "speed", not(feature = "linear-head")))]
 type SS = SpeedState<N, R, M>;
 
-/// With `linear-head`: the state with its head cache of 3·N·N·H values.
+/// With `linear-head`: the state with its head cache of P·N·N·H values.
 #[cfg(feature = "linear-head")]
-type SS = SpeedHeadState<N, R, M, { 3 * N * N * (R / 2) }>;
+type SS = SpeedHeadState<N, R, M, { shape::P * N * N * (R / 2) }>;
 
 /// The speed kernel's output: linear in speed with the feature `linear`,
 /// linear heads from the state's cache with `linear-head`.
@@ -143,7 +143,7 @@ fn run_speed() -> ! {
             fail()
         }
     }
-    let schedule = match SpeedKernel::new(&kernels).and_then(|k| k.try_with_blend(BLEND)) {
+    let schedule = match SpeedKernel::new(&kernels).map(|k| k.with_blend(BLEND)) {
         Ok(k) => k,
         Err(e) => {
             hprintln!("error schedule {}", e);
@@ -181,8 +181,8 @@ fn run_speed() -> ! {
         hprintln!("error step {}", e);
         fail()
     }
-    // LinearHead: the head cache blended in full here (3·N·N·H weights),
-    // outside the loop; each counted step then blends a fixed chunk ahead.
+    // LinearHead: the head cache blended in full here (P·N·N·H weights),
+    // outside the loop; each counted step then re-blends a fixed chunk.
     // (The step above primed it already; a real-time loop calls this.)
     if let Err(e) = schedule.prime_heads(&mut state.view(), travelled) {
         hprintln!("error prime {}", e);

@@ -641,8 +641,7 @@ fn firmware_speed_kernel_matches_host_within_the_step_budget() {
         let (_, lines) = parse_steps(&out, steps);
         let schedule = SpeedKernel::new(&kernels)
             .expect("schedule")
-            .try_with_blend(blend)
-            .expect("blend");
+            .with_blend(blend);
         // as the firmware: a slot-filling step, the head cache primed
         let mut state = HeapSpeedState::new(&schedule);
         let mut view = state.view();
