@@ -127,10 +127,11 @@ fn dot2<W: Weight>(a: &[W], b: &[W], x: &[f32]) -> (f32, f32) {
     (reduce(sa) + ta, reduce(sb) + tb)
 }
 
-/// `out_j = (1 − g)·(sa·a_j) + g·(sb·b_j)`: one row segment of the
-/// speed blend of two tables' head weights (scale 1 for f32 weights, so
-/// that g = 0 and g = 1 copy a table's weights exactly). Missing weights
-/// (out of range, never for checked shapes) give 0.
+/// `out_j = ((1 − g)·sa)·a_j + (g·sb)·b_j`: one row segment of the speed
+/// blend of two tables' head weights, `sa`, `sb` the rows' i16 scales (1 for
+/// f32 weights), folded into the two factors once per segment. g = 0 and
+/// g = 1 give `sa·a_j` and `sb·b_j` exactly. Missing weights (out of range,
+/// never for checked shapes) give 0.
 #[inline(always)]
 fn blend_seg<A: Weight, B: Weight>(
     sa: f32,
@@ -141,12 +142,12 @@ fn blend_seg<A: Weight, B: Weight>(
     out: &mut [f32],
 ) {
     let (a, b) = (a.unwrap_or(&[]), b.unwrap_or(&[]));
-    let h = 1.0 - g;
+    let (ca, cb) = ((1.0 - g) * sa, g * sb);
     if a.len() < out.len() || b.len() < out.len() {
         out.fill(0.0);
     }
     for ((o, &a), &b) in out.iter_mut().zip(a).zip(b) {
-        *o = h * (sa * a.widen()) + g * (sb * b.widen());
+        *o = ca * a.widen() + cb * b.widen();
     }
 }
 

@@ -131,7 +131,7 @@ fn against_fe(
         t_fe.elapsed().as_secs_f64()
     );
     let fe_at_steps: Vec<Vec<f64>> = fe.w_m.iter().step_by(r).take(steps).cloned().collect();
-    [SpeedBlend::Nearest, SpeedBlend::Linear]
+    [SpeedBlend::Nearest, SpeedBlend::Linear, SpeedBlend::LinearHead]
         .into_iter()
         .map(|blend| {
             let run =
@@ -206,7 +206,7 @@ fn against_direct(
         .iter()
         .zip(&direct)
         .map(|(load, reference)| {
-            [SpeedBlend::Nearest, SpeedBlend::Linear]
+            [SpeedBlend::Nearest, SpeedBlend::Linear, SpeedBlend::LinearHead]
                 .into_iter()
                 .map(|blend| {
                     let run = run_speed_kernel(&table_set, blend, None, profile, steps, *load)

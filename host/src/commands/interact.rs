@@ -24,7 +24,8 @@ pub struct Args {
     #[arg(long)]
     speed_profile: Option<String>,
     /// How a table set's kernel takes the rail response from the two tables
-    /// around the current speed: `nearest` or `linear` (in speed).
+    /// around the current speed: `nearest`, `linear` (in speed) or
+    /// `linear-head` (heads linear in speed, the nearer table's tail).
     #[arg(long, default_value = "nearest")]
     blend: String,
     /// Wheels: a TOML file with one `[[wheel]]` per table load (`unsprung_mass_kg`,

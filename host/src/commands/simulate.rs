@@ -23,8 +23,10 @@ pub struct Args {
     #[arg(long)]
     speed_profile: Option<String>,
     /// How a table set's kernel takes the output from the two tables around
-    /// the current speed: `nearest` (cost of a constant-speed step) or
-    /// `linear` (in speed; twice the dot products).
+    /// the current speed: `nearest` (cost of a constant-speed step plus a
+    /// second tail update), `linear` (in speed; twice the dot products) or
+    /// `linear-head` (heads linear in speed from a cache in the state,
+    /// re-blended round-robin, with the nearer table's tail: one dot product).
     #[arg(long, default_value = "nearest")]
     blend: String,
     /// With a table set: speeds below this (m/s) are a standstill (static
@@ -460,8 +462,9 @@ pub fn parse_blend(text: &str) -> Result<SpeedBlend, CliError> {
     match text {
         "nearest" => Ok(SpeedBlend::Nearest),
         "linear" => Ok(SpeedBlend::Linear),
+        "linear-head" => Ok(SpeedBlend::LinearHead),
         other => Err(CliError::input(format!(
-            "--blend: `{other}` is not `nearest` or `linear`"
+            "--blend: `{other}` is not `nearest`, `linear` or `linear-head`"
         ))),
     }
 }
