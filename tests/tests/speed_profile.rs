@@ -10,7 +10,7 @@
 //! the tables' own errors (and the FE's mesh error against FE), which the
 //! constant-speed comparison at the first speed shows alone.
 
-use railgreen_core::{SpeedBlend, TableSet};
+use railgreen_core::{SpeedBlend, Storage, TableSet};
 use railgreen_precompute::Track;
 use railgreen_precompute::run::simulate::AlignedBytes;
 use railgreen_precompute::run::speed::{SpeedProfile, run_speed_kernel};
@@ -28,6 +28,11 @@ use std::time::Instant;
 /// `precompute --accuracy 1e-2 --samples-per-period SPP` (shared with the
 /// other tests that build them).
 fn set_of(speeds: &[f64], f_hz: f64, spp: f64) -> AlignedBytes {
+    set_stored(speeds, f_hz, spp, Storage::F32)
+}
+
+/// [`set_of`] with the head weights stored as `storage`.
+fn set_stored(speeds: &[f64], f_hz: f64, spp: f64, storage: Storage) -> AlignedBytes {
     let t0 = Instant::now();
     let tables: Vec<Vec<u8>> = speeds
         .iter()
@@ -45,6 +50,7 @@ fn set_of(speeds: &[f64], f_hz: f64, spp: f64) -> AlignedBytes {
                 s.samples_per_period = Some(spp);
             }
             s.accuracy = 1e-2;
+            s.storage = storage;
             build(&Track::paper(), &s).bytes.bytes().to_vec()
         })
         .collect();
@@ -402,6 +408,50 @@ fn full_size_braking_1067hz_n2_against_fe() {
     report("1067 Hz braking 80 -> 60 m/s in 0.5 s vs FE", &s);
     for (_, e) in r.iter().chain(&s) {
         assert!(e.iter().all(|x| x.is_finite()));
+    }
+}
+
+/// Nodes of a 10..90 m/s set that fits the M7's 2 MiB of flash with f32
+/// heads (10 tables, 2,009,060 bytes; chosen for the smallest estimated
+/// `LinearHead` error midway, 1.05e-2, BENCHMARKS §11).
+const FLASH_NODES_F32: [f64; 10] = [10.0, 14.4, 20.6, 28.0, 37.3, 47.2, 55.7, 64.7, 74.4, 90.0];
+
+/// The nodes of `nodes` whose tables a run over `lo..=hi` m/s uses: from
+/// the last node ≤ `lo` to the first ≥ `hi`.
+fn bracketing(nodes: &[f64], lo: f64, hi: f64) -> Vec<f64> {
+    let first = nodes.iter().rposition(|&v| v <= lo).unwrap_or(0);
+    let last = nodes
+        .iter()
+        .position(|&v| v >= hi)
+        .unwrap_or(nodes.len() - 1);
+    nodes[first..=last].to_vec()
+}
+
+/// The four ramps of issue 14 against the FE model (20 elements per bay,
+/// dt/2) on the tables of a 10..90 m/s set that fits 2 MiB, for each blend:
+/// the quasi-static use of the set's node spacing (5-16 m/s) rather than the
+/// 5 and 10 m/s of the tests above. The sets are built from the nodes the
+/// ramps need (`bracketing`), which is what the kernel reads of the whole
+/// set. `--ignored` (minutes).
+#[test]
+#[ignore]
+fn flash_set_ramps_1067hz_n2_against_fe() {
+    let dt = 1.0 / (32.0 * 1067.0);
+    let h = harmonic(1067.0, dt);
+    let cases = [
+        (20.0f64, 30.0f64, 1.0, 1.2, "20 m/s + 1 m/s^2"),
+        (20.0, 30.0, 20.0, 0.6, "20 -> 30 m/s in 0.5 s"),
+        (80.0, 60.0, 1.5, 1.2, "80 m/s - 1.5 m/s^2"),
+        (80.0, 60.0, 40.0, 0.6, "80 -> 60 m/s in 0.5 s"),
+    ];
+    for (from, to, accel, t1, tag) in cases {
+        let nodes = bracketing(&FLASH_NODES_F32, from.min(to), from.max(to));
+        let set = set_stored(&nodes, 1067.0, 32.0, Storage::F32);
+        let e = against_fe(&set, &ramp(from, to, accel), &h, 20, 2, (0.2, t1));
+        report(&format!("flash set {nodes:?}, 1067 Hz {tag} vs FE"), &e);
+        for (_, x) in &e {
+            assert!(x.iter().all(|v| v.is_finite()));
+        }
     }
 }
 
