@@ -1214,6 +1214,10 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         .as_f64()
         .unwrap();
     assert!(nearest > 0.0 && nearest.is_finite());
+    let linear_head = json["speed_steps"][0]["linear_head_error_midway"]
+        .as_f64()
+        .unwrap();
+    assert!(linear_head > 0.0 && linear_head.is_finite());
     // a ramp 20 -> 30 m/s at 50 m/s^2: every table is used, the position follows the distance
     let csv = tmp("set_ramp.csv");
     let o = railgreen()
@@ -1284,6 +1288,59 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
             "{a:?} vs {b:?}"
         );
     }
+    // heads linear in speed from the state's cache, the nearer table's tail
+    let csv3 = tmp("set_ramp_linear_head.csv");
+    let o = railgreen()
+        .args(["simulate", "--table"])
+        .arg(&set)
+        .args([
+            "--speed-profile",
+            "ramp:from=20,to=30,accel=50",
+            "--load",
+            "constant:1000",
+            "--duration",
+            "0.3",
+            "--blend",
+            "linear-head",
+            "--out",
+        ])
+        .arg(&csv3)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows3: Vec<Vec<f64>> = std::fs::read_to_string(&csv3)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows3.len(), rows.len());
+    for (a, b) in rows.iter().zip(&rows3) {
+        // same positions and speeds; the deflection within a few % of linear's
+        assert!(close(a[1], b[1]) && a[2] == b[2], "{a:?} vs {b:?}");
+        assert!((a[6] - b[6]).abs() <= 5e-2 * a[6].abs(), "{a:?} vs {b:?}");
+    }
+    let o = railgreen()
+        .args(["simulate", "--table"])
+        .arg(&set)
+        .args([
+            "--speed-profile",
+            "ramp:from=20,to=30,accel=50",
+            "--load",
+            "constant:1000",
+            "--duration",
+            "0.3",
+            "--blend",
+            "cubic",
+            "--out",
+        ])
+        .arg(tmp("never.csv"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{o:?}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--blend: `cubic`") && err.contains("linear-head"), "{err}");
+    assert!(!tmp("never.csv").exists());
     // refusals, nothing written
     let s = set.display();
     let out = tmp("never.csv");

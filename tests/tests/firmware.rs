@@ -583,11 +583,12 @@ fn firmware_estimator_matches_host_bit_for_bit() {
 }
 
 /// The `LinearHead` speed step's ratio to the constant-speed step on the
-/// M7, as measured on the paper set at 50 m/s (15,113 vs 11,541
-/// instructions: 1.31×; its 128 blended weights a step cost about 1,360
-/// instructions over `Nearest`), plus a margin: a regression guard, not
-/// a budget (issue 14's 1.2× is not met at 80 m/s with P = 32).
-const LINEAR_HEAD_REGRESSION_GUARD: f64 = 1.35;
+/// M7, as measured on the paper set at 50 m/s (13,561 vs 11,244
+/// instructions: 1.206×, the default full re-blend of the head cache every
+/// 40 ms, 24 weights a step), plus a margin: a regression guard, not a
+/// budget (issue 14's 1.2× is missed by 0.6 %; with an 80 ms refresh it is
+/// 1.199×, BENCHMARKS §11).
+const LINEAR_HEAD_REGRESSION_GUARD: f64 = 1.22;
 
 /// The speed-scheduled kernel on the M7: a set of the two paper tables
 /// (20 and 80 m/s) in flash, stepped at 50 m/s (both bracket tails live),
@@ -597,8 +598,9 @@ const LINEAR_HEAD_REGRESSION_GUARD: f64 = 1.35;
 /// tables' dot products) measured, bounded by 2.2× as a regression guard;
 /// linear heads from the cache (`LinearHead`, primed before the counted
 /// steps) bounded by its measured ratio as a regression guard. Its steps
-/// blend the same number of weights each, but its slot bookkeeping costs a
-/// few instructions more on some: its count is the largest, the spread bounded.
+/// re-blend the same number of weights each, but a chunk that wraps at the
+/// cache's end (or, for i16 heads, crosses a row) costs a few instructions
+/// more: its count is the largest, the spread bounded.
 #[test]
 #[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test --workspace --test integration -- --ignored firmware::`"]
 fn firmware_speed_kernel_matches_host_within_the_step_budget() {

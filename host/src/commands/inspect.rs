@@ -66,6 +66,7 @@ fn inspect_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
                 "static_difference": p.static_difference,
                 "nearest_error_midway": p.nearest,
                 "linear_error_midway": p.linear,
+                "linear_head_error_midway": p.linear_head,
             })
         })
         .collect();

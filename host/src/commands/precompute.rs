@@ -337,7 +337,7 @@ pub fn speed_report(pairs: &[PairError], frequency_hz: f64, accuracy: f64) -> St
     );
     for p in pairs {
         text += &format!(
-            "\n  {:>6.2}..{:<6.2} m/s: differ {:.2e} (head {:.2e}, tail {:.2e}; static {:.2e}); nearest {:.2e}, linear {:.2e}",
+            "\n  {:>6.2}..{:<6.2} m/s: differ {:.2e} (head {:.2e}, tail {:.2e}; static {:.2e}); nearest {:.2e}, linear {:.2e}, linear-head {:.2e}",
             p.speeds_m_per_s.0,
             p.speeds_m_per_s.1,
             p.harmonic_difference,
@@ -345,11 +345,13 @@ pub fn speed_report(pairs: &[PairError], frequency_hz: f64, accuracy: f64) -> St
             p.tail_difference,
             p.static_difference,
             p.nearest,
-            p.linear
+            p.linear,
+            p.linear_head
         );
     }
     let worst = |f: fn(&PairError) -> f64| pairs.iter().map(f).fold(0.0, f64::max);
     let (nearest, linear) = (worst(|p| p.nearest), worst(|p| p.linear));
+    let linear_head = worst(|p| p.linear_head);
     let step = pairs
         .iter()
         .map(|p| p.speeds_m_per_s.1 - p.speeds_m_per_s.0)
@@ -366,9 +368,16 @@ pub fn speed_report(pairs: &[PairError], frequency_hz: f64, accuracy: f64) -> St
         } else {
             f64::INFINITY
         };
+        // linear-head: the tails' half difference grows ∝ step, like nearest's
+        let linear_head_step = if linear_head > 0.0 {
+            step * accuracy / linear_head
+        } else {
+            f64::INFINITY
+        };
         text += &format!(
-            "\n  worst: nearest {nearest:.2e}, linear {linear:.2e} at steps ≤ {step:.2} m/s; for --accuracy \
-             {accuracy:.0e} the step should be ≤ {nearest_step:.2} m/s (nearest) or ≤ {linear_step:.2} m/s (linear)"
+            "\n  worst: nearest {nearest:.2e}, linear {linear:.2e}, linear-head {linear_head:.2e} at steps ≤ \
+             {step:.2} m/s; for --accuracy {accuracy:.0e} the step should be ≤ {nearest_step:.2} m/s \
+             (nearest), ≤ {linear_step:.2} m/s (linear) or ≤ {linear_head_step:.2} m/s (linear-head)"
         );
     }
     text

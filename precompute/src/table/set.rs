@@ -225,6 +225,10 @@ pub struct PairError {
     /// second difference of the responses over this pair and a neighbour (0
     /// for a set of two speeds: no curvature can be measured).
     pub linear: f64,
+    /// Estimated error of heads linear in speed with the nearer table's
+    /// tail (`SpeedBlend::LinearHead`) midway: the linear estimate plus half
+    /// the tails' difference (an upper bound of the two added).
+    pub linear_head: f64,
 }
 
 /// Per receiver k (`[p][k]` order), RMS over phases of `num` against RMS
@@ -316,6 +320,7 @@ pub fn speed_errors(set: &TableSet<'_>, frequency_hz: f64) -> Vec<PairError> {
                 static_difference: relative(&stat[b], &stat[b + 1], n),
                 nearest: 0.5 * difference,
                 linear,
+                linear_head: linear + 0.5 * part_difference(b, |r| &r.tail),
             }
         })
         .collect()
@@ -419,5 +424,9 @@ mod tests {
         assert!(tails.tail_difference > 1e-3, "{tails:?}");
         assert!((tails.tail_difference - tails.harmonic_difference).abs() < 1e-12);
         assert!((tails.nearest - 0.5 * tails.harmonic_difference).abs() < 1e-15);
+        // linear heads leave the tails' half difference (no curvature with two speeds)
+        assert_eq!(tails.linear, 0.0);
+        assert!((tails.linear_head - 0.5 * tails.tail_difference).abs() < 1e-15);
+        assert_eq!(heads.linear_head, 0.0);
     }
 }
