@@ -1645,7 +1645,6 @@ struct Choice<'k, 't> {
 const DEFAULT_HEAD_REFRESH_S: f64 = 0.04;
 
 /// The [`SpeedStep`] of a standstill tick (the lowest table's static response).
-
 const STANDSTILL: SpeedStep = SpeedStep {
     table_index: 0,
     tail_warm: true,

@@ -1339,7 +1339,10 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2), "{o:?}");
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("--blend: `cubic`") && err.contains("linear-head"), "{err}");
+    assert!(
+        err.contains("--blend: `cubic`") && err.contains("linear-head"),
+        "{err}"
+    );
     assert!(!tmp("never.csv").exists());
     // refusals, nothing written
     let s = set.display();

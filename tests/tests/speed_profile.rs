@@ -137,14 +137,17 @@ fn against_fe(
         t_fe.elapsed().as_secs_f64()
     );
     let fe_at_steps: Vec<Vec<f64>> = fe.w_m.iter().step_by(r).take(steps).cloned().collect();
-    [SpeedBlend::Nearest, SpeedBlend::Linear, SpeedBlend::LinearHead]
-        .into_iter()
-        .map(|blend| {
-            let run =
-                run_speed_kernel(&set, blend, None, profile, steps, load).expect("kernel run");
-            (blend, rel_rms_window(&run.run.w_m, &fe_at_steps, n0))
-        })
-        .collect()
+    [
+        SpeedBlend::Nearest,
+        SpeedBlend::Linear,
+        SpeedBlend::LinearHead,
+    ]
+    .into_iter()
+    .map(|blend| {
+        let run = run_speed_kernel(&set, blend, None, profile, steps, load).expect("kernel run");
+        (blend, rel_rms_window(&run.run.w_m, &fe_at_steps, n0))
+    })
+    .collect()
 }
 
 /// Relative RMS per load over `[t0, t1]` s of `w[n][k]` against `reference[n][k]`.
@@ -212,14 +215,18 @@ fn against_direct(
         .iter()
         .zip(&direct)
         .map(|(load, reference)| {
-            [SpeedBlend::Nearest, SpeedBlend::Linear, SpeedBlend::LinearHead]
-                .into_iter()
-                .map(|blend| {
-                    let run = run_speed_kernel(&table_set, blend, None, profile, steps, *load)
-                        .expect("kernel run");
-                    (blend, rel_rms_window(&run.run.w_m, reference, n0))
-                })
-                .collect()
+            [
+                SpeedBlend::Nearest,
+                SpeedBlend::Linear,
+                SpeedBlend::LinearHead,
+            ]
+            .into_iter()
+            .map(|blend| {
+                let run = run_speed_kernel(&table_set, blend, None, profile, steps, *load)
+                    .expect("kernel run");
+                (blend, rel_rms_window(&run.run.w_m, reference, n0))
+            })
+            .collect()
         })
         .collect()
 }
