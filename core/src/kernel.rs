@@ -196,7 +196,8 @@ impl<'a> TailLane<'a> {
     #[inline(always)]
     fn new(kernel: &'a Kernel<'_>, slot: &'a mut [f32], x: f32) -> Self {
         let m = kernel.modes.len();
-        let (sr, si) = slot.get_mut(..2 * m).unwrap_or(&mut []).split_at_mut(m);
+        let states = slot.get_mut(..2 * m).unwrap_or(&mut []);
+        let (sr, si) = states.split_at_mut(m.min(states.len()));
         Self {
             zr: kernel.modes.poles_re,
             zi: kernel.modes.poles_im,
