@@ -15,10 +15,11 @@
 //! (their poles differ, so each table has its own). The output is that of the
 //! table nearest to v ([`SpeedBlend::Nearest`], the cost of a constant-speed
 //! step plus one tail update), or the two blended linearly in v
-//! ([`SpeedBlend::Linear`], about twice the cost), or heads linear in v
-//! blended ahead of use into a small cache in the state with the nearer
-//! table's tail ([`SpeedBlend::LinearHead`], about the cost of `Nearest`).
-//! A table that enters the
+//! ([`SpeedBlend::Linear`], about twice the cost), or heads linear in v from
+//! a cache of the whole blended head in the state, re-blended round-robin,
+//! with the nearer table's tail ([`SpeedBlend::LinearHead`], the cost of
+//! `Nearest` plus a fixed share of the head re-blended each step). A table
+//! that enters the
 //! bracket mid-run starts with an empty tail; until it has seen its whole
 //! memory it is used only if the other bracket table is no better off
 //! ([`SpeedStep::tail_warm`] says so).
