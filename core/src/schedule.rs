@@ -498,9 +498,7 @@ impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
         loads: [f32; N],
         travelled_m: f32,
     ) -> Result<([f32; N], SpeedStep), KernelError> {
-        let mut out = [0.0; N];
-        let step = schedule.step(&mut self.view(), &loads, travelled_m, &mut out)?;
-        Ok((out, step))
+        array_step(schedule, &mut self.view(), loads, travelled_m)
     }
 }
 
@@ -528,10 +526,8 @@ impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
 /// ```
 #[derive(Clone, Debug)]
 pub struct SpeedHeadState<const N: usize, const R: usize, const M: usize, const C: usize> {
-    ring: [[f32; R]; N],
-    tails: [[[[f32; M]; 2]; N]; 2],
+    state: SpeedState<N, R, M>,
     heads: [f32; C],
-    cursor: SpeedCursor,
 }
 
 impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedHeadState<N, R, M, C> {
@@ -555,16 +551,14 @@ impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedHeadSt
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn new(schedule: &SpeedKernel<'_, '_>) -> Result<Self, KernelError> {
-        schedule.shape(N, R, M)?;
+        let state = SpeedState::new(schedule)?;
         let needed = schedule.head_cache_len();
         if C != needed {
             return Err(KernelError::HeadCacheMismatch { needed, len: C });
         }
         Ok(Self {
-            ring: [[0.0; R]; N],
-            tails: [[[[0.0; M]; 2]; N]; 2],
+            state,
             heads: [0.0; C],
-            cursor: SpeedCursor::default(),
         })
     }
 
@@ -586,17 +580,8 @@ impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedHeadSt
     /// ```
     pub fn view(&mut self) -> SpeedStateView<'_> {
         SpeedStateView {
-            ring: self.ring.as_flattened_mut(),
-            tails: self
-                .tails
-                .as_flattened_mut()
-                .as_flattened_mut()
-                .as_flattened_mut(),
-            cursor: &mut self.cursor,
-            loads: N,
-            ring_len: R,
-            mode_capacity: M,
             heads: &mut self.heads,
+            ..self.state.view()
         }
     }
 
@@ -615,7 +600,7 @@ impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedHeadSt
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn cursor(&self) -> &SpeedCursor {
-        &self.cursor
+        self.state.cursor()
     }
 
     /// One step ([`SpeedKernel::step`]) with array loads and outputs.
@@ -640,9 +625,7 @@ impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedHeadSt
         loads: [f32; N],
         travelled_m: f32,
     ) -> Result<([f32; N], SpeedStep), KernelError> {
-        let mut out = [0.0; N];
-        let step = schedule.step(&mut self.view(), &loads, travelled_m, &mut out)?;
-        Ok((out, step))
+        array_step(schedule, &mut self.view(), loads, travelled_m)
     }
 }
 
@@ -1641,6 +1624,18 @@ struct Choice<'k, 't> {
     step: SpeedStep,
 }
 
+/// [`SpeedKernel::step`] with array loads and outputs (the const-generic states' `step`).
+fn array_step<const N: usize>(
+    schedule: &SpeedKernel<'_, '_>,
+    view: &mut SpeedStateView<'_>,
+    loads: [f32; N],
+    travelled_m: f32,
+) -> Result<([f32; N], SpeedStep), KernelError> {
+    let mut out = [0.0; N];
+    let step = schedule.step(view, &loads, travelled_m, &mut out)?;
+    Ok((out, step))
+}
+
 /// The default period of a full re-blend of the [`SpeedBlend::LinearHead`]
 /// cache, s: at 1.5 m/s² the weights' speed lags by ≤ 0.06 m/s.
 const DEFAULT_HEAD_REFRESH_S: f64 = 0.04;
@@ -2126,7 +2121,7 @@ mod tests {
             a.step(&linear, loads, 1.7e-2).unwrap();
             b.step(&linear, loads, 1.7e-2).unwrap();
         }
-        assert_eq!(b.cursor.heads_blended, 0);
+        assert_eq!(b.cursor().heads_blended, 0);
         let speeds = |n: usize| match (n / 50) % 4 {
             0 => 3.0e-2, // 300 m/s (the top), then jumps
             1 => 1.0e-2,
@@ -2141,7 +2136,7 @@ mod tests {
                 let before = *b.cursor();
                 let (w_a, _) = a.step(&linear, loads, travelled).unwrap();
                 let (w_b, _) = b.step(&head, loads, travelled).unwrap();
-                let blended = b.cursor.heads_blended - before.heads_blended;
+                let blended = b.cursor().heads_blended - before.heads_blended;
                 assert!(b.cursor().heads_primed());
                 offset = (offset + chunk) % C;
                 assert_eq!(b.cursor().head_offset(), offset, "step {n}");
@@ -2168,13 +2163,13 @@ mod tests {
         // goes on with the chunk
         let crawl = head.with_standstill_below(50.0);
         b.step(&crawl, [1e4, 5e3], 1.5e-2).unwrap(); // primes after the reset
-        let before = b.cursor.heads_blended;
+        let before = b.cursor().heads_blended;
         for _ in 0..100 {
             b.step(&crawl, [1e4, 5e3], 4e-3).unwrap(); // 40 m/s: a standstill here
         }
-        assert_eq!(b.cursor.heads_blended, before);
+        assert_eq!(b.cursor().heads_blended, before);
         b.step(&crawl, [1e4, 5e3], 1.5e-2).unwrap();
-        assert_eq!(b.cursor.heads_blended - before, chunk as u64);
+        assert_eq!(b.cursor().heads_blended - before, chunk as u64);
     }
 
     /// `LinearHead` without a head cache (or with one of another length) is

@@ -1289,24 +1289,19 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         );
     }
     // heads linear in speed from the state's cache, the nearer table's tail
+    let ramp_with = |blend: &str, out: &std::path::Path| {
+        railgreen()
+            .args(["simulate", "--table"])
+            .arg(&set)
+            .args(["--speed-profile", "ramp:from=20,to=30,accel=50"])
+            .args(["--load", "constant:1000", "--duration", "0.3"])
+            .args(["--blend", blend, "--out"])
+            .arg(out)
+            .output()
+            .unwrap()
+    };
     let csv3 = tmp("set_ramp_linear_head.csv");
-    let o = railgreen()
-        .args(["simulate", "--table"])
-        .arg(&set)
-        .args([
-            "--speed-profile",
-            "ramp:from=20,to=30,accel=50",
-            "--load",
-            "constant:1000",
-            "--duration",
-            "0.3",
-            "--blend",
-            "linear-head",
-            "--out",
-        ])
-        .arg(&csv3)
-        .output()
-        .unwrap();
+    let o = ramp_with("linear-head", &csv3);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let rows3: Vec<Vec<f64>> = std::fs::read_to_string(&csv3)
         .unwrap()
@@ -1320,23 +1315,7 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         assert!(close(a[1], b[1]) && a[2] == b[2], "{a:?} vs {b:?}");
         assert!((a[6] - b[6]).abs() <= 5e-2 * a[6].abs(), "{a:?} vs {b:?}");
     }
-    let o = railgreen()
-        .args(["simulate", "--table"])
-        .arg(&set)
-        .args([
-            "--speed-profile",
-            "ramp:from=20,to=30,accel=50",
-            "--load",
-            "constant:1000",
-            "--duration",
-            "0.3",
-            "--blend",
-            "cubic",
-            "--out",
-        ])
-        .arg(tmp("never.csv"))
-        .output()
-        .unwrap();
+    let o = ramp_with("cubic", &tmp("never.csv"));
     assert_eq!(o.status.code(), Some(2), "{o:?}");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
