@@ -1419,6 +1419,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
 
     /// After a moving [`SpeedBlend::LinearHead`] output: re-blends the next
     /// fixed chunk of the cache, round-robin, at the tick's speed.
+    #[inline(always)]
     fn blend_ahead(&self, state: &mut SpeedStateView<'_>, plan: &Plan) {
         self.ensure_heads(state, plan);
         let len = state.heads.len();
@@ -1435,6 +1436,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
 
     /// Blends cache weights `start..start + n` (index ((p·N + k)·N + i)·H + l,
     /// the tables' own order) at the speed weight of the tick's bracket.
+    #[inline(always)]
     fn blend_heads(&self, state: &mut SpeedStateView<'_>, plan: &Plan, start: usize, n: usize) {
         if let (Some(a), Some(b), Some(out)) = (
             self.kernels.get(plan.lo),
