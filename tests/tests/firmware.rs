@@ -583,7 +583,7 @@ fn firmware_estimator_matches_host_bit_for_bit() {
 }
 
 /// The `LinearHead` speed step's ratio to the constant-speed step on the
-/// M7, as measured on the paper set at 50 m/s (13,561 vs 11,244
+/// M7, as measured on the paper set at 50 m/s (13,571 vs 11,254
 /// instructions: 1.206×, the default full re-blend of the head cache every
 /// 40 ms, 24 weights a step), plus a margin: a regression guard, not a
 /// budget (issue 14's 1.2× is missed by 0.6 %; with an 80 ms refresh it is
