@@ -368,11 +368,13 @@ pub fn speed_report(pairs: &[PairError], frequency_hz: f64, accuracy: f64) -> St
         } else {
             f64::INFINITY
         };
-        // linear-head: the tails' half difference grows ∝ step, like nearest's
-        let linear_head_step = if linear_head > 0.0 {
-            step * accuracy / linear_head
-        } else {
-            f64::INFINITY
+        // linear-head: the tails' half difference a grows ∝ step, the linear
+        // part b ∝ step²: the step ratio x with a·x + b·x² = accuracy
+        let a = worst(|p| p.linear_head - p.linear);
+        let linear_head_step = match (a > 0.0, linear > 0.0) {
+            (_, true) => step * (-a + (a * a + 4.0 * linear * accuracy).sqrt()) / (2.0 * linear),
+            (true, false) => step * accuracy / a,
+            (false, false) => f64::INFINITY,
         };
         text += &format!(
             "\n  worst: nearest {nearest:.2e}, linear {linear:.2e}, linear-head {linear_head:.2e} at steps ≤ \
@@ -381,4 +383,40 @@ pub fn speed_report(pairs: &[PairError], frequency_hz: f64, accuracy: f64) -> St
         );
     }
     text
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::indexing_slicing)]
+mod tests {
+    use super::*;
+
+    /// A pair at a 10 m/s step whose errors are given.
+    fn pair(nearest: f64, linear: f64, tail: f64) -> PairError {
+        PairError {
+            speeds_m_per_s: (20.0, 30.0),
+            harmonic_difference: 2.0 * nearest,
+            head_difference: 0.0,
+            tail_difference: tail,
+            static_difference: 0.0,
+            nearest,
+            linear,
+            linear_head: linear + 0.5 * tail,
+        }
+    }
+
+    /// The suggested steps: nearest ∝ step, linear ∝ step², linear-head
+    /// the root of a·x + b·x² = accuracy (x the step ratio).
+    #[test]
+    fn the_report_scales_each_output_by_its_own_law() {
+        // nearest 2e-2 → 5 m/s; linear 4e-3 → 10·√(1e-2/4e-3) = 15.81 m/s;
+        // linear-head: a = 6e-3, b = 4e-3: x = (−6e-3 + √(3.6e-5 + 1.6e-4))/8e-3 = 1.0000 → 10 m/s
+        let text = speed_report(&[pair(2e-2, 4e-3, 1.2e-2)], 1067.0, 1e-2);
+        assert!(text.contains("≤ 5.00 m/s (nearest)"), "{text}");
+        assert!(text.contains("≤ 15.81 m/s (linear)"), "{text}");
+        assert!(text.contains("≤ 10.00 m/s (linear-head)"), "{text}");
+        // no curvature (two speeds): linear-head ∝ step
+        let text = speed_report(&[pair(2e-2, 0.0, 1e-2)], 1067.0, 1e-2);
+        assert!(text.contains("≤ 20.00 m/s (linear-head)"), "{text}");
+        assert!(text.contains("≤ inf m/s (linear)"), "{text}");
+    }
 }
