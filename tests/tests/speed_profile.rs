@@ -462,6 +462,40 @@ fn flash_set_ramps_1067hz_n2_against_fe() {
     }
 }
 
+/// Constant speeds midway between neighbouring nodes of the 2 MiB set, where
+/// the speed-step report's estimate of `LinearHead` is largest (1.05e-2 at
+/// 47.2..55.7 m/s, the linear estimate plus half the tails' difference, an
+/// upper bound): each blend against the direct convolution at that speed
+/// (harmonic 1067 Hz, 32 steps per period, reference memory 0.25 s, 32
+/// sources per bay), and the nearer table alone at its own speed for the
+/// tables' own error. `--ignored` (minutes).
+#[test]
+#[ignore]
+fn flash_set_midway_constant_speeds_1067hz_n2_against_direct() {
+    let dt = 1.0 / (32.0 * 1067.0);
+    let h = harmonic(1067.0, dt);
+    let loads: [&dyn Fn(usize, usize) -> f64; 1] = [&h];
+    for pair in [[10.0, 14.4], [47.2, 55.7], [74.4, 90.0]] {
+        let v = 0.5 * (pair[0] + pair[1]);
+        let set = set_stored(&pair, 1067.0, 32.0, Storage::F32);
+        let midway = SpeedProfile::Points(vec![(0.0, v)]);
+        let e = against_direct(&set, &midway, &loads, 0.25, 32, (0.3, 0.6));
+        report(
+            &format!("constant {v} m/s between {pair:?}, vs direct"),
+            &e[0],
+        );
+        let own = SpeedProfile::Points(vec![(0.0, pair[0])]);
+        let e0 = against_direct(&set, &own, &loads, 0.25, 32, (0.3, 0.6));
+        report(
+            &format!("constant {} m/s (a node), vs direct", pair[0]),
+            &e0[0],
+        );
+        for (_, x) in e.iter().chain(&e0).flatten() {
+            assert!(x.iter().all(|v| v.is_finite()));
+        }
+    }
+}
+
 /// Full size against the direct convolution (32 steps per period, reference
 /// memory 0.3 s, 128 grid sources per bay) at 1067 Hz, harmonic and seeded
 /// random loads, for each `(set, tag, profile, end of the window in s)`.
