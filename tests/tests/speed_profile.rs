@@ -468,14 +468,16 @@ fn flash_set_ramps_1067hz_n2_against_fe() {
 /// upper bound): each blend against the direct convolution at that speed
 /// (harmonic 1067 Hz, 32 steps per period, reference memory 0.25 s, 32
 /// sources per bay), and the nearer table alone at its own speed for the
-/// tables' own error. `--ignored` (minutes).
+/// tables' own error. `--ignored` (about 25 minutes).
 #[test]
 #[ignore]
 fn flash_set_midway_constant_speeds_1067hz_n2_against_direct() {
     let dt = 1.0 / (32.0 * 1067.0);
     let h = harmonic(1067.0, dt);
     let loads: [&dyn Fn(usize, usize) -> f64; 1] = [&h];
-    for pair in [[10.0, 14.4], [47.2, 55.7], [74.4, 90.0]] {
+    // the lowest gap, the two with the largest estimate, a middle one, the widest
+    let gaps = [[10.0, 14.4], [14.4, 20.6], [37.3, 47.2], [47.2, 55.7], [74.4, 90.0]];
+    for pair in gaps {
         let v = 0.5 * (pair[0] + pair[1]);
         let set = set_stored(&pair, 1067.0, 32.0, Storage::F32);
         let midway = SpeedProfile::Points(vec![(0.0, v)]);
