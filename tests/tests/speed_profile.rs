@@ -476,7 +476,13 @@ fn flash_set_midway_constant_speeds_1067hz_n2_against_direct() {
     let h = harmonic(1067.0, dt);
     let loads: [&dyn Fn(usize, usize) -> f64; 1] = [&h];
     // the lowest gap, the two with the largest estimate, a middle one, the widest
-    let gaps = [[10.0, 14.4], [14.4, 20.6], [37.3, 47.2], [47.2, 55.7], [74.4, 90.0]];
+    let gaps = [
+        [10.0, 14.4],
+        [14.4, 20.6],
+        [37.3, 47.2],
+        [47.2, 55.7],
+        [74.4, 90.0],
+    ];
     for pair in gaps {
         let v = 0.5 * (pair[0] + pair[1]);
         let set = set_stored(&pair, 1067.0, 32.0, Storage::F32);
