@@ -151,21 +151,6 @@ fn blend_seg<A: Weight, B: Weight>(
     }
 }
 
-/// [`blend_seg`] for two f32 tables: `out_j = (1 − g)·a_j + g·b_j` without
-/// the unit scales (two multiplies fewer per weight on the M7; the same
-/// bits, as x·1 = x).
-#[inline(always)]
-fn blend_seg_f32(a: Option<&[f32]>, b: Option<&[f32]>, g: f32, out: &mut [f32]) {
-    let (a, b) = (a.unwrap_or(&[]), b.unwrap_or(&[]));
-    let h = 1.0 - g;
-    if a.len() < out.len() || b.len() < out.len() {
-        out.fill(0.0);
-    }
-    for ((o, &a), &b) in out.iter_mut().zip(a).zip(b) {
-        *o = h * a + g * b;
-    }
-}
-
 /// Sum of the lanes, `(s0 + s2) + (s1 + s3)`: halves lane by lane first,
 /// which keeps the accumulators in their vector layout on the host.
 #[inline(always)]
@@ -704,7 +689,7 @@ impl<'t> Kernel<'t> {
     pub(crate) fn blend_head_into(a: &Self, b: &Self, g: f32, start: usize, out: &mut [f32]) {
         let span = start..start.saturating_add(out.len());
         if let (Payload::F32(wa), Payload::F32(wb)) = (a.table.payload(), b.table.payload()) {
-            blend_seg_f32(wa.get(span.clone()), wb.get(span), g, out);
+            blend_seg(1.0, wa.get(span.clone()), 1.0, wb.get(span), g, out);
             return;
         }
         let h = a.lags.max(1);
@@ -718,7 +703,7 @@ impl<'t> Kernel<'t> {
             let scale = |scales: &[f32]| scales.get(r).copied().unwrap_or(0.0);
             match (a.table.payload(), b.table.payload()) {
                 (Payload::F32(wa), Payload::F32(wb)) => {
-                    blend_seg_f32(wa.get(lags.clone()), wb.get(lags), g, seg)
+                    blend_seg(1.0, wa.get(lags.clone()), 1.0, wb.get(lags), g, seg)
                 }
                 (Payload::F32(wa), Payload::I16 { scales, values }) => blend_seg(
                     1.0,
