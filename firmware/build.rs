@@ -1,7 +1,8 @@
 //! Puts `memory.x` on the linker search path for cortex-m-rt's `link.x`, and
 //! embeds the table named by `RAILGREEN_TABLE` (default `tables/small.rgt`):
 //! copies it to `OUT_DIR/table.rgt` and writes its shape (N, P, R = 2·H, M)
-//! and the step count (`RAILGREEN_STEPS`, default 300) to `OUT_DIR/shape.rs`.
+//! and the step count (`RAILGREEN_STEPS`, default 300) to `OUT_DIR/shape.rs`,
+//! with the `linear-head` refresh period `RAILGREEN_HEAD_REFRESH_MS` (ms, default core's).
 //! A table set (`.rgs`, for the feature `speed`) is embedded whole; its
 //! shape is its first table's, M the most modes of any, S its speed count.
 use std::{env, fs, path::PathBuf};
@@ -17,6 +18,7 @@ fn main() {
     println!("cargo:rerun-if-changed=memory.x");
     println!("cargo:rerun-if-env-changed=RAILGREEN_TABLE");
     println!("cargo:rerun-if-env-changed=RAILGREEN_STEPS");
+    println!("cargo:rerun-if-env-changed=RAILGREEN_HEAD_REFRESH_MS");
     let table = env::var("RAILGREEN_TABLE").unwrap_or_else(|_| "tables/small.rgt".into());
     println!("cargo:rerun-if-changed={table}");
     let bytes = fs::read(&table).unwrap_or_else(|e| panic!("RAILGREEN_TABLE={table}: {e}"));
@@ -50,6 +52,20 @@ fn main() {
         .ok()
         .map(|s| s.parse().expect("RAILGREEN_STEPS: a step count"))
         .unwrap_or(300);
+    // `linear-head`'s refresh period (ms), or core's default
+    let refresh = match env::var("RAILGREEN_HEAD_REFRESH_MS") {
+        Ok(ms) => {
+            let ms: f64 = ms
+                .parse()
+                .expect("RAILGREEN_HEAD_REFRESH_MS: a period in ms");
+            assert!(
+                ms.is_finite() && ms > 0.0,
+                "RAILGREEN_HEAD_REFRESH_MS={ms}: expected > 0"
+            );
+            format!("Some({:e})", ms * 1e-3)
+        }
+        Err(_) => "None".into(),
+    };
     fs::write(out.join("table.rgt"), &bytes).expect("copy table");
     fs::write(
         out.join("shape.rs"),
@@ -59,7 +75,9 @@ fn main() {
              /// Ring samples per load, 2·H.\npub const R: usize = {};\n\
              /// Tail modes M of the embedded table.\npub const M: usize = {m};\n\
              /// Steps run.\npub const STEPS: u64 = {steps};\n\
-             /// Tables embedded (a table set has several).\npub const S: usize = {};\n",
+             /// Tables embedded (a table set has several).\npub const S: usize = {};\n\
+             /// `linear-head`: the head cache's refresh period, s (None: core's default).\n\
+             pub const HEAD_REFRESH_S: Option<f64> = {refresh};\n",
             2 * h,
             tables.len()
         ),

@@ -799,11 +799,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             q_min - q_min / 100_000,
             q_max.saturating_add(q_max / 100_000),
         );
-        // A whole re-blend of the head cache every 40 ms by default
-        // (rounded; `as` saturates, and chunk_for takes at least one step).
-        let steps = (DEFAULT_HEAD_REFRESH_S / t0.dt_s() + 0.5) as u32;
-        schedule.head_chunk = schedule.chunk_for(steps);
-        Ok(schedule)
+        // A whole re-blend of the head cache every 40 ms by default.
+        Ok(schedule.with_head_refresh_s(DEFAULT_HEAD_REFRESH_S))
     }
 
     /// The same schedule with output `blend`.
@@ -867,6 +864,33 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             head_chunk: self.chunk_for(steps),
             ..self
         }
+    }
+
+    /// The same schedule with the [`SpeedBlend::LinearHead`] cache re-blended
+    /// in full every `period_s` seconds of steps: the steps of the tables'
+    /// dt nearest to it, at least 1 (so a period up to one step, or one
+    /// that is not a positive number, re-blends every step); see
+    /// [`Self::with_head_refresh_steps`]. The default is 0.04 s: at
+    /// 1.5 m/s² the weights' speed then lags the train's by ≤ 0.06 m/s.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?; // P·N·N·H = 4 weights, dt = 0.1 ms
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// assert_eq!(schedule.with_head_refresh_s(0.2e-3).head_weights_per_step(), 2); // 2 steps
+    /// assert_eq!(schedule.with_head_refresh_s(0.0).head_weights_per_step(), 4); // every step
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn with_head_refresh_s(self, period_s: f64) -> Self {
+        let dt = self.kernels.first().map_or(0.0, |k| k.table().dt_s());
+        // rounded; `as` saturates (NaN to 0) and chunk_for takes at least one step
+        let steps = (period_s / dt + 0.5) as u32;
+        self.with_head_refresh_steps(steps)
     }
 
     /// Weights per step for a full re-blend in `steps` steps (1 ..= the cache).
@@ -1640,7 +1664,11 @@ fn array_step<const N: usize>(
 
 /// The default period of a full re-blend of the [`SpeedBlend::LinearHead`]
 /// cache, s: at 1.5 m/s² the weights' speed lags by ≤ 0.06 m/s.
-const DEFAULT_HEAD_REFRESH_S: f64 = 0.04;
+///
+/// ```
+/// assert_eq!(railgreen_core::schedule::DEFAULT_HEAD_REFRESH_S, 0.04);
+/// ```
+pub const DEFAULT_HEAD_REFRESH_S: f64 = 0.04;
 
 /// The [`SpeedStep`] of a standstill tick (the lowest table's static response).
 const STANDSTILL: SpeedStep = SpeedStep {

@@ -144,7 +144,10 @@ fn run_speed() -> ! {
         }
     }
     let schedule = match SpeedKernel::new(&kernels).map(|k| k.with_blend(BLEND)) {
-        Ok(k) => k,
+        Ok(k) => match shape::HEAD_REFRESH_S {
+            Some(t) => k.with_head_refresh_s(t),
+            None => k,
+        },
         Err(e) => {
             hprintln!("error schedule {}", e);
             fail()
@@ -165,9 +168,10 @@ fn run_speed() -> ! {
     // midway between the first two speeds: both bracket tails live
     let travelled = (0.5 * (v0 + v1) * dt) as f32;
     hprintln!(
-        "railgreen-firmware speeds={} blend={:?} n={} m={} travelled_bits={:08x} state_bytes={}",
+        "railgreen-firmware speeds={} blend={:?} head_weights_per_step={} n={} m={} travelled_bits={:08x} state_bytes={}",
         set.n_speeds(),
         BLEND,
+        schedule.head_weights_per_step(),
         set.n_loads(),
         M,
         travelled.to_bits(),

@@ -1289,33 +1289,117 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         );
     }
     // heads linear in speed from the state's cache, the nearer table's tail
-    let ramp_with = |blend: &str, out: &std::path::Path| {
+    let ramp_with = |flags: &[&str], out: &std::path::Path| {
         railgreen()
             .args(["simulate", "--table"])
             .arg(&set)
             .args(["--speed-profile", "ramp:from=20,to=30,accel=50"])
             .args(["--load", "constant:1000", "--duration", "0.3"])
-            .args(["--blend", blend, "--out"])
+            .args(flags)
+            .arg("--out")
             .arg(out)
             .output()
             .unwrap()
     };
+    let read_rows = |path: &std::path::Path| -> Vec<Vec<f64>> {
+        std::fs::read_to_string(path)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect()
+    };
     let csv3 = tmp("set_ramp_linear_head.csv");
-    let o = ramp_with("linear-head", &csv3);
+    let o = ramp_with(&["--blend", "linear-head"], &csv3);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let rows3: Vec<Vec<f64>> = std::fs::read_to_string(&csv3)
-        .unwrap()
+    // the default refresh: the whole cache in at most 40 ms
+    let err = String::from_utf8_lossy(&o.stderr);
+    let note = err
         .lines()
-        .skip(1)
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
+        .find(|l| l.contains("linear-head: head cache"))
+        .unwrap();
+    let every_ms: f64 = note
+        .split("every ")
+        .nth(1)
+        .unwrap()
+        .trim_end_matches(" ms")
+        .parse()
+        .unwrap();
+    // (a small cache, one weight a step, is renewed sooner)
+    assert!(every_ms > 0.0 && every_ms <= 40.1, "{note}");
+    let rows3 = read_rows(&csv3);
     assert_eq!(rows3.len(), rows.len());
     for (a, b) in rows.iter().zip(&rows3) {
         // same positions and speeds; the deflection within a few % of linear's
         assert!(close(a[1], b[1]) && a[2] == b[2], "{a:?} vs {b:?}");
         assert!((a[6] - b[6]).abs() <= 5e-2 * a[6].abs(), "{a:?} vs {b:?}");
     }
-    let o = ramp_with("cubic", &tmp("never.csv"));
+    // --head-refresh-ms: a re-blend of the whole cache every step follows the
+    // ramp more closely than every 40 ms: the outputs differ, within 1 %
+    let csv4 = tmp("set_ramp_linear_head_fast.csv");
+    let dt_ms = rows3.iter().find(|r| r[0] > 0.0).unwrap()[0] * 1e3; // time_s of step 1
+    let every_step = format!("{dt_ms}");
+    let o = ramp_with(
+        &["--blend", "linear-head", "--head-refresh-ms", &every_step],
+        &csv4,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let note = err
+        .lines()
+        .find(|l| l.contains("linear-head: head cache"))
+        .unwrap();
+    let len: usize = note
+        .split("cache of ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        note.contains(&format!(", {len} re-blended a step")),
+        "{note}"
+    );
+    let rows4 = read_rows(&csv4);
+    let differ = rows3
+        .iter()
+        .zip(&rows4)
+        .filter(|(a, b)| a[6] != b[6])
+        .count();
+    assert!(
+        differ > rows3.len() / 4,
+        "{differ} of {} rows differ",
+        rows3.len()
+    );
+    for (a, b) in rows3.iter().zip(&rows4) {
+        assert!((a[6] - b[6]).abs() <= 1e-2 * a[6].abs(), "{a:?} vs {b:?}");
+    }
+    for (flags, says) in [
+        (
+            ["--blend", "linear", "--head-refresh-ms", "40"],
+            "only for --blend linear-head",
+        ),
+        (
+            ["--blend", "linear-head", "--head-refresh-ms", "0"],
+            "at least one time step",
+        ),
+        (
+            ["--blend", "linear-head", "--head-refresh-ms", "NaN"],
+            "at least one time step",
+        ),
+    ] {
+        let o = ramp_with(&flags, &tmp("never.csv"));
+        assert_eq!(o.status.code(), Some(2), "{o:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("--head-refresh-ms") && err.contains(says),
+            "{err}"
+        );
+        assert!(!tmp("never.csv").exists());
+    }
+    let o = ramp_with(&["--blend", "cubic"], &tmp("never.csv"));
     assert_eq!(o.status.code(), Some(2), "{o:?}");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -1485,8 +1569,34 @@ fn interact_runs_a_table_set_along_a_speed_profile() {
     let last = rows.iter().rev().find(|r| r[1] == 0.0).unwrap();
     assert!((last[2] - 5.0).abs() < 0.01, "{last:?}");
     assert!(rows.iter().all(|r| force(r).is_finite() && force(r) > 0.0));
+    // linear-head with its cache renewed every millisecond: close to linear
+    let rows_head = run(
+        &set,
+        &[
+            "--speed-profile".into(),
+            "ramp:from=20,to=30,accel=50".into(),
+            "--blend".into(),
+            "linear-head".into(),
+            "--head-refresh-ms".into(),
+            "1".into(),
+        ],
+        &tmp("interact_ramp_head.csv"),
+    );
+    assert_eq!(rows_head.len(), rows.len());
+    for (a, b) in rows.iter().zip(&rows_head) {
+        assert!(
+            (force(a) - force(b)).abs() <= 5e-2 * dynamic,
+            "{a:?} vs {b:?}"
+        );
+    }
     let (s, o) = (set.display(), tmp("interact_never.csv"));
     let o = o.display();
+    fails_with(
+        &format!(
+            "interact --table {s} --roughness {rough} --duration 0.2 --speed-profile ramp:from=20,to=30,accel=50 --head-refresh-ms 40 --out {o}"
+        ),
+        "--head-refresh-ms: only for --blend linear-head",
+    );
     fails_with(
         &format!(
             "interact --table {s} --roughness {rough} --duration 0.2 --speed-profile ramp:from=20,to=40,accel=50 --out {o}"

@@ -13,7 +13,7 @@
 use railgreen_core::{SpeedBlend, Storage, TableSet};
 use railgreen_precompute::Track;
 use railgreen_precompute::run::simulate::AlignedBytes;
-use railgreen_precompute::run::speed::{SpeedProfile, run_speed_kernel};
+use railgreen_precompute::run::speed::{SpeedOptions, SpeedProfile, run_speed_kernel};
 use railgreen_precompute::table::scenario::Scenario;
 use railgreen_precompute::table::set::encode_table_set;
 use railgreen_precompute::verify::along::direct_convolution_along;
@@ -144,7 +144,8 @@ fn against_fe(
     ]
     .into_iter()
     .map(|blend| {
-        let run = run_speed_kernel(&set, blend, None, profile, steps, load).expect("kernel run");
+        let run = run_speed_kernel(&set, &SpeedOptions::new(blend), profile, steps, load)
+            .expect("kernel run");
         (blend, rel_rms_window(&run.run.w_m, &fe_at_steps, n0))
     })
     .collect()
@@ -222,8 +223,9 @@ fn against_direct(
             ]
             .into_iter()
             .map(|blend| {
-                let run = run_speed_kernel(&table_set, blend, None, profile, steps, *load)
-                    .expect("kernel run");
+                let run =
+                    run_speed_kernel(&table_set, &SpeedOptions::new(blend), profile, steps, *load)
+                        .expect("kernel run");
                 (blend, rel_rms_window(&run.run.w_m, reference, n0))
             })
             .collect()

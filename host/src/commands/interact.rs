@@ -1,5 +1,6 @@
 //! `railgreen interact`: wheels on Hertz springs riding the table kernel over a roughness (the coupled wheel–rail run).
 
+use super::speed_run::SpeedArgs;
 use crate::CliError;
 use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
@@ -18,16 +19,8 @@ pub struct Args {
     /// `precompute --speeds`) run along --speed-profile; its loads are the wheels.
     #[arg(long)]
     table: PathBuf,
-    /// Speed history of a table set's run: `ramp:from=V0,to=V1,accel=A`
-    /// (m/s, m/s, m/s²) or `csv:FILE` with columns `time_s,speed_m_per_s`;
-    /// the run starts in static equilibrium at the first speed.
-    #[arg(long)]
-    speed_profile: Option<String>,
-    /// How a table set's kernel takes the rail response from the two tables
-    /// around the current speed: `nearest`, `linear` (in speed) or
-    /// `linear-head` (heads linear in speed, the nearer table's tail).
-    #[arg(long, default_value = "nearest")]
-    blend: String,
+    #[command(flatten)]
+    speed: SpeedArgs,
     /// Wheels: a TOML file with one `[[wheel]]` per table load (`unsprung_mass_kg`,
     /// `static_load_n`, and `hertz_n_per_m1_5` or `wheel_radius_m` + `rail_head_radius_m`),
     /// or `default` (600 kg, 75 kN, 0.46 m wheel on a 0.3 m rail head: C = 9.43e10 N/m^1.5).
@@ -79,12 +72,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             .into_iter()
             .map(|p| ("--roughness", p)),
     );
-    if let Some(spec) = &a.speed_profile {
-        inputs.extend(
-            spec.strip_prefix("csv:")
-                .map(|f| ("--speed-profile", Path::new(f))),
-        );
-    }
+    inputs.extend(a.speed.input_file());
     check_outputs(&outputs, &inputs)?;
     let file = TableFile::read(&a.table)?;
     let is_set = file
@@ -93,8 +81,8 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     let (run, wheels, notes) = if is_set {
         run_along(a, &file)?
     } else {
-        if a.speed_profile.is_some() {
-            return Err(super::simulate::profile_needs_a_set(&a.table));
+        if a.speed.speed_profile.is_some() {
+            return Err(super::speed_run::profile_needs_a_set(&a.table));
         }
         let table = file.table(&a.table)?;
         let steps = super::simulate::steps_for(a.duration, table.dt_s(), table.n_loads())?;
@@ -158,14 +146,7 @@ fn run_along(
     a: &Args,
     file: &TableFile,
 ) -> Result<(CoupledRun, Vec<railgreen_core::Wheel>, Vec<String>), CliError> {
-    let sr = super::simulate::open_set_run(
-        file,
-        &a.table,
-        a.speed_profile.as_deref(),
-        &a.blend,
-        None,
-        a.duration,
-    )?;
+    let sr = super::speed_run::open_set_run(file, &a.table, &a.speed, None, a.duration)?;
     let (n, dt) = (sr.set.n_loads(), sr.set.dt_s());
     let (wheels, mut roughness) = wheels_and_roughness(a, n)?;
     let positions: Vec<f64> = sr
@@ -175,19 +156,20 @@ fn run_along(
         .unwrap_or_default();
     let t_end = (sr.steps - 1) as f64 * dt;
     let (_, v_max) = sr.profile.speed_range_m_per_s(t_end);
-    let notes = prepare_roughness_for(
+    let mut notes = prepare_roughness_for(
         &mut roughness,
         &positions,
         sr.profile.distance_m(t_end),
         v_max * dt,
     )
     .map_err(|e| CliError::input(format!("--roughness: {e}")))?;
+    notes.extend(sr.head_note.clone());
     let run = run_coupled_along(
         &sr.set,
         &wheels,
         &|x| roughness.at_m(x),
         &sr.profile,
-        sr.blend,
+        &sr.options,
         sr.steps - 1,
     )
     .map_err(|e| CliError::input(format!("coupled run: {e}")))?;

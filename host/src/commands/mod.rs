@@ -10,6 +10,7 @@ pub mod interact;
 pub mod precompute;
 pub mod receptance;
 pub mod simulate;
+pub mod speed_run;
 pub mod track_info;
 
 use crate::CliError;

@@ -5,9 +5,10 @@ use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
 use crate::table_file::TableFile;
 use railgreen_core::Harmonic;
-use railgreen_core::{SpeedBlend, TableSet};
 use railgreen_precompute::run::simulate::run_kernel;
-use railgreen_precompute::run::speed::{SpeedProfile, run_speed_kernel};
+use railgreen_precompute::run::speed::run_speed_kernel;
+
+use super::speed_run::{SetRun, SpeedArgs, open_set_run, profile_needs_a_set};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `simulate`.
@@ -17,18 +18,8 @@ pub struct Args {
     /// `precompute --speeds`) run along --speed-profile.
     #[arg(long)]
     table: PathBuf,
-    /// Speed history of a table set's run: `ramp:from=V0,to=V1,accel=A`
-    /// (m/s, m/s, m/s²) or `csv:FILE` with columns `time_s,speed_m_per_s`
-    /// (linear between rows, constant after the last).
-    #[arg(long)]
-    speed_profile: Option<String>,
-    /// How a table set's kernel takes the output from the two tables around
-    /// the current speed: `nearest` (cost of a constant-speed step plus a
-    /// second tail update), `linear` (in speed; twice the dot products) or
-    /// `linear-head` (heads linear in speed from a cache in the state,
-    /// re-blended round-robin, with the nearer table's tail: one dot product).
-    #[arg(long, default_value = "nearest")]
-    blend: String,
+    #[command(flatten)]
+    speed: SpeedArgs,
     /// With a table set: speeds below this (m/s) are a standstill (static
     /// response) instead of an error [default: only a speed of exactly 0].
     #[arg(long)]
@@ -326,12 +317,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     outputs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
     let mut inputs = vec![("--table", a.table.as_path())];
     inputs.extend(super::load_files(&a.load));
-    if let Some(spec) = &a.speed_profile {
-        inputs.extend(
-            spec.strip_prefix("csv:")
-                .map(|f| ("--speed-profile", Path::new(f))),
-        );
-    }
+    inputs.extend(a.speed.input_file());
     check_outputs(&outputs, &inputs)?;
     let file = TableFile::read(&a.table)?;
     if file
@@ -340,7 +326,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     {
         return run_set(a, &file);
     }
-    if a.speed_profile.is_some() {
+    if a.speed.speed_profile.is_some() {
         return Err(profile_needs_a_set(&a.table));
     }
     let table = file.table(&a.table)?;
@@ -400,162 +386,23 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     csv.save(&a.out)
 }
 
-/// Parses `--speed-profile`: `ramp:from=V0,to=V1,accel=A` or `csv:FILE` (`time_s,speed_m_per_s`).
-pub fn parse_speed_profile(spec: &str) -> Result<SpeedProfile, CliError> {
-    let bad = |m: String| CliError::input(format!("--speed-profile {spec}: {m}"));
-    let profile = if let Some(args) = spec.strip_prefix("ramp:") {
-        let (mut from, mut to, mut accel) = (None, None, None);
-        for kv in args.split(',') {
-            let (k, v) = kv
-                .split_once('=')
-                .ok_or_else(|| bad(format!("`{kv}` is not KEY=VALUE")))?;
-            let v: f64 = v
-                .trim()
-                .parse()
-                .map_err(|_| bad(format!("`{v}` is not a number")))?;
-            match k.trim() {
-                "from" => from = Some(v),
-                "to" => to = Some(v),
-                "accel" => accel = Some(v),
-                other => return Err(bad(format!("unknown key `{other}` (from, to, accel)"))),
-            }
-        }
-        match (from, to, accel) {
-            (Some(from), Some(to), Some(accel)) => SpeedProfile::Ramp { from, to, accel },
-            _ => return Err(bad("a ramp needs from=, to= and accel=".into())),
-        }
-    } else if let Some(file) = spec.strip_prefix("csv:") {
-        let path = Path::new(file);
-        let mut reader = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
-        let headers = reader.headers().map_err(|e| bad(e.to_string()))?.clone();
-        let names: Vec<&str> = headers.iter().map(str::trim).collect();
-        if names != ["time_s", "speed_m_per_s"] {
-            return Err(bad(format!(
-                "the header must be `time_s,speed_m_per_s`, got `{}`",
-                names.join(",")
-            )));
-        }
-        let mut points = Vec::new();
-        for (j, record) in reader.records().enumerate() {
-            let record = record.map_err(|e| bad(e.to_string()))?;
-            let value = |c: usize| -> Result<f64, CliError> {
-                record
-                    .get(c)
-                    .and_then(|x| x.trim().parse().ok())
-                    .ok_or_else(|| bad(format!("row {}: column {} is not a number", j + 2, c + 1)))
-            };
-            points.push((value(0)?, value(1)?));
-            if points.len() > 10_000_000 {
-                return Err(bad("more than 10 million rows".into()));
-            }
-        }
-        SpeedProfile::Points(points)
-    } else {
-        return Err(bad("give `ramp:from=V0,to=V1,accel=A` or `csv:FILE`".into()));
-    };
-    profile.validate().map_err(bad)?;
-    Ok(profile)
-}
-
-/// Parses `--blend`.
-pub fn parse_blend(text: &str) -> Result<SpeedBlend, CliError> {
-    match text {
-        "nearest" => Ok(SpeedBlend::Nearest),
-        "linear" => Ok(SpeedBlend::Linear),
-        "linear-head" => Ok(SpeedBlend::LinearHead),
-        other => Err(CliError::input(format!(
-            "--blend: `{other}` is not `nearest`, `linear` or `linear-head`"
-        ))),
-    }
-}
-
-/// The refusal of `--speed-profile` on the single-speed table at `path`.
-pub fn profile_needs_a_set(path: &Path) -> CliError {
-    CliError::input(format!(
-        "--speed-profile: {} is a single-speed table; a speed profile needs a table set \
-         (.rgs, from `railgreen precompute --speeds`)",
-        path.display()
-    ))
-}
-
-/// A table set, the speed profile of its run (checked to stay within the
-/// set's speeds) and the run's blend and step count.
-pub struct SetRun<'a> {
-    /// The set.
-    pub set: TableSet<'a>,
-    /// The speed history.
-    pub profile: SpeedProfile,
-    /// How the output is taken from the tables around the current speed.
-    pub blend: SpeedBlend,
-    /// Steps of the run.
-    pub steps: usize,
-}
-
-/// Opens the table set in `file` (read from `path`) for a run of `duration`
-/// s along `--speed-profile` (required) with `--blend`; speeds below
-/// `standstill_below` (m/s) may leave the set's range. Errors name the flag.
-pub fn open_set_run<'a>(
-    file: &'a TableFile,
-    path: &Path,
-    speed_profile: Option<&str>,
-    blend: &str,
-    standstill_below: Option<f32>,
-    duration: f64,
-) -> Result<SetRun<'a>, CliError> {
-    let set = TableSet::from_bytes(file.bytes()).map_err(|e| {
-        CliError::input(format!(
-            "{}: not a valid railgreen table set: {e}",
-            path.display()
-        ))
-    })?;
-    let spec = speed_profile.ok_or_else(|| {
-        CliError::input(format!(
-            "{} is a table set: give --speed-profile (ramp:from=V0,to=V1,accel=A or csv:FILE)",
-            path.display()
-        ))
-    })?;
-    let profile = parse_speed_profile(spec)?;
-    let blend = parse_blend(blend)?;
-    let dt = set.dt_s();
-    let steps = steps_for(duration, dt, set.n_loads())?;
-    let (lo, hi) = profile.speed_range_m_per_s(steps as f64 * dt);
-    let speeds: Vec<f64> = set.speeds_m_per_s().collect();
-    let (v_min, v_max) = (speeds[0], speeds[speeds.len() - 1]);
-    let standstill = standstill_below.map_or(0.0, f64::from);
-    if hi > v_max * (1.0 + 1e-5) || (lo < v_min * (1.0 - 1e-5) && lo > standstill) {
-        return Err(CliError::input(format!(
-            "--speed-profile reaches {lo}..{hi} m/s, outside the set's {v_min}..{v_max} m/s \
-             (build the set over the whole range, or set --standstill-below for the crawl)"
-        )));
-    }
-    Ok(SetRun {
-        set,
-        profile,
-        blend,
-        steps,
-    })
-}
-
 /// `simulate` on a table set along a speed profile.
 fn run_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
     let SetRun {
         set,
         profile,
-        blend,
+        options,
         steps,
-    } = open_set_run(
-        file,
-        &a.table,
-        a.speed_profile.as_deref(),
-        &a.blend,
-        a.standstill_below,
-        a.duration,
-    )?;
+        head_note,
+    } = open_set_run(file, &a.table, &a.speed, a.standstill_below, a.duration)?;
     let dt = set.dt_s();
     let n = set.n_loads();
     let speeds: Vec<f64> = set.speeds_m_per_s().collect();
     let loads = parse_loads(&a.load, n, a.duration)?;
-    let run = run_speed_kernel(&set, blend, a.standstill_below, &profile, steps, &|k, s| {
+    if let Some(note) = head_note {
+        eprintln!("railgreen: note: {note}");
+    }
+    let run = run_speed_kernel(&set, &options, &profile, steps, &|k, s| {
         loads[k].at(s as f64 * dt)
     })
     .map_err(|e| CliError::input(e.to_string()))?;

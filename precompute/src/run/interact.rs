@@ -1,11 +1,11 @@
 //! The wheel–rail coupled run on a table: wheels on Hertz springs riding the kernel over a roughness.
 
 use railgreen_core::{
-    ContactError, ContactStep, Coupling, HeapSpeedState, HeapState, Kernel, SpeedBlend,
-    SpeedCoupling, SpeedKernel, Table, TableSet, Wheel,
+    ContactError, ContactStep, Coupling, HeapSpeedState, HeapState, Kernel, SpeedCoupling, Table,
+    TableSet, Wheel,
 };
 
-use super::speed::SpeedProfile;
+use super::speed::{SpeedOptions, SpeedProfile};
 
 /// Most wheels a coupled run takes (the Newton system is fixed-size per N).
 pub const MAX_WHEELS: usize = 8;
@@ -166,7 +166,7 @@ pub fn run_coupled(
 /// [`run_coupled`] on a table set along a speed profile: wheel k at
 /// `a_k + s(t_n)` with `s` the profile's travelled distance, the kernel
 /// given the distance of every tick (`s(t_{n+1}) − s(t_n)`) and its output
-/// taken from the set's tables around the current speed by `blend`
+/// taken from the set's tables around the current speed as `options` say
 /// ([`SpeedCoupling`]). Starts in static equilibrium at the speed of the
 /// first tick.
 pub fn run_coupled_along(
@@ -174,14 +174,14 @@ pub fn run_coupled_along(
     wheels: &[Wheel],
     roughness: &dyn Fn(f64) -> f64,
     profile: &SpeedProfile,
-    blend: SpeedBlend,
+    options: &SpeedOptions,
     steps: usize,
 ) -> Result<CoupledRun, InteractError> {
     let count = counted(wheels, set.n_loads())?;
     by_wheel_count!(
         wheels.len(),
         count,
-        run_along_n(set, wheels, roughness, profile, blend, steps)
+        run_along_n(set, wheels, roughness, profile, options, steps)
     )
 }
 
@@ -245,14 +245,14 @@ fn run_along_n<const N: usize>(
     wheels: &[Wheel],
     roughness: &dyn Fn(f64) -> f64,
     profile: &SpeedProfile,
-    blend: SpeedBlend,
+    options: &SpeedOptions,
     steps: usize,
 ) -> Result<CoupledRun, InteractError> {
     let fail = |step: usize| move |error| InteractError::Contact { step, error };
     let kernels: Vec<Kernel<'_>> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    let schedule = SpeedKernel::new(&kernels)
-        .map_err(|e| fail(0)(ContactError::Kernel(e)))?
-        .with_blend(blend);
+    let schedule = options
+        .schedule(&kernels)
+        .map_err(|e| fail(0)(ContactError::Kernel(e)))?;
     let mut storage = HeapSpeedState::new(&schedule);
     let wheels: [Wheel; N] = std::array::from_fn(|k| wheels[k]);
     let dt = set.dt_s();

@@ -179,24 +179,92 @@ pub struct SpeedRun {
     pub cold_steps: usize,
 }
 
+/// How a speed-scheduled run takes its output from a set's tables: the
+/// blend, the [`SpeedBlend::LinearHead`] cache's refresh period, the speed
+/// below which a step is a standstill.
+///
+/// ```
+/// use railgreen_core::SpeedBlend;
+/// use railgreen_precompute::run::speed::SpeedOptions;
+/// let options = SpeedOptions {
+///     head_refresh_s: Some(0.08),
+///     ..SpeedOptions::new(SpeedBlend::LinearHead)
+/// };
+/// assert_eq!(options.standstill_below_m_per_s, None);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedOptions {
+    /// How the output is taken from the two tables around the current speed.
+    pub blend: SpeedBlend,
+    /// Period of a full re-blend of the head cache (s) with
+    /// [`SpeedBlend::LinearHead`]; `None`: core's default, 40 ms.
+    pub head_refresh_s: Option<f64>,
+    /// Speeds below this (m/s) are a standstill; `None`: only exact zero.
+    pub standstill_below_m_per_s: Option<f32>,
+}
+
+impl SpeedOptions {
+    /// `blend` with the defaults of the rest.
+    ///
+    /// ```
+    /// use railgreen_core::SpeedBlend;
+    /// use railgreen_precompute::run::speed::SpeedOptions;
+    /// assert_eq!(SpeedOptions::new(SpeedBlend::Nearest).head_refresh_s, None);
+    /// ```
+    pub fn new(blend: SpeedBlend) -> Self {
+        Self {
+            blend,
+            head_refresh_s: None,
+            standstill_below_m_per_s: None,
+        }
+    }
+
+    /// The schedule of `kernels` with these options.
+    ///
+    /// Errors: those of [`SpeedKernel::new`].
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/../core/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedBlend, TableSet};
+    /// use railgreen_precompute::run::speed::SpeedOptions;
+    /// let set = TableSet::from_bytes(&SET.0)?; // P·N·N·H = 4, dt = 0.1 ms
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let options = SpeedOptions { head_refresh_s: Some(0.2e-3), ..SpeedOptions::new(SpeedBlend::LinearHead) };
+    /// assert_eq!(options.schedule(&kernels)?.head_weights_per_step(), 2);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn schedule<'k, 't>(
+        &self,
+        kernels: &'k [Kernel<'t>],
+    ) -> Result<SpeedKernel<'k, 't>, KernelError> {
+        let mut schedule = SpeedKernel::new(kernels)?.with_blend(self.blend);
+        if let Some(t) = self.head_refresh_s {
+            schedule = schedule.with_head_refresh_s(t);
+        }
+        if let Some(v) = self.standstill_below_m_per_s {
+            schedule = schedule.with_standstill_below(v);
+        }
+        Ok(schedule)
+    }
+}
+
 /// Runs the set's speed-scheduled kernel for `steps` steps of its dt along
 /// `profile` with load `load(k, n)` (N); travelled distance per step is the
 /// profile's exact distance over that step.
 pub fn run_speed_kernel(
     set: &TableSet<'_>,
-    blend: SpeedBlend,
-    standstill_below_m_per_s: Option<f32>,
+    options: &SpeedOptions,
     profile: &SpeedProfile,
     steps: usize,
     load: &dyn Fn(usize, usize) -> f64,
 ) -> Result<SpeedRun, SpeedRunError> {
     let kernels: Vec<Kernel<'_>> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    let mut schedule = SpeedKernel::new(&kernels)
-        .map_err(SpeedRunError::Schedule)?
-        .with_blend(blend);
-    if let Some(v) = standstill_below_m_per_s {
-        schedule = schedule.with_standstill_below(v);
-    }
+    let schedule = options
+        .schedule(&kernels)
+        .map_err(SpeedRunError::Schedule)?;
     let n = set.n_loads();
     let dt = set.dt_s();
     let mut state = HeapSpeedState::new(&schedule);
