@@ -1103,8 +1103,15 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         out: &mut [f32],
     ) -> Result<SpeedStep, KernelError> {
         self.shape(state.loads, state.ring_len, state.mode_capacity)?;
-        self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
-        self.shape(out.len(), state.ring_len, state.mode_capacity)?;
+        if loads.len() != state.loads || out.len() != state.loads {
+            // the error names the length that does not fit
+            let wrong = if loads.len() != state.loads {
+                loads.len()
+            } else {
+                out.len()
+            };
+            self.shape(wrong, state.ring_len, state.mode_capacity)?;
+        }
         self.check_heads(state)?;
         Kernel::check(loads)?;
         let plan = self.plan(state, travelled_m)?;
@@ -1254,6 +1261,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         self.check_heads(state)?;
         Kernel::check(loads)?;
         let plan = self.plan(state, travelled_m)?;
+        self.ensure_heads(state, &plan);
         self.advance_with(state, loads, &plan);
         Ok(())
     }
@@ -1441,11 +1449,11 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         state.cursor.head_offset = 0;
     }
 
-    /// After a moving [`SpeedBlend::LinearHead`] output: re-blends the next
-    /// fixed chunk of the cache, round-robin, at the tick's speed.
+    /// After a moving [`SpeedBlend::LinearHead`] output (the cache primed by
+    /// [`Self::ensure_heads`]): re-blends the next fixed chunk of the cache,
+    /// round-robin, at the tick's speed.
     #[inline(always)]
     fn blend_ahead(&self, state: &mut SpeedStateView<'_>, plan: &Plan) {
-        self.ensure_heads(state, plan);
         let len = state.heads.len();
         let mut left = self.head_chunk.min(len);
         while left > 0 {
