@@ -145,8 +145,9 @@ pub struct SpeedStep {
 pub struct SpeedCursor {
     cursor: Cursor,
     tables: [Option<u16>; 2],
-    /// Steps each slot's tail has run since its table entered it (saturating).
-    warm_steps: [u32; 2],
+    /// Steps each slot's tail still has to run before it has seen its
+    /// table's whole memory (0: warm).
+    cold_steps: [u32; 2],
     /// Set by [`SpeedKernel::prefill`]: the ring holds a history from before
     /// step 0, so a table entering the bracket early has not seen it.
     prefilled: bool,
@@ -1324,6 +1325,10 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             ) {
                 kernel.prefill_tails(slot, state.mode_capacity, loads);
             }
+            // a steady-state tail has seen its whole memory
+            if let Some(cold) = state.cursor.cold_steps.get_mut(j) {
+                *cold = 0;
+            }
         }
         Ok(())
     }
@@ -1384,8 +1389,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             if let Some(k) = table.and_then(|t| self.kernels.get(usize::from(t))) {
                 k.push_tails(state.ring, state.ring_len, pos, chunk, state.mode_capacity);
             }
-            if let Some(w) = state.cursor.warm_steps.get_mut(j) {
-                *w = w.saturating_add(1);
+            if let Some(w) = state.cursor.cold_steps.get_mut(j) {
+                *w = w.saturating_sub(1);
             }
         }
         if self.blend == SpeedBlend::LinearHead && !plan.standstill {
@@ -1530,31 +1535,36 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             if let Some(slot) = state.tails.get_mut(free * len..(free + 1) * len) {
                 slot.fill(0.0);
             }
-            if let (Some(table), Some(warm)) = (
+            if let (Some(table), Some(cold)) = (
                 state.cursor.tables.get_mut(free),
-                state.cursor.warm_steps.get_mut(free),
+                state.cursor.cold_steps.get_mut(free),
             ) {
                 *table = u16::try_from(t).ok();
                 // Before any load has reached the tail an empty tail is exact.
                 let untouched =
                     !state.cursor.prefilled && steps.saturating_add(1) < self.lags as u64;
-                *warm = if untouched { u32::MAX } else { 0 };
+                *cold = if untouched {
+                    0
+                } else {
+                    self.memory_beyond_head(t)
+                };
             }
         }
         found
     }
 
-    /// Whether the tail of the table in slot `j` has seen its whole memory.
-    fn warm(&self, state: &SpeedStateView<'_>, j: usize, table: usize) -> bool {
-        let need = self
-            .kernels
-            .get(table)
-            .map_or(0, |k| k.table().memory_lags().saturating_sub(k.n_lags()));
-        state
-            .cursor
-            .warm_steps
-            .get(j)
-            .is_some_and(|&w| w as usize >= need)
+    /// Steps of table `table`'s memory beyond its head: how long a tail
+    /// entering a slot runs before it is warm.
+    fn memory_beyond_head(&self, table: usize) -> u32 {
+        self.kernels.get(table).map_or(0, |k| {
+            let lags = k.table().memory_lags().saturating_sub(k.n_lags());
+            u32::try_from(lags).unwrap_or(u32::MAX)
+        })
+    }
+
+    /// Whether the tail in slot `j` has seen its table's whole memory.
+    fn warm(&self, state: &SpeedStateView<'_>, j: usize) -> bool {
+        state.cursor.cold_steps.get(j) == Some(&0)
     }
 
     /// The tables a (moving) tick's output comes from: the first with its
@@ -1563,7 +1573,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         let (lo, hi) = (plan.lo, plan.hi);
         let [slot_lo, slot_hi] = plan.slots;
         let g = plan.g;
-        let (warm_lo, warm_hi) = (self.warm(state, slot_lo, lo), self.warm(state, slot_hi, hi));
+        let (warm_lo, warm_hi) = (self.warm(state, slot_lo), self.warm(state, slot_hi));
         let nearer_hi = g > 0.5;
         // A cold table is used only if the other one is no better off.
         let use_hi = if warm_lo == warm_hi {
@@ -1858,6 +1868,32 @@ mod tests {
     }
 
     /// `prefill` refuses what `step` refuses and then leaves the state as it was.
+    /// A prefilled state is the steady state: both bracket tails are warm
+    /// from the first step, so `Linear` blends at once, and the output of a
+    /// constant load stays what it was.
+    #[test]
+    fn prefilled_tails_are_warm_from_the_first_step() {
+        let bytes = three_tables();
+        let tables = views(&bytes);
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let schedule = SpeedKernel::new(&kernels)
+            .unwrap()
+            .with_blend(SpeedBlend::Linear);
+        let mut state = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+        let loads = [1e4, 2e4];
+        schedule.prefill(&mut state.view(), &loads, 1.5e-3).unwrap();
+        let (w0, step) = state.step(&schedule, loads, 1.5e-3).unwrap();
+        assert!(step.tail_warm && !step.standstill, "{step:?}");
+        for _ in 0..50 {
+            let (w, step) = state.step(&schedule, loads, 1.5e-3).unwrap();
+            assert!(step.tail_warm);
+            for (a, b) in w.iter().zip(&w0) {
+                // the phase moves on, the static deflection of a constant load hardly
+                assert!((a - b).abs() <= 0.5 * b.abs(), "{w:?} vs {w0:?}");
+            }
+        }
+    }
+
     #[test]
     fn prefill_refusals_leave_the_state() {
         let bytes = three_tables();
