@@ -1336,7 +1336,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// The phase advance of `travelled_m` and whether it is a standstill;
     /// refuses a bad distance or a speed outside the set.
     fn check_speed(&self, travelled_m: f32) -> Result<(u32, bool), KernelError> {
-        if !(travelled_m.is_finite() && travelled_m >= 0.0) {
+        // finite and ≥ 0 in two comparisons (NaN fails both)
+        if !(travelled_m >= 0.0 && travelled_m <= f32::MAX) {
             return Err(KernelError::BadTravelledDistance);
         }
         let q = self.phase_advance(travelled_m);
