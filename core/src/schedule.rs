@@ -442,6 +442,7 @@ impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
     /// assert_eq!(state.cursor().cursor().steps(), 1);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
+    #[inline(always)]
     pub fn view(&mut self) -> SpeedStateView<'_> {
         SpeedStateView {
             ring: self.ring.as_flattened_mut(),
@@ -493,6 +494,7 @@ impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
     /// assert_eq!(state.cursor().cursor().steps(), 0); // state kept
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
+    #[inline(always)]
     pub fn step(
         &mut self,
         schedule: &SpeedKernel<'_, '_>,
@@ -579,6 +581,7 @@ impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedHeadSt
     /// assert!(state.cursor().heads_primed());
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
+    #[inline(always)]
     pub fn view(&mut self) -> SpeedStateView<'_> {
         SpeedStateView {
             heads: &mut self.heads,
@@ -620,6 +623,7 @@ impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedHeadSt
     /// assert_eq!((w[0], step.table_index), (2e-9, 0));
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
+    #[inline(always)]
     pub fn step(
         &mut self,
         schedule: &SpeedKernel<'_, '_>,
@@ -1096,6 +1100,10 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// assert_eq!(e, Some(KernelError::BadTravelledDistance));
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
+    // Inlined (with its parts) into the const-generic states' `step`, where
+    // the shapes N, R, M are constants: about 140 instructions fewer a step
+    // on the M7 (BENCHMARKS §11).
+    #[inline(always)]
     pub fn step(
         &self,
         state: &mut SpeedStateView<'_>,
@@ -1336,8 +1344,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// The phase advance of `travelled_m` and whether it is a standstill;
     /// refuses a bad distance or a speed outside the set.
     fn check_speed(&self, travelled_m: f32) -> Result<(u32, bool), KernelError> {
-        // finite and ≥ 0 in two comparisons (NaN fails both)
-        if !(travelled_m >= 0.0 && travelled_m <= f32::MAX) {
+        // finite and ≥ 0 in two comparisons (NaN is in no range)
+        if !(0.0..=f32::MAX).contains(&travelled_m) {
             return Err(KernelError::BadTravelledDistance);
         }
         let q = self.phase_advance(travelled_m);
@@ -1355,6 +1363,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     }
 
     /// A tick's phase advance and bracket, its tables put in the tail slots.
+    #[inline(always)]
     fn plan(&self, state: &mut SpeedStateView<'_>, travelled_m: f32) -> Result<Plan, KernelError> {
         let (q, standstill) = self.check_speed(travelled_m)?;
         let last = self.kernels.len().saturating_sub(1);
@@ -1376,6 +1385,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     }
 
     /// Pushes the loads once, feeds both slots' tails, advances by odometry.
+    #[inline(always)]
     fn advance_with(&self, state: &mut SpeedStateView<'_>, loads: &[f32], plan: &Plan) {
         let pos = Kernel::push_ring(
             self.lags,
@@ -1607,6 +1617,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         }
     }
 
+    #[inline(always)]
     fn output(
         &self,
         state: &SpeedStateView<'_>,
@@ -1670,6 +1681,7 @@ struct Choice<'k, 't> {
 }
 
 /// [`SpeedKernel::step`] with array loads and outputs (the const-generic states' `step`).
+#[inline(always)]
 fn array_step<const N: usize>(
     schedule: &SpeedKernel<'_, '_>,
     view: &mut SpeedStateView<'_>,
