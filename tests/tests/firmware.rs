@@ -582,22 +582,20 @@ fn firmware_estimator_matches_host_bit_for_bit() {
     }
 }
 
-/// The `LinearHead` speed step's ratio to the constant-speed step on the
-/// M7, as measured on the paper set at 50 m/s (13,571 vs 11,254
-/// instructions: 1.206×, the default full re-blend of the head cache every
-/// 40 ms, 24 weights a step), plus a margin: a regression guard, not a
-/// budget (issue 14's 1.2× is missed by 0.6 %; with an 80 ms refresh it is
-/// 1.199×, BENCHMARKS §11).
-const LINEAR_HEAD_REGRESSION_GUARD: f64 = 1.22;
+/// Issue 14's budget for a speed step: 1.2× the constant-speed step. On the
+/// paper set at 50 m/s the M7 measures nearest 13,157 and linear heads
+/// (the default 40 ms refresh) 13,317 instructions against the constant
+/// step's 11,254: 1.169× and 1.183× (BENCHMARKS §11).
+const SPEED_STEP_BUDGET: f64 = 1.2;
 
 /// The speed-scheduled kernel on the M7: a set of the two paper tables
 /// (20 and 80 m/s) in flash, stepped at 50 m/s (both bracket tails live),
 /// bit for bit with the host's `SpeedKernel` for both outputs, and the fixed
 /// instruction count of each against the constant-speed step on the 20 m/s
-/// table: the nearest output within issue 14's 1.2×; the linear one (two
-/// tables' dot products) measured, bounded by 2.2× as a regression guard;
-/// linear heads from the cache (`LinearHead`, primed before the counted
-/// steps) bounded by its measured ratio as a regression guard. Its steps
+/// table: the nearest output and linear heads from the cache (`LinearHead`,
+/// primed before the counted steps) within issue 14's 1.2×; the linear one
+/// (two tables' dot products) measured, bounded by 2.2× as a regression
+/// guard. Linear heads' steps
 /// re-blend the same number of weights each, but a chunk that wraps at the
 /// cache's end (or, for i16 heads, crosses a row) costs a few instructions
 /// more: its count is the largest, the spread bounded.
@@ -623,12 +621,12 @@ fn firmware_speed_kernel_matches_host_within_the_step_budget() {
     let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
     let dt = set.dt_s();
     for (variant, blend, bound) in [
-        (Variant::Speed, SpeedBlend::Nearest, 1.2),
+        (Variant::Speed, SpeedBlend::Nearest, SPEED_STEP_BUDGET),
         (Variant::SpeedLinear, SpeedBlend::Linear, 2.2),
         (
             Variant::SpeedLinearHead,
             SpeedBlend::LinearHead,
-            LINEAR_HEAD_REGRESSION_GUARD,
+            SPEED_STEP_BUDGET,
         ),
     ] {
         let elf = build_firmware_with(Some(&set_path), steps, variant);
