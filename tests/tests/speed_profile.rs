@@ -464,28 +464,21 @@ fn flash_set_ramps_1067hz_n2_against_fe() {
     }
 }
 
-/// Constant speeds midway between neighbouring nodes of the 2 MiB set, where
-/// the speed-step report's estimate of `LinearHead` is largest (1.05e-2 at
-/// 47.2..55.7 m/s, the linear estimate plus half the tails' difference, an
-/// upper bound): each blend against the direct convolution at that speed
-/// (harmonic 1067 Hz, 32 steps per period, reference memory 0.25 s, 32
-/// sources per bay), and the nearer table alone at its own speed for the
-/// tables' own error. `--ignored` (about 25 minutes).
+/// Constant speeds midway between every pair of neighbouring nodes of the
+/// 2 MiB set, where the speed-step report's estimate of `LinearHead` is
+/// largest (up to 1.05e-2, the linear estimate plus half the tails'
+/// difference, an upper bound): each blend against the direct convolution at
+/// that speed (harmonic 1067 Hz, 32 steps per period, reference memory
+/// 0.25 s, 32 sources per bay), and the nearer table alone at its own speed
+/// for the tables' own error; `Linear` and `LinearHead` held to issue 14's
+/// 1 %. `--ignored` (about 30 minutes).
 #[test]
 #[ignore]
 fn flash_set_midway_constant_speeds_1067hz_n2_against_direct() {
     let dt = 1.0 / (32.0 * 1067.0);
     let h = harmonic(1067.0, dt);
     let loads: [&dyn Fn(usize, usize) -> f64; 1] = [&h];
-    // the lowest gap, the two with the largest estimate, a middle one, the widest
-    let gaps = [
-        [10.0, 14.4],
-        [14.4, 20.6],
-        [37.3, 47.2],
-        [47.2, 55.7],
-        [74.4, 90.0],
-    ];
-    for pair in gaps {
+    for pair in FLASH_NODES_F32.windows(2) {
         let v = 0.5 * (pair[0] + pair[1]);
         let set = set_stored(&pair, 1067.0, 32.0, Storage::F32);
         let midway = SpeedProfile::Points(vec![(0.0, v)]);
@@ -502,6 +495,11 @@ fn flash_set_midway_constant_speeds_1067hz_n2_against_direct() {
         );
         for (_, x) in e.iter().chain(&e0).flatten() {
             assert!(x.iter().all(|v| v.is_finite()));
+        }
+        for (blend, x) in &e[0] {
+            if matches!(blend, SpeedBlend::Linear | SpeedBlend::LinearHead) {
+                assert!(x.iter().all(|&v| v <= 1e-2), "{v} m/s {blend:?}: {x:?}");
+            }
         }
     }
 }
