@@ -464,6 +464,44 @@ fn flash_set_ramps_1067hz_n2_against_fe() {
     }
 }
 
+/// The four ramps of issue 14 on the tables of the 2 MiB set (the nodes each
+/// needs, as in [`flash_set_ramps_1067hz_n2_against_fe`]) against the direct
+/// convolution along the same V(t), harmonic 1067 Hz and seeded random
+/// 50–1200 Hz loads (32 steps per period, reference memory 0.25 s, 32 sources
+/// per bay, as the midway test); `LinearHead` held to 1 %. `--ignored`
+/// (about 20 minutes).
+#[test]
+#[ignore]
+fn flash_set_ramps_1067hz_n2_against_direct() {
+    let dt = 1.0 / (32.0 * 1067.0);
+    let (h, random) = (harmonic(1067.0, dt), random_band(dt, 7));
+    let loads: [&dyn Fn(usize, usize) -> f64; 2] = [&h, &random];
+    let names = ["harmonic 1067 Hz", "random 50..1200 Hz"];
+    let cases = [
+        (20.0f64, 30.0f64, 1.0, 1.2, "20 m/s + 1 m/s^2"),
+        (20.0, 30.0, 20.0, 0.6, "20 -> 30 m/s in 0.5 s"),
+        (80.0, 60.0, 1.5, 1.2, "80 m/s - 1.5 m/s^2"),
+        (80.0, 60.0, 40.0, 0.6, "80 -> 60 m/s in 0.5 s"),
+    ];
+    for (from, to, accel, t1, tag) in cases {
+        let nodes = bracketing(&FLASH_NODES_F32, from.min(to), from.max(to));
+        let set = set_stored(&nodes, 1067.0, 32.0, Storage::F32);
+        let errors = against_direct(&set, &ramp(from, to, accel), &loads, 0.25, 32, (0.2, t1));
+        for (name, e) in names.iter().zip(&errors) {
+            report(&format!("flash set {nodes:?}, {name}, {tag}, vs direct"), e);
+            for (blend, x) in e {
+                assert!(x.iter().all(|v| v.is_finite()), "{tag} {blend:?}: {x:?}");
+                if *blend == SpeedBlend::LinearHead {
+                    assert!(
+                        x.iter().all(|&v| v <= 1e-2),
+                        "{tag} {name} {blend:?}: {x:?}"
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// Constant speeds midway between every pair of neighbouring nodes of the
 /// 2 MiB set, where the speed-step report's estimate of `LinearHead` is
 /// largest (up to 1.05e-2, the linear estimate plus half the tails'
@@ -480,7 +518,7 @@ fn flash_set_midway_constant_speeds_1067hz_n2_against_direct() {
     let loads: [&dyn Fn(usize, usize) -> f64; 1] = [&h];
     for pair in FLASH_NODES_F32.windows(2) {
         let v = 0.5 * (pair[0] + pair[1]);
-        let set = set_stored(&pair, 1067.0, 32.0, Storage::F32);
+        let set = set_stored(pair, 1067.0, 32.0, Storage::F32);
         let midway = SpeedProfile::Points(vec![(0.0, v)]);
         let e = against_direct(&set, &midway, &loads, 0.25, 32, (0.3, 0.6));
         report(
