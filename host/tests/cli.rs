@@ -1313,11 +1313,12 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
     let o = ramp_with(&["--blend", "linear-head"], &csv3);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // the default refresh: the whole cache in at most 40 ms
-    let err = String::from_utf8_lossy(&o.stderr);
-    let note = err
-        .lines()
-        .find(|l| l.contains("linear-head: head cache"))
-        .unwrap();
+    let head_note = |o: &std::process::Output| {
+        let err = String::from_utf8_lossy(&o.stderr);
+        let note = err.lines().find(|l| l.contains("linear-head: head cache"));
+        note.unwrap().to_string()
+    };
+    let note = head_note(&o);
     let every_ms: f64 = note
         .split("every ")
         .nth(1)
@@ -1344,11 +1345,7 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         &csv4,
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let err = String::from_utf8_lossy(&o.stderr);
-    let note = err
-        .lines()
-        .find(|l| l.contains("linear-head: head cache"))
-        .unwrap();
+    let note = head_note(&o);
     let len: usize = note
         .split("cache of ")
         .nth(1)

@@ -420,6 +420,15 @@ fn full_size_braking_1067hz_n2_against_fe() {
     }
 }
 
+/// Issue 14's four ramps: from, to (m/s), |acceleration| (m/s²), end of the
+/// compared window (s), name.
+const FOUR_RAMPS: [(f64, f64, f64, f64, &str); 4] = [
+    (20.0, 30.0, 1.0, 1.2, "20 m/s + 1 m/s^2"),
+    (20.0, 30.0, 20.0, 0.6, "20 -> 30 m/s in 0.5 s"),
+    (80.0, 60.0, 1.5, 1.2, "80 m/s - 1.5 m/s^2"),
+    (80.0, 60.0, 40.0, 0.6, "80 -> 60 m/s in 0.5 s"),
+];
+
 /// Nodes of a 10..90 m/s set that fits the M7's 2 MiB of flash with f32
 /// heads (10 tables, 2,009,060 bytes; chosen for the smallest estimated
 /// `LinearHead` error midway, 1.05e-2, BENCHMARKS §11).
@@ -447,13 +456,7 @@ fn bracketing(nodes: &[f64], lo: f64, hi: f64) -> Vec<f64> {
 fn flash_set_ramps_1067hz_n2_against_fe() {
     let dt = 1.0 / (32.0 * 1067.0);
     let h = harmonic(1067.0, dt);
-    let cases = [
-        (20.0f64, 30.0f64, 1.0, 1.2, "20 m/s + 1 m/s^2"),
-        (20.0, 30.0, 20.0, 0.6, "20 -> 30 m/s in 0.5 s"),
-        (80.0, 60.0, 1.5, 1.2, "80 m/s - 1.5 m/s^2"),
-        (80.0, 60.0, 40.0, 0.6, "80 -> 60 m/s in 0.5 s"),
-    ];
-    for (from, to, accel, t1, tag) in cases {
+    for (from, to, accel, t1, tag) in FOUR_RAMPS {
         let nodes = bracketing(&FLASH_NODES_F32, from.min(to), from.max(to));
         let set = set_stored(&nodes, 1067.0, 32.0, Storage::F32);
         let e = against_fe(&set, &ramp(from, to, accel), &h, 20, 2, (0.2, t1));
@@ -477,13 +480,7 @@ fn flash_set_ramps_1067hz_n2_against_direct() {
     let (h, random) = (harmonic(1067.0, dt), random_band(dt, 7));
     let loads: [&dyn Fn(usize, usize) -> f64; 2] = [&h, &random];
     let names = ["harmonic 1067 Hz", "random 50..1200 Hz"];
-    let cases = [
-        (20.0f64, 30.0f64, 1.0, 1.2, "20 m/s + 1 m/s^2"),
-        (20.0, 30.0, 20.0, 0.6, "20 -> 30 m/s in 0.5 s"),
-        (80.0, 60.0, 1.5, 1.2, "80 m/s - 1.5 m/s^2"),
-        (80.0, 60.0, 40.0, 0.6, "80 -> 60 m/s in 0.5 s"),
-    ];
-    for (from, to, accel, t1, tag) in cases {
+    for (from, to, accel, t1, tag) in FOUR_RAMPS {
         let nodes = bracketing(&FLASH_NODES_F32, from.min(to), from.max(to));
         let set = set_stored(&nodes, 1067.0, 32.0, Storage::F32);
         let errors = against_direct(&set, &ramp(from, to, accel), &loads, 0.25, 32, (0.2, t1));
