@@ -480,6 +480,7 @@ fn flash_set_ramps_1067hz_n2_against_direct() {
     let (h, random) = (harmonic(1067.0, dt), random_band(dt, 7));
     let loads: [&dyn Fn(usize, usize) -> f64; 2] = [&h, &random];
     let names = ["harmonic 1067 Hz", "random 50..1200 Hz"];
+    let mut over = Vec::new();
     for (from, to, accel, t1, tag) in FOUR_RAMPS {
         let nodes = bracketing(&FLASH_NODES_F32, from.min(to), from.max(to));
         let set = set_stored(&nodes, 1067.0, 32.0, Storage::F32);
@@ -488,15 +489,14 @@ fn flash_set_ramps_1067hz_n2_against_direct() {
             report(&format!("flash set {nodes:?}, {name}, {tag}, vs direct"), e);
             for (blend, x) in e {
                 assert!(x.iter().all(|v| v.is_finite()), "{tag} {blend:?}: {x:?}");
-                if *blend == SpeedBlend::LinearHead {
-                    assert!(
-                        x.iter().all(|&v| v <= 1e-2),
-                        "{tag} {name} {blend:?}: {x:?}"
-                    );
+                if *blend == SpeedBlend::LinearHead && x.iter().any(|&v| v > 1e-2) {
+                    over.push(format!("{tag}, {name}: {x:?}"));
                 }
             }
         }
     }
+    // every case run and reported first, then the verdict
+    assert!(over.is_empty(), "LinearHead over 1 %: {over:?}");
 }
 
 /// Constant speeds midway between every pair of neighbouring nodes of the
