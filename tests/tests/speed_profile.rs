@@ -472,7 +472,11 @@ fn flash_set_ramps_1067hz_n2_against_fe() {
 /// convolution along the same V(t), harmonic 1067 Hz and seeded random
 /// 50–1200 Hz loads (32 steps per period, reference memory 0.25 s, 32 sources
 /// per bay, as the midway test); `LinearHead` held to 1 %. `--ignored`
-/// (about 20 minutes).
+/// (16 minutes). Fails as of stop 25 (BENCHMARKS §11): the random loads are
+/// over 1 % on the steep 20 → 30 m/s (1.32e-2) and at 80 m/s, between the
+/// set's 74.4 and 90 m/s nodes (1.55e-2 braking at 1.5 m/s², 2.1e-2 steep; linear
+/// 1.2e-2 / 1.35e-2 there too): nodes chosen at 1067 Hz alone are too far apart
+/// for broadband loads.
 #[test]
 #[ignore]
 fn flash_set_ramps_1067hz_n2_against_direct() {
