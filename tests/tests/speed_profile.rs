@@ -503,6 +503,29 @@ fn flash_set_ramps_1067hz_n2_against_direct() {
     assert!(over.is_empty(), "LinearHead over 1 %: {over:?}");
 }
 
+/// The reference of [`flash_set_ramps_1067hz_n2_against_direct`] checked at
+/// a node: constant 74.4 m/s on the 74.4/90 m/s tables with random
+/// 50–1200 Hz loads, where every blend is that table, against the direct
+/// convolution with its 32 sources per bay (the tables' and the reference's
+/// error together). `--ignored` (minutes).
+#[test]
+#[ignore]
+fn flash_set_node_random_loads_against_direct() {
+    let dt = 1.0 / (32.0 * 1067.0);
+    let random = random_band(dt, 7);
+    let loads: [&dyn Fn(usize, usize) -> f64; 1] = [&random];
+    let set = set_stored(&[74.4, 90.0], 1067.0, 32.0, Storage::F32);
+    let own = SpeedProfile::Points(vec![(0.0, 74.4)]);
+    let e = against_direct(&set, &own, &loads, 0.25, 32, (0.2, 0.6));
+    report(
+        "constant 74.4 m/s (a node), random 50..1200 Hz, vs direct",
+        &e[0],
+    );
+    for (_, x) in &e[0] {
+        assert!(x.iter().all(|v| v.is_finite()));
+    }
+}
+
 /// Constant speeds midway between every pair of neighbouring nodes of the
 /// 2 MiB set, where the speed-step report's estimate of `LinearHead` is
 /// largest (up to 1.05e-2, the linear estimate plus half the tails'
