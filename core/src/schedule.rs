@@ -1112,14 +1112,11 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         out: &mut [f32],
     ) -> Result<SpeedStep, KernelError> {
         self.shape(state.loads, state.ring_len, state.mode_capacity)?;
-        if loads.len() != state.loads || out.len() != state.loads {
-            // the error names the length that does not fit
-            let wrong = if loads.len() != state.loads {
-                loads.len()
-            } else {
-                out.len()
-            };
-            self.shape(wrong, state.ring_len, state.mode_capacity)?;
+        // the loads and outputs N each (the error names the length that does not fit)
+        for len in [loads.len(), out.len()] {
+            if len != state.loads {
+                self.shape(len, state.ring_len, state.mode_capacity)?;
+            }
         }
         self.check_heads(state)?;
         Kernel::check(loads)?;
@@ -1880,7 +1877,6 @@ mod tests {
         }
     }
 
-    /// `prefill` refuses what `step` refuses and then leaves the state as it was.
     /// A prefilled state is the steady state: both bracket tails are warm
     /// from the first step, so `Linear` blends at once, and the output of a
     /// constant load stays what it was.
@@ -1907,6 +1903,7 @@ mod tests {
         }
     }
 
+    /// `prefill` refuses what `step` refuses and then leaves the state as it was.
     #[test]
     fn prefill_refusals_leave_the_state() {
         let bytes = three_tables();

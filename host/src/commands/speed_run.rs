@@ -38,26 +38,39 @@ impl SpeedArgs {
             .map(|f| ("--speed-profile", Path::new(f)))
     }
 
-    /// `--head-refresh-ms` in s, checked: only with `--blend linear-head`,
-    /// a finite number of at least one time step `dt_s`.
-    pub fn head_refresh_s(&self, dt_s: f64) -> Result<Option<f64>, CliError> {
-        let Some(ms) = self.head_refresh_ms else {
-            return Ok(None);
+    /// `--blend` and `--head-refresh-ms` (in s) as the run's options, with
+    /// `standstill_below` (m/s); the refresh only with linear heads, a
+    /// finite period of at least one time step `dt_s`.
+    pub fn options(
+        &self,
+        dt_s: f64,
+        standstill_below: Option<f32>,
+    ) -> Result<SpeedOptions, CliError> {
+        let blend = parse_blend(&self.blend)?;
+        let head_refresh_s = match self.head_refresh_ms {
+            None => None,
+            Some(_) if blend != SpeedBlend::LinearHead => {
+                return Err(CliError::input(format!(
+                    "--head-refresh-ms: only for --blend linear-head (the blend is `{}`)",
+                    self.blend
+                )));
+            }
+            Some(ms) => {
+                let dt_ms = dt_s * 1e3;
+                if !(ms.is_finite() && ms >= dt_ms * (1.0 - 1e-9)) {
+                    return Err(CliError::input(format!(
+                        "--head-refresh-ms {ms}: expected a period of at least one time step of \
+                         the set ({dt_ms:.6} ms)"
+                    )));
+                }
+                Some(ms * 1e-3)
+            }
         };
-        if self.blend != "linear-head" {
-            return Err(CliError::input(format!(
-                "--head-refresh-ms: only for --blend linear-head (the blend is `{}`)",
-                self.blend
-            )));
-        }
-        let dt_ms = dt_s * 1e3;
-        if !(ms.is_finite() && ms >= dt_ms * (1.0 - 1e-9)) {
-            return Err(CliError::input(format!(
-                "--head-refresh-ms {ms}: expected a period of at least one time step of the \
-                 set ({dt_ms:.6} ms)"
-            )));
-        }
-        Ok(Some(ms * 1e-3))
+        Ok(SpeedOptions {
+            head_refresh_s,
+            standstill_below_m_per_s: standstill_below,
+            ..SpeedOptions::new(blend)
+        })
     }
 }
 
@@ -179,11 +192,7 @@ pub fn open_set_run<'a>(
     })?;
     let profile = parse_speed_profile(spec)?;
     let dt = set.dt_s();
-    let options = SpeedOptions {
-        head_refresh_s: flags.head_refresh_s(dt)?,
-        standstill_below_m_per_s: standstill_below,
-        ..SpeedOptions::new(parse_blend(&flags.blend)?)
-    };
+    let options = flags.options(dt, standstill_below)?;
     let steps = steps_for(duration, dt, set.n_loads())?;
     let (lo, hi) = profile.speed_range_m_per_s(steps as f64 * dt);
     let speeds: Vec<f64> = set.speeds_m_per_s().collect();
