@@ -1198,6 +1198,11 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         report.contains("20.00..25.00") && report.contains("nearest") && report.contains("linear"),
         "{report}"
     );
+    // the same steps judged for broadband loads
+    assert!(
+        report.contains("independent random loads at every wheel, 50–1200 Hz"),
+        "{report}"
+    );
     let bytes = std::fs::read(&set).unwrap();
     assert_eq!(&bytes[..8], b"RAILGRS\0");
     let o = railgreen().arg("inspect").arg(&set).output().unwrap();
@@ -1218,6 +1223,11 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         .as_f64()
         .unwrap();
     assert!(linear_head > 0.0 && linear_head.is_finite());
+    assert_eq!(json["band_hz"], serde_json::json!([50.0, 1200.0]));
+    let band = json["speed_steps_band"][1]["nearest_error_midway"]
+        .as_f64()
+        .unwrap();
+    assert!(band > 0.0 && band.is_finite());
     // a ramp 20 -> 30 m/s at 50 m/s^2: every table is used, the position follows the distance
     let csv = tmp("set_ramp.csv");
     let o = railgreen()

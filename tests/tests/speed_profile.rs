@@ -651,3 +651,48 @@ fn full_size_braking_1067hz_n2_against_direct() {
         ),
     ]);
 }
+
+/// Independent random loads midway in the 2 MiB set's widest gap (82.2 m/s
+/// between its 74.4 and 90 m/s tables) against the direct convolution, and
+/// the speed-step report's broadband estimates for independent loads
+/// (`speed_errors_over`, curvature from the 64.7 m/s table): each blend's
+/// measured error within 0.4–1.5× of its estimate. Measured (stop 26):
+/// nearest 3.08e-2, linear 1.83e-2, linear-head 3.01e-2 against estimates
+/// 4.42e-2, 1.71e-2 and 5.69e-2 (an upper bound) — where the 1067 Hz
+/// estimates were 3.13e-2, 1.16e-3 and 9.68e-3: at 1067 Hz the two wheels'
+/// responses to each other's loads partly cancel their own, independent
+/// loads see them. `--ignored` (6 minutes).
+#[test]
+#[ignore]
+fn flash_set_widest_gap_random_loads_against_direct() {
+    use railgreen_precompute::table::set::{
+        BAND_FREQUENCIES, LOAD_BAND_HZ, LoadPhasing, band_frequencies_hz, speed_errors_over,
+    };
+    let dt = 1.0 / (32.0 * 1067.0);
+    let random = random_band(dt, 7);
+    let loads: [&dyn Fn(usize, usize) -> f64; 1] = [&random];
+    let set = set_stored(&[64.7, 74.4, 90.0], 1067.0, 32.0, Storage::F32);
+    let table_set = TableSet::from_bytes(set.bytes()).expect("set reads back");
+    let band = band_frequencies_hz(LOAD_BAND_HZ, BAND_FREQUENCIES);
+    let estimate = speed_errors_over(&table_set, &band, LoadPhasing::Independent)[1];
+    assert_eq!(estimate.speeds_m_per_s, (74.4, 90.0));
+    let midway = SpeedProfile::Points(vec![(0.0, 82.2)]);
+    let e = against_direct(&set, &midway, &loads, 0.25, 32, (0.3, 0.6));
+    report(
+        "constant 82.2 m/s between 74.4 and 90, random 50..1200 Hz, vs direct",
+        &e[0],
+    );
+    for (blend, x) in &e[0] {
+        let expected = match blend {
+            SpeedBlend::Nearest => estimate.nearest,
+            SpeedBlend::Linear => estimate.linear,
+            _ => estimate.linear_head,
+        };
+        let measured = x.iter().copied().fold(0.0, f64::max);
+        eprintln!("{blend:?}: measured {measured:.3e}, estimated {expected:.3e}");
+        assert!(
+            (0.4 * expected..=1.5 * expected).contains(&measured),
+            "{blend:?}: measured {measured:.3e} against the estimate {expected:.3e}"
+        );
+    }
+}

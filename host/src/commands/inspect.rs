@@ -4,7 +4,10 @@ use crate::CliError;
 use crate::table_file::TableFile;
 use railgreen_core::TableSet;
 use railgreen_precompute::table::describe::table_json;
-use railgreen_precompute::table::set::speed_errors;
+use railgreen_precompute::table::set::{
+    BAND_FREQUENCIES, LOAD_BAND_HZ, LoadPhasing, PairError, band_frequencies_hz, speed_errors,
+    speed_errors_over,
+};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -55,7 +58,34 @@ fn inspect_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
     let tables: Vec<serde_json::Value> = (0..set.n_speeds())
         .filter_map(|s| Some(table_json(&set.table(s)?, set.table_len_bytes(s)?)))
         .collect();
-    let pairs: Vec<serde_json::Value> = speed_errors(&set, a.frequency)
+    let pairs = pairs_json(&speed_errors(&set, a.frequency));
+    let band = band_frequencies_hz(LOAD_BAND_HZ, BAND_FREQUENCIES);
+    let band_pairs = pairs_json(&speed_errors_over(&set, &band, LoadPhasing::Independent));
+    let value = json!({
+        "file": a.file.display().to_string(),
+        "bytes": file.bytes().len(),
+        "crc": "ok",
+        "format": "table set",
+        "version": railgreen_core::table_set::SET_VERSION,
+        "n_speeds": set.n_speeds(),
+        "speeds_m_per_s": set.speeds_m_per_s().collect::<Vec<_>>(),
+        "dt_s": set.dt_s(),
+        "reference_frequency_hz": a.frequency,
+        "speed_steps": pairs,
+        "band_hz": [LOAD_BAND_HZ.0, LOAD_BAND_HZ.1],
+        "speed_steps_band": band_pairs,
+        "tables": tables,
+    });
+    crate::out!(
+        "{}",
+        serde_json::to_string_pretty(&value).map_err(CliError::internal)?
+    );
+    Ok(())
+}
+
+/// The speed-step errors of every pair as JSON objects.
+fn pairs_json(pairs: &[PairError]) -> Vec<serde_json::Value> {
+    pairs
         .iter()
         .map(|p| {
             json!({
@@ -69,23 +99,5 @@ fn inspect_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
                 "linear_head_error_midway": p.linear_head,
             })
         })
-        .collect();
-    let value = json!({
-        "file": a.file.display().to_string(),
-        "bytes": file.bytes().len(),
-        "crc": "ok",
-        "format": "table set",
-        "version": railgreen_core::table_set::SET_VERSION,
-        "n_speeds": set.n_speeds(),
-        "speeds_m_per_s": set.speeds_m_per_s().collect::<Vec<_>>(),
-        "dt_s": set.dt_s(),
-        "reference_frequency_hz": a.frequency,
-        "speed_steps": pairs,
-        "tables": tables,
-    });
-    crate::out!(
-        "{}",
-        serde_json::to_string_pretty(&value).map_err(CliError::internal)?
-    );
-    Ok(())
+        .collect()
 }

@@ -7,7 +7,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use railgreen_precompute::Track;
 use railgreen_precompute::table::build::{BuildReport, build_table_within};
 use railgreen_precompute::table::scenario::{Scenario, Storage, TailKind};
-use railgreen_precompute::table::set::{PairError, encode_table_set, parse_speeds, speed_errors};
+use railgreen_precompute::table::set::{
+    BAND_FREQUENCIES, LOAD_BAND_HZ, LoadPhasing, PairError, band_frequencies_hz, encode_table_set,
+    parse_speeds, speed_errors, speed_errors_over,
+};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -317,6 +320,8 @@ fn run_set(a: &Args, track: &Track, speeds: &str) -> Result<(), CliError> {
         .map_err(|e| CliError::input(format!("internal: the set does not read back: {e}")))?;
     let frequency = base.reference_frequency_hz(track);
     let pairs = speed_errors(&set, frequency);
+    let band = band_frequencies_hz(LOAD_BAND_HZ, BAND_FREQUENCIES);
+    let band_pairs = speed_errors_over(&set, &band, LoadPhasing::Independent);
     write_atomic(&a.out, &set_bytes)?;
     crate::out!(
         "{}: {} speeds {:?} m/s, {} bytes, worst table error {worst_table:.2e}",
@@ -325,15 +330,22 @@ fn run_set(a: &Args, track: &Track, speeds: &str) -> Result<(), CliError> {
         speeds,
         set_bytes.len()
     );
-    crate::out!("{}", speed_report(&pairs, frequency, base.accuracy));
+    let harmonic =
+        format!("responses at {frequency:.0} Hz of neighbouring tables, equal loads in phase");
+    crate::out!("{}", speed_report(&pairs, &harmonic, base.accuracy));
+    let broadband = format!(
+        "independent random loads at every wheel, {:.0}–{:.0} Hz",
+        LOAD_BAND_HZ.0, LOAD_BAND_HZ.1
+    );
+    crate::out!("{}", speed_report(&band_pairs, &broadband, base.accuracy));
     Ok(())
 }
 
-/// The speed-step report of a set: one line per neighbouring pair, and whether the step fits the accuracy.
-pub fn speed_report(pairs: &[PairError], frequency_hz: f64, accuracy: f64) -> String {
+/// The speed-step report of a set for the loads `loads` describes: one line
+/// per neighbouring pair, and whether the step fits the accuracy.
+pub fn speed_report(pairs: &[PairError], loads: &str, accuracy: f64) -> String {
     let mut text = format!(
-        "speed steps (responses at {frequency_hz:.0} Hz of neighbouring tables; error of the \
-         kernel midway between them, on top of each table's own):"
+        "speed steps ({loads}; error of the kernel midway between them, on top of each table's own):"
     );
     for p in pairs {
         text += &format!(
@@ -410,12 +422,12 @@ mod tests {
     fn the_report_scales_each_output_by_its_own_law() {
         // nearest 2e-2 → 5 m/s; linear 4e-3 → 10·√(1e-2/4e-3) = 15.81 m/s;
         // linear-head: a = 6e-3, b = 4e-3: x = (−6e-3 + √(3.6e-5 + 1.6e-4))/8e-3 = 1.0000 → 10 m/s
-        let text = speed_report(&[pair(2e-2, 4e-3, 1.2e-2)], 1067.0, 1e-2);
+        let text = speed_report(&[pair(2e-2, 4e-3, 1.2e-2)], "1067 Hz", 1e-2);
         assert!(text.contains("≤ 5.00 m/s (nearest)"), "{text}");
         assert!(text.contains("≤ 15.81 m/s (linear)"), "{text}");
         assert!(text.contains("≤ 10.00 m/s (linear-head)"), "{text}");
         // no curvature (two speeds): linear-head ∝ step
-        let text = speed_report(&[pair(2e-2, 0.0, 1e-2)], 1067.0, 1e-2);
+        let text = speed_report(&[pair(2e-2, 0.0, 1e-2)], "1067 Hz", 1e-2);
         assert!(text.contains("≤ 20.00 m/s (linear-head)"), "{text}");
         assert!(text.contains("≤ inf m/s (linear)"), "{text}");
     }

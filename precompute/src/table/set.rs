@@ -5,7 +5,10 @@
 //! at a speed between its neighbours' costs: for each pair of neighbouring
 //! tables, the relative difference of their responses (harmonic at the
 //! reference frequency and static), and from it the error of the kernel's
-//! nearest-speed and linear-in-speed outputs midway between them.
+//! nearest-speed and linear-in-speed outputs midway between them;
+//! [`speed_errors_over`] the same for broadband loads, in phase or
+//! independent at each wheel (the second sees the speed dependence of the
+//! wheels' responses to each other's loads, which in-phase loads partly cancel).
 
 use num_complex::Complex64;
 use railgreen_core::{Table, TableSet};
@@ -155,6 +158,18 @@ impl ResponseParts {
 
 /// The head and tail parts of [`table_response`] at `f_hz` (Hz).
 pub fn table_response_parts(t: &Table<'_>, f_hz: f64) -> ResponseParts {
+    let n = t.n_loads();
+    let rows = table_response_rows(t, f_hz);
+    let sum = |v: &[Complex64]| v.chunks(n.max(1)).map(|c| c.iter().sum()).collect();
+    ResponseParts {
+        head: sum(&rows.head),
+        tail: sum(&rows.tail),
+    }
+}
+
+/// [`table_response_parts`] row by row: the response under load k to load
+/// i alone, `[p][k][i]` order.
+pub fn table_response_rows(t: &Table<'_>, f_hz: f64) -> ResponseParts {
     let (n, p, h) = (t.n_loads(), t.n_phases(), t.n_lags());
     let modes = t.modes();
     let m = modes.len();
@@ -174,32 +189,28 @@ pub fn table_response_parts(t: &Table<'_>, f_hz: f64) -> ResponseParts {
     let tail_start = step.powu(h as u32);
     let zero = Complex64::new(0.0, 0.0);
     let mut parts = ResponseParts {
-        head: Vec::with_capacity(p * n),
-        tail: Vec::with_capacity(p * n),
+        head: Vec::with_capacity(p * n * n),
+        tail: Vec::with_capacity(p * n * n),
     };
-    for ph in 0..p {
-        for k in 0..n {
-            let (mut head, mut tail) = (zero, zero);
-            for i in 0..n {
-                if let Some(row) = t.row(ph, k, i) {
-                    for (l, e) in head_phase.iter().enumerate() {
-                        head += e * f64::from(row.weight(l).unwrap_or(0.0));
-                    }
-                }
-                let r = (ph * n + k) * n + i;
-                if let Some(c) = modes.coefficient_row(r) {
-                    let (a, b) = c.split_at(m);
-                    for ((a, b), (s, sc)) in a.iter().zip(b).zip(&sums) {
-                        // Re z^j = (z^j + z̄^j)/2, Im z^j = (z^j − z̄^j)/(2i)
-                        let re = (s + sc) * 0.5;
-                        let im = (s - sc) * Complex64::new(0.0, -0.5);
-                        tail += tail_start * (re * f64::from(*a) + im * f64::from(*b));
-                    }
-                }
+    for r in 0..p * n * n {
+        let (ph, k, i) = (r / (n * n), (r / n) % n, r % n);
+        let (mut head, mut tail) = (zero, zero);
+        if let Some(row) = t.row(ph, k, i) {
+            for (l, e) in head_phase.iter().enumerate() {
+                head += e * f64::from(row.weight(l).unwrap_or(0.0));
             }
-            parts.head.push(head);
-            parts.tail.push(tail);
         }
+        if let Some(c) = modes.coefficient_row(r) {
+            let (a, b) = c.split_at(m);
+            for ((a, b), (s, sc)) in a.iter().zip(b).zip(&sums) {
+                // Re z^j = (z^j + z̄^j)/2, Im z^j = (z^j − z̄^j)/(2i)
+                let re = (s + sc) * 0.5;
+                let im = (s - sc) * Complex64::new(0.0, -0.5);
+                tail += tail_start * (re * f64::from(*a) + im * f64::from(*b));
+            }
+        }
+        parts.head.push(head);
+        parts.tail.push(tail);
     }
     parts
 }
@@ -210,7 +221,8 @@ pub struct PairError {
     /// Speeds of the pair, m/s.
     pub speeds_m_per_s: (f64, f64),
     /// Relative difference of the two tables' harmonic responses at the
-    /// reference frequency (RMS over phases, worst receiver).
+    /// reference frequency (RMS over phases, and over the frequencies of a
+    /// band with [`speed_errors_over`]; worst receiver).
     pub harmonic_difference: f64,
     /// The part of `harmonic_difference` in the full-rate heads (lags
     /// below H: the first 7.5 ms of a modal table), against the same whole response.
@@ -231,33 +243,52 @@ pub struct PairError {
     pub linear_head: f64,
 }
 
-/// Per receiver k (`[p][k]` order), RMS over phases of `num` against RMS
-/// of `den`; the worst k.
-fn ratio(num: &[Complex64], den: &[Complex64], n: usize) -> f64 {
-    let rms = |v: &[Complex64], k: usize| {
-        v.iter()
-            .skip(k)
-            .step_by(n)
-            .map(|x| x.norm_sqr())
-            .sum::<f64>()
-    };
-    (0..n)
-        .map(|k| {
-            let d = rms(den, k);
-            if d > 0.0 {
-                (rms(num, k) / d).sqrt()
-            } else {
-                0.0
-            }
-        })
+/// Per receiver k, RMS of `num` against RMS of `den` over every value of
+/// k (values in `[..][k][group]` order: `group` = 1 for responses summed
+/// over the loads, N for one value per load); the worst k.
+fn ratio(num: &[Complex64], den: &[Complex64], n: usize, group: usize) -> f64 {
+    let mut sums = vec![(0.0f64, 0.0f64); n];
+    for (j, (x, y)) in num.iter().zip(den).enumerate() {
+        if let Some(s) = sums.get_mut((j / group.max(1)) % n.max(1)) {
+            s.0 += x.norm_sqr();
+            s.1 += y.norm_sqr();
+        }
+    }
+    sums.iter()
+        .map(|&(e, d)| if d > 0.0 { (e / d).sqrt() } else { 0.0 })
         .fold(0.0, f64::max)
 }
 
 /// Relative RMS difference of response sets `a` and `b` against `a`.
-fn relative(a: &[Complex64], b: &[Complex64], n: usize) -> f64 {
+fn relative(a: &[Complex64], b: &[Complex64], n: usize, group: usize) -> f64 {
     let diff: Vec<Complex64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
-    ratio(&diff, a, n)
+    ratio(&diff, a, n, group)
 }
+
+/// The band of the random loads the speed steps are also judged on, Hz:
+/// wheel–rail forces from roughness and wheel defects (the band of the
+/// tests' seeded random loads).
+pub const LOAD_BAND_HZ: (f64, f64) = (50.0, 1200.0);
+
+/// `count` frequencies evenly spaced over `band_hz` (both ends included;
+/// one frequency: the lower end), Hz.
+///
+/// ```
+/// use railgreen_precompute::table::set::band_frequencies_hz;
+/// assert_eq!(band_frequencies_hz((50.0, 1200.0), 3), [50.0, 625.0, 1200.0]);
+/// ```
+pub fn band_frequencies_hz(band_hz: (f64, f64), count: usize) -> Vec<f64> {
+    let span = band_hz.1 - band_hz.0;
+    let gaps = count.saturating_sub(1).max(1) as f64;
+    (0..count)
+        .map(|j| band_hz.0 + span * j as f64 / gaps)
+        .collect()
+}
+
+/// Frequencies the broadband speed-step errors are summed over: 10 Hz
+/// apart, finer than the half-power width of the track's slowest-decaying
+/// waves (≈ 20 Hz at the pinned-pinned frequency).
+pub const BAND_FREQUENCIES: usize = 116;
 
 /// The errors of every neighbouring pair of `set` at `frequency_hz`.
 ///
@@ -267,12 +298,55 @@ fn relative(a: &[Complex64], b: &[Complex64], n: usize) -> f64 {
 /// difference `R(V_{b−1}) − 2R(V_b) + R(V_{b+1})` scaled to the pair's step
 /// (uneven steps weighted by the divided difference).
 pub fn speed_errors(set: &TableSet<'_>, frequency_hz: f64) -> Vec<PairError> {
+    speed_errors_over(set, &[frequency_hz], LoadPhasing::InPhase)
+}
+
+/// How the loads of a broadband speed-step estimate relate to each other.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LoadPhasing {
+    /// Equal loads in phase (the harmonic test case): the responses to
+    /// each load add before they are compared.
+    InPhase,
+    /// Independent loads (random forces at each wheel): each load's
+    /// response is compared on its own and the powers add.
+    Independent,
+}
+
+/// [`speed_errors`] for loads of equal amplitude at every frequency of
+/// `frequencies_hz` (a broadband load such as [`LOAD_BAND_HZ`] sampled by
+/// [`band_frequencies_hz`]): each relative figure is the RMS over all
+/// frequencies and phases of a difference against the RMS of the response,
+/// the relative RMS error of the output under such loads.
+pub fn speed_errors_over(
+    set: &TableSet<'_>,
+    frequencies_hz: &[f64],
+    phasing: LoadPhasing,
+) -> Vec<PairError> {
     let n = set.n_loads();
     let speeds: Vec<f64> = set.speeds_m_per_s().collect();
     let tables: Vec<Table<'_>> = (0..set.n_speeds()).filter_map(|s| set.table(s)).collect();
+    // `[f][p][k]` (in phase) or `[f][p][k][i]` (independent): the ratios sum every k over all frequencies.
+    let group = match phasing {
+        LoadPhasing::InPhase => 1,
+        LoadPhasing::Independent => n,
+    };
     let parts: Vec<ResponseParts> = tables
         .iter()
-        .map(|t| table_response_parts(t, frequency_hz))
+        .map(|t| {
+            let mut all = ResponseParts {
+                head: Vec::new(),
+                tail: Vec::new(),
+            };
+            for &f in frequencies_hz {
+                let one = match phasing {
+                    LoadPhasing::InPhase => table_response_parts(t, f),
+                    LoadPhasing::Independent => table_response_rows(t, f),
+                };
+                all.head.extend(one.head);
+                all.tail.extend(one.tail);
+            }
+            all
+        })
         .collect();
     let harmonic: Vec<Vec<Complex64>> = parts.iter().map(ResponseParts::whole).collect();
     // One part's difference between tables b and b + 1, against table b's whole response.
@@ -282,7 +356,7 @@ pub fn speed_errors(set: &TableSet<'_>, frequency_hz: f64) -> Vec<PairError> {
             .zip(part(&parts[b + 1]))
             .map(|(x, y)| x - y)
             .collect();
-        ratio(&diff, &harmonic[b], n)
+        ratio(&diff, &harmonic[b], n, group)
     };
     let stat: Vec<Vec<Complex64>> = tables.iter().map(|t| table_response(t, 0.0)).collect();
     // Curvature at interior speed b: second divided difference times h²/8 of each pair.
@@ -299,12 +373,12 @@ pub fn speed_errors(set: &TableSet<'_>, frequency_hz: f64) -> Vec<PairError> {
                 (d12 - d01) / (v2 - v0) * 2.0 * (h * h / 8.0)
             })
             .collect();
-        ratio(&second, r1, n)
+        ratio(&second, r1, n, group)
     };
     (0..tables.len().saturating_sub(1))
         .map(|b| {
             let h = speeds[b + 1] - speeds[b];
-            let difference = relative(&harmonic[b], &harmonic[b + 1], n);
+            let difference = relative(&harmonic[b], &harmonic[b + 1], n, group);
             let linear = match tables.len() {
                 0..=2 => 0.0,
                 len => {
@@ -317,7 +391,7 @@ pub fn speed_errors(set: &TableSet<'_>, frequency_hz: f64) -> Vec<PairError> {
                 harmonic_difference: difference,
                 head_difference: part_difference(b, |r| &r.head),
                 tail_difference: part_difference(b, |r| &r.tail),
-                static_difference: relative(&stat[b], &stat[b + 1], n),
+                static_difference: relative(&stat[b], &stat[b + 1], n, 1),
                 nearest: 0.5 * difference,
                 linear,
                 linear_head: linear + 0.5 * part_difference(b, |r| &r.tail),
@@ -338,6 +412,13 @@ mod tests {
     /// A two-load, two-phase table with an 8-lag head and a two-mode tail;
     /// `head_scale` and `tail_scale` scale its weights.
     fn table(speed_m_per_s: f64, head_scale: f64, tail_scale: f64) -> Vec<u8> {
+        table_with(speed_m_per_s, tail_scale, |j| {
+            head_scale * 1e-9 * (1.0 + (j as f64 * 0.37).sin())
+        })
+    }
+
+    /// [`table`] with head weight j (`[p][k][i][l]` order, 8 lags) given.
+    fn table_with(speed_m_per_s: f64, tail_scale: f64, weight: impl Fn(usize) -> f64) -> Vec<u8> {
         let spec = TableSpec {
             n_loads: 2,
             n_phases: 2,
@@ -353,9 +434,7 @@ mod tests {
             storage: Storage::F32,
         };
         let rows = 2 * 2 * 2;
-        let weights: Vec<f64> = (0..rows * 8)
-            .map(|j| head_scale * 1e-9 * (1.0 + (j as f64 * 0.37).sin()))
-            .collect();
+        let weights: Vec<f64> = (0..rows * 8).map(weight).collect();
         let tail = TailModes {
             poles: POLES.to_vec(),
             coefficients: (0..rows * 4)
@@ -428,5 +507,36 @@ mod tests {
         assert_eq!(tails.linear, 0.0);
         assert!((tails.linear_head - 0.5 * tails.tail_difference).abs() < 1e-15);
         assert_eq!(heads.linear_head, 0.0);
+    }
+
+    /// Heads that differ by +δ from the own load and −δ from the other:
+    /// in phase the two changes cancel at every frequency, independent loads
+    /// see both.
+    #[test]
+    fn independent_loads_see_what_in_phase_loads_cancel() {
+        let base = |j: usize| 1e-9 * (1.0 + (j as f64 * 0.37).sin());
+        // row r = (p·2 + k)·2 + i of weight j; δ on lag 3 of every row
+        let shifted = move |j: usize| {
+            let (r, l) = (j / 8, j % 8);
+            let own = (r / 2) % 2 == r % 2;
+            let delta = if l == 3 { 2e-11 } else { 0.0 };
+            base(j) + if own { delta } else { -delta }
+        };
+        let set = encode_table_set(&[table_with(20.0, 1.0, base), table_with(30.0, 1.0, shifted)])
+            .unwrap();
+        let set = AlignedBytes::new(&set);
+        let set = TableSet::from_bytes(set.bytes()).unwrap();
+        let band = band_frequencies_hz((50.0, 1200.0), 24);
+        let in_phase = speed_errors_over(&set, &band, LoadPhasing::InPhase)[0];
+        let independent = speed_errors_over(&set, &band, LoadPhasing::Independent)[0];
+        // (the f32 rounding of the stored weights is all that is left)
+        assert!(in_phase.harmonic_difference < 1e-7, "{in_phase:?}");
+        assert!(independent.head_difference > 1e-3, "{independent:?}");
+        assert_eq!(independent.tail_difference, 0.0);
+        // one frequency in phase is speed_errors
+        assert_eq!(
+            speed_errors_over(&set, &[300.0], LoadPhasing::InPhase),
+            speed_errors(&set, 300.0)
+        );
     }
 }
