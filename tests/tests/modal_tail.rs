@@ -578,3 +578,110 @@ fn doppler_moved(pole: [f32; 2], n: i32, dv_m_per_s: f64, dt_s: f64, bay_m: f64)
         * num_complex::Complex64::from_polar(1.0, turn);
     [z.re as f32, z.im as f32]
 }
+
+/// Coefficients that blend: the 50 and 60 m/s paper tables' tails on poles
+/// continued from 50 to 60 m/s (as in
+/// [`continued_poles_follow_the_tail_from_10_to_90_m_per_s`]), their
+/// coefficients fitted jointly with the 55 m/s table's tail on the chord of
+/// the poles (`fit_tails_jointly`); the blend of poles and coefficients
+/// assessed at 52.5, 55 and 57.5 m/s against each speed's own rows, beside
+/// the nodes' own least-squares coefficients blended. `--ignored` (minutes).
+#[test]
+#[ignore = "the stored matrices of six paper tables and a pole continuation: minutes"]
+fn jointly_fitted_tails_blend_between_nodes() {
+    use railgreen_precompute::table::describe::TailMode;
+    use railgreen_precompute::table::tail::{
+        BetweenNodes, chord_poles, fit_tail_on_poles, fit_tails_jointly, refine_poles, tail_errors,
+    };
+    use railgreen_precompute::table::writer::TailModes;
+    let speeds = [40.0, 50.0, 52.5, 55.0, 57.5, 60.0];
+    let (stored, own): (Vec<_>, Vec<_>) = speeds.iter().map(|&v| paper_tail(v, Some(32))).unzip();
+    let (dt_s, bay_m) = (stored[1].matrices.dt_s, stored[1].matrices.bay_m);
+    let head = stored[1].tail_options.head_lags;
+    let modes = |poles: &[[f32; 2]]| -> Vec<TailMode> {
+        poles.iter().map(|&p| TailMode::of_pole(p, dt_s)).collect()
+    };
+    let harmonics = doppler_harmonics(
+        &modes(&own[1].modes.poles),
+        &modes(&own[0].modes.poles),
+        &modes(&own[5].modes.poles),
+        bay_m,
+    );
+    let free: Vec<bool> = harmonics.iter().map(Option::is_none).collect();
+    let law = |dv: f64, start: &[[f32; 2]]| -> Vec<[f32; 2]> {
+        start
+            .iter()
+            .zip(&harmonics)
+            .map(|(&p, n)| match n {
+                Some(n) => doppler_moved(p, *n, dv, dt_s, bay_m),
+                None => p,
+            })
+            .collect()
+    };
+    let refine = |k: usize, start: &[[f32; 2]]| {
+        refine_poles(&stored[k].matrices, head, start, &free, 30).expect("refined")
+    };
+    let c50 = refine(1, &own[1].modes.poles);
+    let c55 = refine(3, &law(5.0, &c50));
+    let c60 = refine(5, &law(5.0, &c55));
+    let ls = |k: usize, poles: &[[f32; 2]]| {
+        fit_tail_on_poles(
+            &stored[k].matrices,
+            head,
+            poles.to_vec(),
+            stored[k].reference_hz,
+        )
+        .expect("fit")
+        .modes
+    };
+    let (ls50, ls60) = (ls(1, &c50), ls(5, &c60));
+    let joint = fit_tails_jointly(
+        &[
+            (&stored[1].matrices, c50.clone()),
+            (&stored[5].matrices, c60.clone()),
+        ],
+        &[BetweenNodes {
+            matrices: &stored[3].matrices,
+            left: 0,
+            weight: 0.5,
+        }],
+        head,
+    )
+    .expect("joint fit");
+    let blend = |lo: &TailModes, hi: &TailModes, g: f64| TailModes {
+        poles: chord_poles(&c50, &c60, g),
+        coefficients: lo
+            .coefficients
+            .iter()
+            .zip(&hi.coefficients)
+            .map(|(a, b)| (1.0 - g) * a + g * b)
+            .collect(),
+    };
+    let mut worst: f64 = 0.0;
+    for k in 1..speeds.len() {
+        let g = (speeds[k] - 50.0) / 10.0;
+        let assess = |t: TailModes| {
+            tail_errors(&stored[k].matrices, head, t, stored[k].reference_hz).expect("errors")
+        };
+        let (j, l) = (
+            assess(blend(&joint[0], &joint[1], g)),
+            assess(blend(&ls50, &ls60, g)),
+        );
+        eprintln!(
+            "{:4.1} m/s (g = {g:.2}): joint coefficients blended {:.2e} / {:.2e}; least squares \
+             blended {:.2e} / {:.2e}; own fit ({} modes) {:.2e} / {:.2e} (target {:.1e})",
+            speeds[k],
+            j.fit_error,
+            j.harmonic_error,
+            l.fit_error,
+            l.harmonic_error,
+            own[k].modes.poles.len(),
+            own[k].fit_error,
+            own[k].harmonic_error,
+            stored[k].tail_target
+        );
+        worst = worst.max(j.fit_error / stored[k].tail_target);
+    }
+    eprintln!("worst jointly fitted blend / target: {worst:.2}");
+    assert!(worst.is_finite());
+}

@@ -480,27 +480,56 @@ fn flash_set_ramps_1067hz_n2_against_fe() {
 #[test]
 #[ignore]
 fn flash_set_ramps_1067hz_n2_against_direct() {
+    let over = ramps_against_direct(&FLASH_NODES_F32, Storage::F32, SpeedBlend::LinearHead);
+    assert!(over.is_empty(), "LinearHead over 1 %: {over:?}");
+}
+
+/// Nodes of a 10..90 m/s set for `SpeedBlend::Linear` under independent
+/// random loads at `--accuracy 1e-2`: 7.3 m/s apart, where the speed-step
+/// report's broadband estimate for independent loads is 5.8e-3 midway (it
+/// asks for ≤ 9.6 m/s); 12 tables with i16 heads, 1,642,980 bytes.
+const LINEAR_NODES_I16: [f64; 12] = [
+    10.0, 17.3, 24.5, 31.8, 39.1, 46.4, 53.6, 60.9, 68.2, 75.5, 82.7, 90.0,
+];
+
+/// [`flash_set_ramps_1067hz_n2_against_direct`] on the set of
+/// [`LINEAR_NODES_I16`], `Linear` held to 1 %. `--ignored` (16 minutes).
+#[test]
+#[ignore]
+fn linear_set_ramps_1067hz_n2_against_direct() {
+    let over = ramps_against_direct(&LINEAR_NODES_I16, Storage::I16, SpeedBlend::Linear);
+    assert!(over.is_empty(), "Linear over 1 %: {over:?}");
+}
+
+/// The four ramps of issue 14 on the tables of a set of `nodes` (those each
+/// ramp needs, `bracketing`) against the direct convolution along the same
+/// V(t), harmonic 1067 Hz and seeded random 50–1200 Hz loads (32 steps per
+/// period, reference memory 0.25 s, 32 sources per bay); every case reported,
+/// then the cases where `held` is over 1 %.
+fn ramps_against_direct(nodes: &[f64], storage: Storage, held: SpeedBlend) -> Vec<String> {
     let dt = 1.0 / (32.0 * 1067.0);
     let (h, random) = (harmonic(1067.0, dt), random_band(dt, 7));
     let loads: [&dyn Fn(usize, usize) -> f64; 2] = [&h, &random];
     let names = ["harmonic 1067 Hz", "random 50..1200 Hz"];
     let mut over = Vec::new();
     for (from, to, accel, t1, tag) in FOUR_RAMPS {
-        let nodes = bracketing(&FLASH_NODES_F32, from.min(to), from.max(to));
-        let set = set_stored(&nodes, 1067.0, 32.0, Storage::F32);
+        let nodes = bracketing(nodes, from.min(to), from.max(to));
+        let set = set_stored(&nodes, 1067.0, 32.0, storage);
         let errors = against_direct(&set, &ramp(from, to, accel), &loads, 0.25, 32, (0.2, t1));
         for (name, e) in names.iter().zip(&errors) {
-            report(&format!("flash set {nodes:?}, {name}, {tag}, vs direct"), e);
+            report(
+                &format!("set {nodes:?} ({storage:?}), {name}, {tag}, vs direct"),
+                e,
+            );
             for (blend, x) in e {
                 assert!(x.iter().all(|v| v.is_finite()), "{tag} {blend:?}: {x:?}");
-                if *blend == SpeedBlend::LinearHead && x.iter().any(|&v| v > 1e-2) {
+                if *blend == held && x.iter().any(|&v| v > 1e-2) {
                     over.push(format!("{tag}, {name}: {x:?}"));
                 }
             }
         }
     }
-    // every case run and reported first, then the verdict
-    assert!(over.is_empty(), "LinearHead over 1 %: {over:?}");
+    over
 }
 
 /// The reference of [`flash_set_ramps_1067hz_n2_against_direct`] checked at

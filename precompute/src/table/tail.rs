@@ -423,6 +423,118 @@ pub fn tail_errors(
     Ok(samples.assess(modes))
 }
 
+/// A table between two nodes of a [`fit_tails_jointly`] set: the kernel's
+/// tail there is the chord of the nodes' (continued) poles and the blend
+/// `(1 − g)·C_left + g·C_left+1` of their coefficients.
+#[derive(Debug, Clone, Copy)]
+pub struct BetweenNodes<'a> {
+    /// The stored matrices at that speed.
+    pub matrices: &'a GreenMatrices,
+    /// Index of the node below.
+    pub left: usize,
+    /// Weight g of the node above, 0 < g < 1.
+    pub weight: f64,
+}
+
+/// One table of a joint fit: its samples, the poles its tail is fitted on,
+/// and the nodes `(index, weight)` whose coefficients make it up.
+type JointPart<'a> = (TailSamples<'a>, Vec<[f32; 2]>, Vec<(usize, f64)>);
+
+/// Poles `(1 − g)·a + g·b` of two continued pole sets, mode by mode.
+pub fn chord_poles(a: &[[f32; 2]], b: &[[f32; 2]], g: f64) -> Vec<[f32; 2]> {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| {
+            let mix = |p: f32, q: f32| ((1.0 - g) * f64::from(p) + g * f64::from(q)) as f32;
+            [mix(x[0], y[0]), mix(x[1], y[1])]
+        })
+        .collect()
+}
+
+/// The tails of a set of tables (`nodes`: matrices and continued poles, the
+/// same M modes in one-to-one order) with coefficients fitted jointly, so
+/// that blended linearly in speed they also fit the tables `between` the
+/// nodes: one least-squares problem per table row over every node's and
+/// every in-between table's tail samples (the in-between ones on the chord
+/// of their nodes' poles). A ridge of `1e-9` of the largest column keeps the
+/// columns of real poles' (absent) imaginary parts at zero. Returns each
+/// node's tail; [`tail_errors`] assesses it, or any blend of two.
+pub fn fit_tails_jointly(
+    nodes: &[(&GreenMatrices, Vec<[f32; 2]>)],
+    between: &[BetweenNodes<'_>],
+    head_lags: usize,
+) -> Result<Vec<TailModes>, TailFitError> {
+    let m = nodes.first().map_or(0, |(_, p)| p.len());
+    if nodes.iter().any(|(_, p)| p.len() != m) {
+        return Err(TailFitError("nodes with different mode counts".into()));
+    }
+    if let Some(b) = between.iter().find(|b| b.left + 1 >= nodes.len()) {
+        return Err(TailFitError(format!("no node above node {}", b.left)));
+    }
+    let width = 2 * m;
+    let cols = nodes.len() * width;
+    let mut parts: Vec<JointPart<'_>> = Vec::new();
+    for (s, (matrices, poles)) in nodes.iter().enumerate() {
+        parts.push((
+            TailSamples::new(matrices, head_lags, 0.0)?,
+            poles.clone(),
+            vec![(s, 1.0)],
+        ));
+    }
+    for b in between {
+        let poles = chord_poles(&nodes[b.left].1, &nodes[b.left + 1].1, b.weight);
+        let weights = vec![(b.left, 1.0 - b.weight), (b.left + 1, b.weight)];
+        parts.push((
+            TailSamples::new(b.matrices, head_lags, 0.0)?,
+            poles,
+            weights,
+        ));
+    }
+    let n_rows = parts[0].0.rows.len();
+    if parts.iter().any(|(p, _, _)| p.rows.len() != n_rows) {
+        return Err(TailFitError("tables with different row counts".into()));
+    }
+    let total: usize = parts.iter().map(|(p, _, _)| p.t).sum::<usize>() + cols;
+    let mut a = Mat::<f64>::zeros(total, cols);
+    let mut y = Mat::<f64>::zeros(total, n_rows);
+    let mut at = 0;
+    for (samples, poles, weights) in &parts {
+        let (d, dcols) = design(poles, samples.t);
+        for &(node, w) in weights {
+            for (ci, &(pm, imag)) in dcols.iter().enumerate() {
+                let c = node * width + pm + if imag { m } else { 0 };
+                for j in 0..samples.t {
+                    a[(at + j, c)] += w * d[(j, ci)];
+                }
+            }
+        }
+        for j in 0..samples.t {
+            for r in 0..n_rows {
+                y[(at + j, r)] = samples.y[(r, j)];
+            }
+        }
+        at += samples.t;
+    }
+    let largest = (0..cols)
+        .map(|c| (0..at).map(|j| a[(j, c)] * a[(j, c)]).sum::<f64>().sqrt())
+        .fold(0.0, f64::max);
+    for c in 0..cols {
+        a[(at + c, c)] = 1e-9 * largest;
+    }
+    let coef = a.qr().solve_lstsq(&y);
+    Ok(nodes
+        .iter()
+        .enumerate()
+        .map(|(s, (_, poles))| TailModes {
+            poles: poles.clone(),
+            coefficients: (0..n_rows)
+                .flat_map(|r| (0..width).map(move |c| (r, c)))
+                .map(|(r, c)| coef[(s * width + c, r)])
+                .collect(),
+        })
+        .collect())
+}
+
 /// `poles` refined where `free` (complex poles only) to fit the tail of
 /// every stored row of `m` beyond `head_lags` better: the coefficients by
 /// least squares at each trial (variable projection), the poles' logarithms
@@ -555,6 +667,12 @@ mod tests {
     /// exact sum of [`LINES`] (shared poles, row- and phase-dependent
     /// amplitudes), with a broadband head.
     fn exact_rows() -> (GreenMatrices, usize) {
+        exact_rows_shifted(0.0)
+    }
+
+    /// [`exact_rows`] with every line's amplitude changed by `shift` times
+    /// a row- and line-dependent pattern (the tails linear in `shift`).
+    fn exact_rows_shifted(shift: f64) -> (GreenMatrices, usize) {
         let (n, lags, h) = (2usize, 1200usize, 40usize);
         let lines = LINES;
         let phases: Vec<(f64, Vec<f64>)> = (0..3)
@@ -569,7 +687,9 @@ mod tests {
                         };
                         if l >= h {
                             for (q, &(rad, ang)) in lines.iter().enumerate() {
-                                let amp = 1e-10 * (1.0 + (p * 3 + r + q) as f64 * 0.17);
+                                let pattern = ((r + 2 * q + p) as f64 * 0.3).cos();
+                                let amp =
+                                    1e-10 * (1.0 + (p * 3 + r + q) as f64 * 0.17 + shift * pattern);
                                 v += amp
                                     * rad.powi((l - h) as i32)
                                     * (ang * (l - h) as f64 + q as f64).cos();
@@ -590,6 +710,55 @@ mod tests {
             phases,
         };
         (m, h)
+    }
+
+    /// Tails linear in a parameter on fixed poles: the joint fit of the two
+    /// ends and the middle returns coefficients whose blends are exact at
+    /// the middle and at a quarter, which was not fitted.
+    #[test]
+    fn jointly_fitted_tails_blend_exactly_where_the_tails_are_linear() {
+        let h = 40;
+        let poles: Vec<[f32; 2]> = LINES
+            .iter()
+            .map(|&(r, a)| [(r * f64::cos(a)) as f32, (r * f64::sin(a)) as f32])
+            .collect();
+        let (lo, hi, mid, quarter) = (
+            exact_rows_shifted(0.0).0,
+            exact_rows_shifted(1.0).0,
+            exact_rows_shifted(0.5).0,
+            exact_rows_shifted(0.25).0,
+        );
+        let joint = fit_tails_jointly(
+            &[(&lo, poles.clone()), (&hi, poles.clone())],
+            &[BetweenNodes {
+                matrices: &mid,
+                left: 0,
+                weight: 0.5,
+            }],
+            h,
+        )
+        .unwrap();
+        for (m, g) in [(&lo, 0.0), (&mid, 0.5), (&quarter, 0.25), (&hi, 1.0)] {
+            let blended = TailModes {
+                poles: chord_poles(&poles, &poles, g),
+                coefficients: joint[0]
+                    .coefficients
+                    .iter()
+                    .zip(&joint[1].coefficients)
+                    .map(|(a, b)| (1.0 - g) * a + g * b)
+                    .collect(),
+            };
+            let e = tail_errors(m, h, blended, 0.0).unwrap();
+            // f32 poles of the lines: the rows are exact on them to ≈ 1e-6
+            assert!(e.fit_error < 1e-5, "g = {g}: {}", e.fit_error);
+        }
+        // a node above the last is refused
+        let beyond = BetweenNodes {
+            matrices: &mid,
+            left: 1,
+            weight: 0.5,
+        };
+        assert!(fit_tails_jointly(&[(&lo, poles.clone()), (&hi, poles)], &[beyond], h).is_err());
     }
 
     /// Exact modal rows are recovered to round-off.
