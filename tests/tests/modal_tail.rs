@@ -634,53 +634,59 @@ fn jointly_fitted_tails_blend_between_nodes() {
         .expect("fit")
         .modes
     };
-    let (ls50, ls60) = (ls(1, &c50), ls(5, &c60));
-    let joint = fit_tails_jointly(
-        &[
-            (&stored[1].matrices, c50.clone()),
-            (&stored[5].matrices, c60.clone()),
-        ],
-        &[BetweenNodes {
-            matrices: &stored[3].matrices,
-            left: 0,
-            weight: 0.5,
-        }],
-        head,
-    )
-    .expect("joint fit");
-    let blend = |lo: &TailModes, hi: &TailModes, g: f64| TailModes {
-        poles: chord_poles(&c50, &c60, g),
-        coefficients: lo
-            .coefficients
-            .iter()
-            .zip(&hi.coefficients)
-            .map(|(a, b)| (1.0 - g) * a + g * b)
-            .collect(),
-    };
     let mut worst: f64 = 0.0;
-    for k in 1..speeds.len() {
-        let g = (speeds[k] - 50.0) / 10.0;
-        let assess = |t: TailModes| {
-            tail_errors(&stored[k].matrices, head, t, stored[k].reference_hz).expect("errors")
+    // (node below, node above, the table between fitted jointly): 10 and 5 m/s apart
+    for (lo, hi, mid, c_lo, c_hi) in [(1, 5, 3, &c50, &c60), (1, 3, 2, &c50, &c55)] {
+        let (ls_lo, ls_hi) = (ls(lo, c_lo), ls(hi, c_hi));
+        let joint = fit_tails_jointly(
+            &[
+                (&stored[lo].matrices, c_lo.clone()),
+                (&stored[hi].matrices, c_hi.clone()),
+            ],
+            &[BetweenNodes {
+                matrices: &stored[mid].matrices,
+                left: 0,
+                weight: 0.5,
+            }],
+            head,
+        )
+        .expect("joint fit");
+        let blend = |a: &TailModes, b: &TailModes, g: f64| TailModes {
+            poles: chord_poles(c_lo, c_hi, g),
+            coefficients: a
+                .coefficients
+                .iter()
+                .zip(&b.coefficients)
+                .map(|(a, b)| (1.0 - g) * a + g * b)
+                .collect(),
         };
-        let (j, l) = (
-            assess(blend(&joint[0], &joint[1], g)),
-            assess(blend(&ls50, &ls60, g)),
-        );
-        eprintln!(
-            "{:4.1} m/s (g = {g:.2}): joint coefficients blended {:.2e} / {:.2e}; least squares \
-             blended {:.2e} / {:.2e}; own fit ({} modes) {:.2e} / {:.2e} (target {:.1e})",
-            speeds[k],
-            j.fit_error,
-            j.harmonic_error,
-            l.fit_error,
-            l.harmonic_error,
-            own[k].modes.poles.len(),
-            own[k].fit_error,
-            own[k].harmonic_error,
-            stored[k].tail_target
-        );
-        worst = worst.max(j.fit_error / stored[k].tail_target);
+        for k in lo..=hi {
+            let g = (speeds[k] - speeds[lo]) / (speeds[hi] - speeds[lo]);
+            let assess = |t: TailModes| {
+                tail_errors(&stored[k].matrices, head, t, stored[k].reference_hz).expect("errors")
+            };
+            let (j, l) = (
+                assess(blend(&joint[0], &joint[1], g)),
+                assess(blend(&ls_lo, &ls_hi, g)),
+            );
+            eprintln!(
+                "nodes {} / {} m/s, {:4.1} m/s (g = {g:.2}): joint coefficients blended {:.2e} / \
+                 {:.2e}; least squares blended {:.2e} / {:.2e}; own fit ({} modes) {:.2e} / {:.2e} \
+                 (target {:.1e})",
+                speeds[lo],
+                speeds[hi],
+                speeds[k],
+                j.fit_error,
+                j.harmonic_error,
+                l.fit_error,
+                l.harmonic_error,
+                own[k].modes.poles.len(),
+                own[k].fit_error,
+                own[k].harmonic_error,
+                stored[k].tail_target
+            );
+            worst = worst.max(j.fit_error / stored[k].tail_target);
+        }
     }
     eprintln!("worst jointly fitted blend / target: {worst:.2}");
     assert!(worst.is_finite());

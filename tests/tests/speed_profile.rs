@@ -475,8 +475,10 @@ fn flash_set_ramps_1067hz_n2_against_fe() {
 /// (16 minutes). Fails as of stop 25 (BENCHMARKS §11): the random loads are
 /// over 1 % on the steep 20 → 30 m/s (1.32e-2) and at 80 m/s, between the
 /// set's 74.4 and 90 m/s nodes (1.55e-2 braking at 1.5 m/s², 2.1e-2 steep; linear
-/// 1.2e-2 / 1.35e-2 there too): nodes chosen at 1067 Hz alone are too far apart
-/// for broadband loads.
+/// 1.2e-2 / 1.35e-2 there too): the nodes were chosen for in-phase loads at
+/// 1067 Hz, and independent random loads see the tails' speed dependence
+/// (the speed-step report's broadband estimate, stop 26: linear-head needs
+/// steps ≤ 2.9 m/s for them).
 #[test]
 #[ignore]
 fn flash_set_ramps_1067hz_n2_against_direct() {
@@ -493,7 +495,13 @@ const LINEAR_NODES_I16: [f64; 12] = [
 ];
 
 /// [`flash_set_ramps_1067hz_n2_against_direct`] on the set of
-/// [`LINEAR_NODES_I16`], `Linear` held to 1 %. `--ignored` (16 minutes).
+/// [`LINEAR_NODES_I16`], `Linear` held to 1 %. `--ignored` (19 minutes).
+/// Fails as of stop 26 (BENCHMARKS §11) on the steep braking alone, 80 → 60
+/// m/s in 0.5 s: 6.27e-3 / 1.40e-2 harmonic, 1.41e-2 / 1.33e-2 random, as
+/// nearest there — at 40 m/s² a node is crossed every 0.18 s, about one
+/// memory, so the table entering the bracket is mostly cold and `Linear`
+/// falls back to the warm one. The other three ramps: harmonic ≤ 8.1e-3,
+/// random ≤ 9.5e-3 (20 → 30 m/s in 0.5 s), 7.1e-3 and 2.7e-3.
 #[test]
 #[ignore]
 fn linear_set_ramps_1067hz_n2_against_direct() {
