@@ -306,6 +306,20 @@ pub(crate) struct Parts<'a> {
     pub(crate) cursor: Cursor,
 }
 
+impl Parts<'_> {
+    /// The same ring with no tail recursions: a history over the head alone.
+    #[inline(always)]
+    pub(crate) fn without_tails(&self) -> Parts<'_> {
+        Parts {
+            ring: self.ring,
+            ring_len: self.ring_len,
+            modes: &[],
+            mode_capacity: 0,
+            cursor: self.cursor,
+        }
+    }
+}
+
 /// Whether a state of `loads` rings of `ring_len` samples and `mode_capacity`
 /// modes per load fits a configuration of `[N, H, M]`; else the mismatch.
 pub(crate) fn fit_shape(
@@ -574,6 +588,18 @@ impl<'t> Kernel<'t> {
     #[inline]
     pub(crate) fn history_at(&self, s: &Parts<'_>, rows: (usize, usize, f32), k: usize) -> f32 {
         self.history_by(s, rows, k, |_, r0, r1, past| self.head_dots(r0, r1, past))
+    }
+
+    /// The tails' part of [`Self::history_at`]: Σ_i the tail dots of rows
+    /// (p0, k, i) and (p1, k, i), interpolated in phase (m).
+    #[inline(always)]
+    pub(crate) fn tail_history_at(
+        &self,
+        s: &Parts<'_>,
+        rows: (usize, usize, f32),
+        k: usize,
+    ) -> f32 {
+        self.history_by(s, rows, k, |_, _, _, _| (0.0, 0.0))
     }
 
     /// [`Self::history_at`] with the head rows of p0 and p1 read from

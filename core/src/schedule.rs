@@ -18,7 +18,9 @@
 //! ([`SpeedBlend::Linear`], about twice the cost), or heads linear in v from
 //! a cache of the whole blended head in the state, re-blended round-robin,
 //! with the nearer table's tail ([`SpeedBlend::LinearHead`], the cost of
-//! `Nearest` plus a fixed share of the head re-blended each step). A table
+//! `Nearest` plus a fixed share of the head re-blended each step), or those
+//! cached heads with both tails blended linearly ([`SpeedBlend::LinearCached`],
+//! `LinearHead` plus a second tail dot product). A table
 //! that enters the
 //! bracket mid-run starts with an empty tail; until it has seen its whole
 //! memory it is used only if the other bracket table is no better off
@@ -69,6 +71,25 @@ pub enum SpeedBlend {
     /// reset or a prefill blends the whole cache (P·N·N·H weights, once);
     /// [`SpeedKernel::prime_heads`] does that ahead of a timed loop.
     LinearHead,
+    /// [`Self::Linear`]'s output with the heads from [`Self::LinearHead`]'s
+    /// cache: the two warm tables' tails blended linearly in v, the head
+    /// one dot product on the cache (the cost of `LinearHead` plus one tail
+    /// dot). For loads independent at the wheels, whose speed error is in
+    /// the tails; when a bracket table's tail is cold, as `LinearHead`.
+    LinearCached,
+}
+
+impl SpeedBlend {
+    /// Whether the state keeps the blended head cache (P·N·N·H `f32`).
+    ///
+    /// ```
+    /// use railgreen_core::SpeedBlend;
+    /// assert!(SpeedBlend::LinearCached.uses_head_cache());
+    /// assert!(!SpeedBlend::Linear.uses_head_cache());
+    /// ```
+    pub const fn uses_head_cache(self) -> bool {
+        matches!(self, SpeedBlend::LinearHead | SpeedBlend::LinearCached)
+    }
 }
 
 /// The read-only configuration of a speed schedule: the kernels of the
@@ -688,7 +709,7 @@ impl HeapSpeedState {
         Self {
             ring: std::vec![0.0; n * 2 * h],
             tails: std::vec![0.0; 2 * n * 2 * m],
-            heads: if schedule.blend == SpeedBlend::LinearHead {
+            heads: if schedule.blend.uses_head_cache() {
                 std::vec![0.0; schedule.head_cache_len()]
             } else {
                 std::vec::Vec::new()
@@ -975,7 +996,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         state: &mut SpeedStateView<'_>,
         travelled_m: f32,
     ) -> Result<(), KernelError> {
-        if self.blend != SpeedBlend::LinearHead {
+        if !self.blend.uses_head_cache() {
             return Ok(());
         }
         self.shape(state.loads, state.ring_len, state.mode_capacity)?;
@@ -1195,13 +1216,26 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             return Ok(STANDSTILL);
         }
         let choice = self.choose(state, &plan);
-        if self.blend == SpeedBlend::LinearHead {
+        if self.blend.uses_head_cache() {
             if let Some((kernel, slot)) = choice.first {
                 let parts = state.parts(slot);
                 let rows = kernel.phase_rows(parts.cursor.phase);
                 let heads = self.cached_heads(state, rows);
-                for (k, h) in history.iter_mut().enumerate() {
-                    *h = kernel.cached_history_at(&parts, rows, heads, k);
+                match choice.second {
+                    Some((other, slot_hi, g)) => {
+                        let (head, hi) = (parts.without_tails(), state.parts(slot_hi));
+                        let rows_hi = other.phase_rows(hi.cursor.phase);
+                        for (k, h) in history.iter_mut().enumerate() {
+                            *h = kernel.cached_history_at(&head, rows, heads, k)
+                                + (1.0 - g) * kernel.tail_history_at(&parts, rows, k)
+                                + g * other.tail_history_at(&hi, rows_hi, k);
+                        }
+                    }
+                    None => {
+                        for (k, h) in history.iter_mut().enumerate() {
+                            *h = kernel.cached_history_at(&parts, rows, heads, k);
+                        }
+                    }
                 }
                 let (_, _, f) = rows;
                 for (j, a) in instant.iter_mut().enumerate() {
@@ -1401,7 +1435,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
                 *w = w.saturating_sub(1);
             }
         }
-        if self.blend == SpeedBlend::LinearHead && !plan.standstill {
+        if self.blend.uses_head_cache() && !plan.standstill {
             self.blend_ahead(state, plan);
         }
         let c = &mut state.cursor.cursor;
@@ -1411,7 +1445,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
 
     /// Refuses a [`SpeedBlend::LinearHead`] step on a state without its cache.
     fn check_heads(&self, state: &SpeedStateView<'_>) -> Result<(), KernelError> {
-        if self.blend != SpeedBlend::LinearHead {
+        if !self.blend.uses_head_cache() {
             return Ok(());
         }
         let needed = self.head_cache_len();
@@ -1450,7 +1484,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// Before a moving [`SpeedBlend::LinearHead`] output: blends the whole
     /// cache if it is not primed (after construction, a reset or a prefill).
     fn ensure_heads(&self, state: &mut SpeedStateView<'_>, plan: &Plan) {
-        if self.blend == SpeedBlend::LinearHead && !plan.standstill && !state.cursor.heads_primed {
+        if self.blend.uses_head_cache() && !plan.standstill && !state.cursor.heads_primed {
             self.prime(state, plan);
         }
     }
@@ -1591,7 +1625,10 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         };
         let kernels: &'k [Kernel<'t>] = self.kernels;
         let (k_lo, k_hi) = (kernels.get(lo), kernels.get(hi));
-        let blend = self.blend == SpeedBlend::Linear && warm_lo && warm_hi && hi != lo;
+        let blend = matches!(self.blend, SpeedBlend::Linear | SpeedBlend::LinearCached)
+            && warm_lo
+            && warm_hi
+            && hi != lo;
         // One kernel's loop over the outputs, as the constant-speed step runs it.
         let first = if use_hi && !blend {
             k_hi.map(|k| (k, slot_hi))
@@ -1631,14 +1668,28 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             return STANDSTILL;
         }
         let choice = self.choose(state, plan);
-        if self.blend == SpeedBlend::LinearHead {
-            // The head from the cache, the tail from the table Nearest would use.
+        if self.blend.uses_head_cache() {
+            // The head from the cache; the tail from the table Nearest would
+            // use, or (LinearCached, both warm) the two tails blended.
             if let Some((kernel, slot)) = choice.first {
                 let parts = state.parts(slot);
                 let rows = kernel.phase_rows(parts.cursor.phase);
                 let heads = self.cached_heads(state, rows);
-                for (k, w_k) in out.iter_mut().enumerate() {
-                    *w_k = kernel.cached_response_at(&parts, rows, heads, loads, k);
+                match choice.second {
+                    Some((other, slot_hi, g)) => {
+                        let (head, hi) = (parts.without_tails(), state.parts(slot_hi));
+                        let rows_hi = other.phase_rows(hi.cursor.phase);
+                        for (k, w_k) in out.iter_mut().enumerate() {
+                            *w_k = kernel.cached_response_at(&head, rows, heads, loads, k)
+                                + (1.0 - g) * kernel.tail_history_at(&parts, rows, k)
+                                + g * other.tail_history_at(&hi, rows_hi, k);
+                        }
+                    }
+                    None => {
+                        for (k, w_k) in out.iter_mut().enumerate() {
+                            *w_k = kernel.cached_response_at(&parts, rows, heads, loads, k);
+                        }
+                    }
                 }
             }
             return choice.step;
@@ -1832,7 +1883,7 @@ mod tests {
 
     /// Along a varying speed, `rail_terms` then `advance` is `step`: the
     /// output `history + instant · P` equals the step's (to f32 rounding),
-    /// with both blends, and the two states stay identical.
+    /// with every blend, and the two states stay identical.
     #[test]
     fn rail_terms_and_advance_are_a_step_along_a_ramp() {
         let bytes = three_tables();
@@ -1842,6 +1893,7 @@ mod tests {
             SpeedBlend::Nearest,
             SpeedBlend::Linear,
             SpeedBlend::LinearHead,
+            SpeedBlend::LinearCached,
         ] {
             let schedule = SpeedKernel::new(&kernels).unwrap().with_blend(blend);
             let mut stepped = SpeedHeadState::<2, 12, 2, C>::new(&schedule).unwrap();
@@ -2101,6 +2153,58 @@ mod tests {
                 assert_eq!(step_b.table_index, s);
                 assert_eq!(w_a, w_b, "speed {s}, step {n}");
             }
+        }
+    }
+
+    /// At a constant speed between tables `LinearCached` is `Linear` to
+    /// rounding (the cache holds the heads blended at that speed, the tails
+    /// are blended as `Linear` blends them), and differs from `LinearHead`
+    /// by the tails' blend; while a bracket tail is cold it is `LinearHead`.
+    #[test]
+    fn linear_cached_is_linear_with_cached_heads() {
+        let bytes = three_tables();
+        let tables = views(&bytes);
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let linear = SpeedKernel::new(&kernels)
+            .unwrap()
+            .with_blend(SpeedBlend::Linear);
+        let cached = linear.with_blend(SpeedBlend::LinearCached);
+        let head = linear.with_blend(SpeedBlend::LinearHead);
+        let mut a = SpeedState::<2, 12, 2>::new(&linear).unwrap();
+        let mut b = SpeedHeadState::<2, 12, 2, C>::new(&cached).unwrap();
+        let mut c = SpeedHeadState::<2, 12, 2, C>::new(&head).unwrap();
+        // 14 m/s: bracket (10, 20), both warm from the start
+        let x14 = 1.4e-3;
+        // largest differences against the largest output (outputs cross zero)
+        let (mut worst, mut tails, mut size) = (0.0f32, 0.0f32, 0.0f32);
+        for n in 0..1200 {
+            let loads = [(n as f32 * 0.37).sin() * 1e4, 5e3];
+            let (w_a, step_a) = a.step(&linear, loads, x14).unwrap();
+            let (w_b, step_b) = b.step(&cached, loads, x14).unwrap();
+            let (w_c, _) = c.step(&head, loads, x14).unwrap();
+            assert_eq!(step_a, step_b, "step {n}");
+            for k in 0..2 {
+                size = size.max(w_a[k].abs());
+                worst = worst.max((w_a[k] - w_b[k]).abs());
+                tails = tails.max((w_c[k] - w_b[k]).abs());
+            }
+        }
+        assert!(
+            worst < 1e-5 * size,
+            "LinearCached vs Linear: {worst:e} of {size:e}"
+        );
+        assert!(
+            tails > 1e-3 * size,
+            "LinearCached vs LinearHead: {tails:e} of {size:e}"
+        );
+        // 28 m/s: table 2 enters cold; until it warms, LinearCached is LinearHead
+        let x28 = 2.8e-3;
+        for n in 0..5 {
+            let loads = [1e4, 2e4];
+            let (w_b, step) = b.step(&cached, loads, x28).unwrap();
+            let (w_c, _) = c.step(&head, loads, x28).unwrap();
+            assert_eq!((step.table_index, step.tail_warm), (1, true));
+            assert_eq!(w_b, w_c, "cold step {n}");
         }
     }
 

@@ -78,9 +78,12 @@ type SS = SpeedState<N, R, M>;
 type SS = SpeedHeadState<N, R, M, { shape::P * N * N * (R / 2) }>;
 
 /// The speed kernel's output: linear in speed with the feature `linear`,
-/// linear heads from the state's cache with `linear-head`.
+/// linear heads from the state's cache with `linear-head`, and both tails
+/// blended too with `linear-cached`.
 #[cfg(feature = "speed")]
-const BLEND: SpeedBlend = if cfg!(feature = "linear-head") {
+const BLEND: SpeedBlend = if cfg!(feature = "linear-cached") {
+    SpeedBlend::LinearCached
+} else if cfg!(feature = "linear-head") {
     SpeedBlend::LinearHead
 } else if cfg!(feature = "linear") {
     SpeedBlend::Linear

@@ -1383,10 +1383,27 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
     for (a, b) in rows3.iter().zip(&rows4) {
         assert!((a[6] - b[6]).abs() <= 1e-2 * a[6].abs(), "{a:?} vs {b:?}");
     }
+    // linear-cached: the same cached heads, both tails blended (takes a refresh period too)
+    let csv5 = tmp("set_ramp_linear_cached.csv");
+    let o = ramp_with(
+        &["--blend", "linear-cached", "--head-refresh-ms", "40"],
+        &csv5,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("linear-cached: head cache"), "{err}");
+    let rows5 = read_rows(&csv5);
+    assert_eq!(rows5.len(), rows.len());
+    for (a, b) in rows.iter().zip(&rows5) {
+        assert!(close(a[1], b[1]) && a[2] == b[2], "{a:?} vs {b:?}");
+        assert!((a[6] - b[6]).abs() <= 5e-2 * a[6].abs(), "{a:?} vs {b:?}");
+    }
+    // the tiny tables have no tail (memory 2 ms < H): nothing to blend beyond linear-head
+    assert_eq!(rows5, rows3);
     for (flags, says) in [
         (
             ["--blend", "linear", "--head-refresh-ms", "40"],
-            "only for --blend linear-head",
+            "only for --blend linear-head or linear-cached",
         ),
         (
             ["--blend", "linear-head", "--head-refresh-ms", "0"],
@@ -1602,7 +1619,7 @@ fn interact_runs_a_table_set_along_a_speed_profile() {
         &format!(
             "interact --table {s} --roughness {rough} --duration 0.2 --speed-profile ramp:from=20,to=30,accel=50 --head-refresh-ms 40 --out {o}"
         ),
-        "--head-refresh-ms: only for --blend linear-head",
+        "--head-refresh-ms: only for --blend linear-head or linear-cached",
     );
     fails_with(
         &format!(

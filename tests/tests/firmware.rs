@@ -150,6 +150,8 @@ enum Variant {
     SpeedLinear,
     /// The same, heads linear in speed from the state's cache (feature `linear-head`).
     SpeedLinearHead,
+    /// Those cached heads with both tails blended (feature `linear-cached`).
+    SpeedLinearCached,
 }
 
 /// Builds the firmware around `table` (default `tables/small.rgt`) running `steps` steps and
@@ -180,6 +182,7 @@ fn build_firmware_with(table: Option<&Path>, steps: u64, variant: Variant) -> Pa
             Variant::Speed => &["--features", "speed"][..],
             Variant::SpeedLinear => &["--features", "linear"][..],
             Variant::SpeedLinearHead => &["--features", "linear-head"][..],
+            Variant::SpeedLinearCached => &["--features", "linear-cached"][..],
         })
         // Settings of the enclosing host build must not leak into the
         // cross build (firmware/.cargo/config.toml has its own).
@@ -595,7 +598,8 @@ const SPEED_STEP_BUDGET: f64 = 1.2;
 /// table: the nearest output and linear heads from the cache (`LinearHead`,
 /// primed before the counted steps) within issue 14's 1.2×; the linear one
 /// (two tables' dot products) measured, bounded by 2.2× as a regression
-/// guard. Linear heads' steps
+/// guard, and the cached heads with both tails (`LinearCached`, measured
+/// 1.495×) by 1.6×. Linear heads' steps
 /// re-blend the same number of weights each, but a chunk that wraps at the
 /// cache's end (or, for i16 heads, crosses a row) costs a few instructions
 /// more: its count is the largest, the spread bounded.
@@ -628,6 +632,7 @@ fn firmware_speed_kernel_matches_host_within_the_step_budget() {
             SpeedBlend::LinearHead,
             SPEED_STEP_BUDGET,
         ),
+        (Variant::SpeedLinearCached, SpeedBlend::LinearCached, 1.6),
     ] {
         let elf = build_firmware_with(Some(&set_path), steps, variant);
         let out = run_qemu(&elf, &[]);
@@ -658,10 +663,10 @@ fn firmware_speed_kernel_matches_host_within_the_step_budget() {
         });
         let counts = instruction_counts(&elf, steps);
         let (min, speed) = (*counts.iter().min().unwrap(), *counts.iter().max().unwrap());
-        if blend == SpeedBlend::LinearHead {
+        if blend.uses_head_cache() {
             assert!(
                 speed - min <= speed / 100,
-                "LinearHead steps vary more than its bookkeeping: {min}..{speed}"
+                "{blend:?} steps vary more than its bookkeeping: {min}..{speed}"
             );
         } else {
             assert_eq!(min, speed, "{blend:?}: instructions per step vary");

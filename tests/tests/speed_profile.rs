@@ -97,6 +97,14 @@ fn random_band(dt_s: f64, seed: u64) -> impl Fn(usize, usize) -> f64 {
     }
 }
 
+/// Every output of the speed-scheduled kernel, as the comparisons run them.
+const BLENDS: [SpeedBlend; 4] = [
+    SpeedBlend::Nearest,
+    SpeedBlend::Linear,
+    SpeedBlend::LinearHead,
+    SpeedBlend::LinearCached,
+];
+
 /// Relative RMS error of the kernel (blend) against FE (`epb` elements per
 /// bay, `r` substeps per kernel step) along `profile`, over `[t0, t1]` s,
 /// for the loads `load(k, n)` (N at step n, linear between the steps). Per load.
@@ -137,18 +145,14 @@ fn against_fe(
         t_fe.elapsed().as_secs_f64()
     );
     let fe_at_steps: Vec<Vec<f64>> = fe.w_m.iter().step_by(r).take(steps).cloned().collect();
-    [
-        SpeedBlend::Nearest,
-        SpeedBlend::Linear,
-        SpeedBlend::LinearHead,
-    ]
-    .into_iter()
-    .map(|blend| {
-        let run = run_speed_kernel(&set, &SpeedOptions::new(blend), profile, steps, load)
-            .expect("kernel run");
-        (blend, rel_rms_window(&run.run.w_m, &fe_at_steps, n0))
-    })
-    .collect()
+    BLENDS
+        .into_iter()
+        .map(|blend| {
+            let run = run_speed_kernel(&set, &SpeedOptions::new(blend), profile, steps, load)
+                .expect("kernel run");
+            (blend, rel_rms_window(&run.run.w_m, &fe_at_steps, n0))
+        })
+        .collect()
 }
 
 /// Relative RMS per load over `[t0, t1]` s of `w[n][k]` against `reference[n][k]`.
@@ -197,7 +201,7 @@ fn direct_along(
     runs.into_iter().map(|r| r.w_m).collect()
 }
 
-/// The kernel (both blends) against the direct convolution along `profile` over
+/// The kernel (every blend) against the direct convolution along `profile` over
 /// `[t0, t1]` s, for every load history: `[history][blend] -> (blend, error per load)`.
 fn against_direct(
     set: &AlignedBytes,
@@ -216,19 +220,20 @@ fn against_direct(
         .iter()
         .zip(&direct)
         .map(|(load, reference)| {
-            [
-                SpeedBlend::Nearest,
-                SpeedBlend::Linear,
-                SpeedBlend::LinearHead,
-            ]
-            .into_iter()
-            .map(|blend| {
-                let run =
-                    run_speed_kernel(&table_set, &SpeedOptions::new(blend), profile, steps, *load)
-                        .expect("kernel run");
-                (blend, rel_rms_window(&run.run.w_m, reference, n0))
-            })
-            .collect()
+            BLENDS
+                .into_iter()
+                .map(|blend| {
+                    let run = run_speed_kernel(
+                        &table_set,
+                        &SpeedOptions::new(blend),
+                        profile,
+                        steps,
+                        *load,
+                    )
+                    .expect("kernel run");
+                    (blend, rel_rms_window(&run.run.w_m, reference, n0))
+                })
+                .collect()
         })
         .collect()
 }
@@ -722,7 +727,7 @@ fn flash_set_widest_gap_random_loads_against_direct() {
     for (blend, x) in &e[0] {
         let expected = match blend {
             SpeedBlend::Nearest => estimate.nearest,
-            SpeedBlend::Linear => estimate.linear,
+            SpeedBlend::Linear | SpeedBlend::LinearCached => estimate.linear,
             _ => estimate.linear_head,
         };
         let measured = x.iter().copied().fold(0.0, f64::max);

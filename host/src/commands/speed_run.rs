@@ -20,10 +20,12 @@ pub struct SpeedArgs {
     /// the current speed: `nearest` (cost of a constant-speed step plus a
     /// second tail update), `linear` (in speed; twice the dot products) or
     /// `linear-head` (heads linear in speed from a cache in the state,
-    /// re-blended round-robin, with the nearer table's tail: one dot product).
+    /// re-blended round-robin, with the nearer table's tail: one dot product)
+    /// or `linear-cached` (those cached heads with both tables' tails blended
+    /// linearly: one head dot and two tail dots; for independent random loads).
     #[arg(long, default_value = "nearest")]
     pub blend: String,
-    /// With `--blend linear-head`: the period (ms) of a full re-blend of the
+    /// With `--blend linear-head` or `linear-cached`: the period (ms) of a full re-blend of the
     /// head cache at the current speed [default: 40]. A shorter one follows a
     /// steeper change of speed and costs more per step (P·N·N·H·dt/T weights).
     #[arg(long)]
@@ -49,9 +51,9 @@ impl SpeedArgs {
         let blend = parse_blend(&self.blend)?;
         let head_refresh_s = match self.head_refresh_ms {
             None => None,
-            Some(_) if blend != SpeedBlend::LinearHead => {
+            Some(_) if !blend.uses_head_cache() => {
                 return Err(CliError::input(format!(
-                    "--head-refresh-ms: only for --blend linear-head (the blend is `{}`)",
+                    "--head-refresh-ms: only for --blend linear-head or linear-cached (the blend is `{}`)",
                     self.blend
                 )));
             }
@@ -131,14 +133,25 @@ pub fn parse_speed_profile(spec: &str) -> Result<SpeedProfile, CliError> {
     Ok(profile)
 }
 
+/// The `--blend` name of `blend`.
+pub fn blend_name(blend: SpeedBlend) -> &'static str {
+    match blend {
+        SpeedBlend::Linear => "linear",
+        SpeedBlend::LinearHead => "linear-head",
+        SpeedBlend::LinearCached => "linear-cached",
+        _ => "nearest",
+    }
+}
+
 /// Parses `--blend`.
 pub fn parse_blend(text: &str) -> Result<SpeedBlend, CliError> {
     match text {
         "nearest" => Ok(SpeedBlend::Nearest),
         "linear" => Ok(SpeedBlend::Linear),
         "linear-head" => Ok(SpeedBlend::LinearHead),
+        "linear-cached" => Ok(SpeedBlend::LinearCached),
         other => Err(CliError::input(format!(
-            "--blend: `{other}` is not `nearest`, `linear` or `linear-head`"
+            "--blend: `{other}` is not `nearest`, `linear`, `linear-head` or `linear-cached`"
         ))),
     }
 }
@@ -163,7 +176,7 @@ pub struct SetRun<'a> {
     pub options: SpeedOptions,
     /// Steps of the run.
     pub steps: usize,
-    /// What the run's `--blend linear-head` cache does (for the user), if it has one.
+    /// What the run's head cache (`--blend linear-head`, `linear-cached`) does (for the user), if it has one.
     pub head_note: Option<String>,
 }
 
@@ -214,10 +227,11 @@ pub fn open_set_run<'a>(
     })
 }
 
-/// For `--blend linear-head`: the cache's size, the weights re-blended a
-/// step and the period of a full re-blend that gives (steps of dt).
+/// For `--blend linear-head` and `linear-cached`: the cache's size, the
+/// weights re-blended a step and the period of a full re-blend that gives
+/// (steps of dt).
 fn head_note(set: &TableSet<'_>, options: &SpeedOptions) -> Result<Option<String>, CliError> {
-    if options.blend != SpeedBlend::LinearHead {
+    if !options.blend.uses_head_cache() {
         return Ok(None);
     }
     let kernels: Vec<Kernel<'_>> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
@@ -227,7 +241,8 @@ fn head_note(set: &TableSet<'_>, options: &SpeedOptions) -> Result<Option<String
     let (len, chunk) = (schedule.head_cache_len(), schedule.head_weights_per_step());
     let period_ms = len.div_ceil(chunk.max(1)) as f64 * set.dt_s() * 1e3;
     Ok(Some(format!(
-        "linear-head: head cache of {len} weights, {chunk} re-blended a step: in full every \
-         {period_ms:.3} ms"
+        "{}: head cache of {len} weights, {chunk} re-blended a step: in full every \
+         {period_ms:.3} ms",
+        blend_name(options.blend)
     )))
 }
