@@ -125,6 +125,9 @@ pub struct SpeedKernel<'k, 't> {
     q_per_m: f32,
     /// Steps whose phase advance is below this are a standstill.
     standstill_q: u32,
+    /// Share of a table's memory beyond its head that a tail entering the
+    /// bracket runs before it counts as warm, in 1/65536 (65536: all of it).
+    warmup_q16: u32,
     blend: SpeedBlend,
     /// Stored phases P (the same in every table).
     phases: usize,
@@ -815,6 +818,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             max_modes,
             q_per_m: PHASE_ONE_F32 / t0.sleeper_bay_m() as f32,
             standstill_q: 1,
+            warmup_q16: WARMUP_ONE,
             blend: SpeedBlend::Nearest,
             phases: t0.n_phases(),
             head_chunk: 1,
@@ -1004,6 +1008,60 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         let plan = self.plan(state, travelled_m)?;
         self.prime(state, &plan);
         Ok(())
+    }
+
+    /// The same schedule with a tail that enters the bracket counted warm
+    /// (used by [`SpeedBlend::Linear`] and [`SpeedBlend::LinearCached`], and
+    /// as the nearer table) once it has run `fraction` of its table's memory
+    /// beyond the head, instead of all of it (the default, 1: the tail is
+    /// then exact). What a tail misses before that is the table's weights
+    /// beyond that lag, which have mostly decayed: on a steep braking
+    /// (80 → 60 m/s in 0.5 s, nodes 7.3 m/s apart, crossed about once a
+    /// memory) 0.25 brings linear from 1.4e-2 to 4.5e-3 of the direct
+    /// convolution (BENCHMARKS §11). Clamped to 0..=1; NaN is 1.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// assert_eq!(schedule.tail_warmup(), 1.0);
+    /// assert_eq!(schedule.with_tail_warmup(0.25).tail_warmup(), 0.25);
+    /// assert_eq!(schedule.with_tail_warmup(f32::NAN).tail_warmup(), 1.0);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn with_tail_warmup(mut self, fraction: f32) -> Self {
+        self.warmup_q16 = if (0.0..=1.0).contains(&fraction) {
+            // in range: the product is in 0..=65536
+            (fraction * WARMUP_ONE as f32) as u32
+        } else if fraction > 1.0 || fraction.is_nan() {
+            WARMUP_ONE
+        } else {
+            0
+        };
+        self
+    }
+
+    /// The share of a table's memory beyond its head an entering tail runs
+    /// before it counts as warm ([`Self::with_tail_warmup`]).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// assert_eq!(SpeedKernel::new(&kernels)?.with_tail_warmup(-1.0).tail_warmup(), 0.0);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn tail_warmup(&self) -> f32 {
+        self.warmup_q16 as f32 / WARMUP_ONE as f32
     }
 
     /// The same schedule with steps slower than `speed_m_per_s` taken as a
@@ -1595,12 +1653,14 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         found
     }
 
-    /// Steps of table `table`'s memory beyond its head: how long a tail
-    /// entering a slot runs before it is warm.
+    /// Steps a tail entering a slot runs before it is warm: the share
+    /// [`Self::with_tail_warmup`] of table `table`'s memory beyond its head
+    /// (rounded up).
     fn memory_beyond_head(&self, table: usize) -> u32 {
         self.kernels.get(table).map_or(0, |k| {
-            let lags = k.table().memory_lags().saturating_sub(k.n_lags());
-            u32::try_from(lags).unwrap_or(u32::MAX)
+            let lags = k.table().memory_lags().saturating_sub(k.n_lags()) as u64;
+            let share = (lags * u64::from(self.warmup_q16)).div_ceil(u64::from(WARMUP_ONE));
+            u32::try_from(share).unwrap_or(u32::MAX)
         })
     }
 
@@ -1740,6 +1800,9 @@ fn array_step<const N: usize>(
     let step = schedule.step(view, &loads, travelled_m, &mut out)?;
     Ok((out, step))
 }
+
+/// [`SpeedKernel::with_tail_warmup`]'s whole memory, in 1/65536.
+const WARMUP_ONE: u32 = 1 << 16;
 
 /// The default period of a full re-blend of the [`SpeedBlend::LinearHead`]
 /// cache, s: at 1.5 m/s² the weights' speed lags by ≤ 0.06 m/s.
@@ -2052,6 +2115,35 @@ mod tests {
                 "{} vs {mean}",
                 w[k]
             );
+        }
+    }
+
+    /// With `with_tail_warmup(f)` a tail entering the bracket is used once
+    /// it has run ⌈f·memory⌉ steps, and `Linear` blends from then on.
+    #[test]
+    fn a_shorter_warmup_uses_the_entering_tail_sooner() {
+        let bytes = three_tables();
+        let tables = views(&bytes);
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let memory = tables[2].memory_lags() - tables[2].n_lags();
+        for fraction in [1.0f32, 0.5, 0.25, 0.0] {
+            let schedule = SpeedKernel::new(&kernels)
+                .unwrap()
+                .with_tail_warmup(fraction);
+            let expected = (memory as f64 * f64::from(fraction)).ceil() as usize;
+            let mut s = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+            for _ in 0..memory + 10 {
+                s.step(&schedule, [1e4, 2e4], 1.2e-3).unwrap();
+            }
+            // 28 m/s: table 2 enters the bracket (20, 30) with an empty tail
+            let mut switched_at = None;
+            for n in 0..memory + 5 {
+                let (_, step) = s.step(&schedule, [1e4, 2e4], 2.8e-3).unwrap();
+                if step.table_index == 2 {
+                    switched_at.get_or_insert(n);
+                }
+            }
+            assert_eq!(switched_at, Some(expected), "fraction {fraction}");
         }
     }
 

@@ -1400,6 +1400,22 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
     }
     // the tiny tables have no tail (memory 2 ms < H): nothing to blend beyond linear-head
     assert_eq!(rows5, rows3);
+    // --tail-warmup: a share of the memory, 0..=1; without tails it changes nothing
+    let csv6 = tmp("set_ramp_linear_warmup.csv");
+    let o = ramp_with(&["--blend", "linear", "--tail-warmup", "0.25"], &csv6);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(read_rows(&csv6), rows);
+    for bad in ["1.5", "-0.1", "NaN"] {
+        let flag = format!("--tail-warmup={bad}");
+        let o = ramp_with(&["--blend", "linear", &flag], &tmp("never.csv"));
+        assert_eq!(o.status.code(), Some(2), "{o:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("--tail-warmup") && err.contains("0 to 1"),
+            "{err}"
+        );
+        assert!(!tmp("never.csv").exists());
+    }
     for (flags, says) in [
         (
             ["--blend", "linear", "--head-refresh-ms", "40"],

@@ -209,7 +209,21 @@ fn against_direct(
     loads: &[&dyn Fn(usize, usize) -> f64],
     memory_s: f64,
     sources_per_bay: usize,
+    window: (f64, f64),
+) -> Vec<Vec<(SpeedBlend, Vec<f64>)>> {
+    let direct = (memory_s, sources_per_bay);
+    against_direct_warming(set, profile, loads, direct, window, None)
+}
+
+/// [`against_direct`] (reference memory and sources per bay in `direct`)
+/// with entering tails used after `tail_warmup` of their memory.
+fn against_direct_warming(
+    set: &AlignedBytes,
+    profile: &SpeedProfile,
+    loads: &[&dyn Fn(usize, usize) -> f64],
+    (memory_s, sources_per_bay): (f64, usize),
     (t0, t1): (f64, f64),
+    tail_warmup: Option<f32>,
 ) -> Vec<Vec<(SpeedBlend, Vec<f64>)>> {
     let table_set = TableSet::from_bytes(set.bytes()).expect("set reads back");
     let dt = table_set.dt_s();
@@ -223,14 +237,12 @@ fn against_direct(
             BLENDS
                 .into_iter()
                 .map(|blend| {
-                    let run = run_speed_kernel(
-                        &table_set,
-                        &SpeedOptions::new(blend),
-                        profile,
-                        steps,
-                        *load,
-                    )
-                    .expect("kernel run");
+                    let options = SpeedOptions {
+                        tail_warmup,
+                        ..SpeedOptions::new(blend)
+                    };
+                    let run = run_speed_kernel(&table_set, &options, profile, steps, *load)
+                        .expect("kernel run");
                     (blend, rel_rms_window(&run.run.w_m, reference, n0))
                 })
                 .collect()
@@ -487,7 +499,7 @@ fn flash_set_ramps_1067hz_n2_against_fe() {
 #[test]
 #[ignore]
 fn flash_set_ramps_1067hz_n2_against_direct() {
-    let over = ramps_against_direct(&FLASH_NODES_F32, Storage::F32, SpeedBlend::LinearHead);
+    let over = ramps_against_direct(&FLASH_NODES_F32, Storage::F32, SpeedBlend::LinearHead, None);
     assert!(over.is_empty(), "LinearHead over 1 %: {over:?}");
 }
 
@@ -500,18 +512,25 @@ const LINEAR_NODES_I16: [f64; 12] = [
 ];
 
 /// [`flash_set_ramps_1067hz_n2_against_direct`] on the set of
-/// [`LINEAR_NODES_I16`], `Linear` held to 1 %. `--ignored` (19 minutes).
-/// Fails as of stop 26 (BENCHMARKS §11) on the steep braking alone, 80 → 60
-/// m/s in 0.5 s: 6.27e-3 / 1.40e-2 harmonic, 1.41e-2 / 1.33e-2 random, as
-/// nearest there — at 40 m/s² a node is crossed every 0.18 s, about one
-/// memory, so the table entering the bracket is mostly cold and `Linear`
-/// falls back to the warm one. The other three ramps: harmonic ≤ 8.1e-3,
-/// random ≤ 9.5e-3 (20 → 30 m/s in 0.5 s), 7.1e-3 and 2.7e-3.
+/// [`LINEAR_NODES_I16`], `LinearCached` (the blend for it: `Linear`'s output
+/// at 1.5× rather than 2.9× the step with i16 heads) held to 1 %.
+/// `--ignored` (14 minutes). Fails as of stop 26 (BENCHMARKS §11) on the
+/// steep braking with random loads alone, 80 → 60 m/s in 0.5 s: 1.25e-2 /
+/// 1.21e-2 (harmonic 2.70e-3 / 5.06e-3) — at 40 m/s² a node is crossed
+/// every 0.18 s, about one memory, so the table entering the bracket is
+/// mostly cold and its tail is not used (`Linear` there is nearest, 1.41e-2 /
+/// 1.33e-2, and 1.40e-2 harmonic). The other three ramps: `LinearCached`
+/// harmonic ≤ 3.9e-3, random ≤ 9.1e-3 (20 → 30 m/s in 0.5 s).
 #[test]
 #[ignore]
 fn linear_set_ramps_1067hz_n2_against_direct() {
-    let over = ramps_against_direct(&LINEAR_NODES_I16, Storage::I16, SpeedBlend::Linear);
-    assert!(over.is_empty(), "Linear over 1 %: {over:?}");
+    let over = ramps_against_direct(
+        &LINEAR_NODES_I16,
+        Storage::I16,
+        SpeedBlend::LinearCached,
+        Some(0.25),
+    );
+    assert!(over.is_empty(), "LinearCached over 1 %: {over:?}");
 }
 
 /// The four ramps of issue 14 on the tables of a set of `nodes` (those each
@@ -519,7 +538,12 @@ fn linear_set_ramps_1067hz_n2_against_direct() {
 /// V(t), harmonic 1067 Hz and seeded random 50–1200 Hz loads (32 steps per
 /// period, reference memory 0.25 s, 32 sources per bay); every case reported,
 /// then the cases where `held` is over 1 %.
-fn ramps_against_direct(nodes: &[f64], storage: Storage, held: SpeedBlend) -> Vec<String> {
+fn ramps_against_direct(
+    nodes: &[f64],
+    storage: Storage,
+    held: SpeedBlend,
+    tail_warmup: Option<f32>,
+) -> Vec<String> {
     let dt = 1.0 / (32.0 * 1067.0);
     let (h, random) = (harmonic(1067.0, dt), random_band(dt, 7));
     let loads: [&dyn Fn(usize, usize) -> f64; 2] = [&h, &random];
@@ -528,7 +552,9 @@ fn ramps_against_direct(nodes: &[f64], storage: Storage, held: SpeedBlend) -> Ve
     for (from, to, accel, t1, tag) in FOUR_RAMPS {
         let nodes = bracketing(nodes, from.min(to), from.max(to));
         let set = set_stored(&nodes, 1067.0, 32.0, storage);
-        let errors = against_direct(&set, &ramp(from, to, accel), &loads, 0.25, 32, (0.2, t1));
+        let profile = ramp(from, to, accel);
+        let errors =
+            against_direct_warming(&set, &profile, &loads, (0.25, 32), (0.2, t1), tail_warmup);
         for (name, e) in names.iter().zip(&errors) {
             report(
                 &format!("set {nodes:?} ({storage:?}), {name}, {tag}, vs direct"),

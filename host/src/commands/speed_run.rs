@@ -30,6 +30,12 @@ pub struct SpeedArgs {
     /// steeper change of speed and costs more per step (P·N·N·H·dt/T weights).
     #[arg(long)]
     pub head_refresh_ms: Option<f64>,
+    /// The share (0..1) of a table's memory that its tail, entering the
+    /// bracket with no history, runs before it is used [default: 1, the
+    /// exact tail]. 0.25 keeps linear and linear-cached blending through
+    /// steep ramps whose nodes pass about once a memory (BENCHMARKS.md §11).
+    #[arg(long)]
+    pub tail_warmup: Option<f32>,
 }
 
 impl SpeedArgs {
@@ -40,9 +46,10 @@ impl SpeedArgs {
             .map(|f| ("--speed-profile", Path::new(f)))
     }
 
-    /// `--blend` and `--head-refresh-ms` (in s) as the run's options, with
-    /// `standstill_below` (m/s); the refresh only with linear heads, a
-    /// finite period of at least one time step `dt_s`.
+    /// `--blend`, `--head-refresh-ms` (in s) and `--tail-warmup` as the
+    /// run's options, with `standstill_below` (m/s); the refresh only with
+    /// cached heads, a finite period of at least one time step `dt_s`; the
+    /// warm-up a share in 0..=1.
     pub fn options(
         &self,
         dt_s: f64,
@@ -68,9 +75,17 @@ impl SpeedArgs {
                 Some(ms * 1e-3)
             }
         };
+        if let Some(f) = self.tail_warmup {
+            if !(0.0..=1.0).contains(&f) {
+                return Err(CliError::input(format!(
+                    "--tail-warmup {f}: expected a share of the memory from 0 to 1"
+                )));
+            }
+        }
         Ok(SpeedOptions {
             head_refresh_s,
             standstill_below_m_per_s: standstill_below,
+            tail_warmup: self.tail_warmup,
             ..SpeedOptions::new(blend)
         })
     }

@@ -181,7 +181,7 @@ pub struct SpeedRun {
 
 /// How a speed-scheduled run takes its output from a set's tables: the
 /// blend, the [`SpeedBlend::LinearHead`] cache's refresh period, the speed
-/// below which a step is a standstill.
+/// below which a step is a standstill, the warm-up of entering tails.
 ///
 /// ```
 /// use railgreen_core::SpeedBlend;
@@ -201,6 +201,9 @@ pub struct SpeedOptions {
     pub head_refresh_s: Option<f64>,
     /// Speeds below this (m/s) are a standstill; `None`: only exact zero.
     pub standstill_below_m_per_s: Option<f32>,
+    /// Share of its memory a tail entering the bracket runs before it is
+    /// used (`SpeedKernel::with_tail_warmup`); `None`: all of it.
+    pub tail_warmup: Option<f32>,
 }
 
 impl SpeedOptions {
@@ -216,6 +219,7 @@ impl SpeedOptions {
             blend,
             head_refresh_s: None,
             standstill_below_m_per_s: None,
+            tail_warmup: None,
         }
     }
 
@@ -246,6 +250,9 @@ impl SpeedOptions {
         }
         if let Some(v) = self.standstill_below_m_per_s {
             schedule = schedule.with_standstill_below(v);
+        }
+        if let Some(f) = self.tail_warmup {
+            schedule = schedule.with_tail_warmup(f);
         }
         Ok(schedule)
     }
