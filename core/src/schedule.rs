@@ -1730,7 +1730,10 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         let choice = self.choose(state, plan);
         if self.blend.uses_head_cache() {
             // The head from the cache; the tail from the table Nearest would
-            // use, or (LinearCached, both warm) the two tails blended.
+            // use, or (LinearCached, both warm) the two tails blended. (The
+            // same as `rail_terms`' cached branch; one helper with a closure
+            // for the head measured 59 instructions dearer for LinearHead and
+            // 381 for LinearCached on the M7, so each keeps its own loop.)
             if let Some((kernel, slot)) = choice.first {
                 let parts = state.parts(slot);
                 let rows = kernel.phase_rows(parts.cursor.phase);

@@ -513,14 +513,12 @@ const LINEAR_NODES_I16: [f64; 12] = [
 
 /// [`flash_set_ramps_1067hz_n2_against_direct`] on the set of
 /// [`LINEAR_NODES_I16`], `LinearCached` (the blend for it: `Linear`'s output
-/// at 1.5× rather than 2.9× the step with i16 heads) held to 1 %.
-/// `--ignored` (14 minutes). Fails as of stop 26 (BENCHMARKS §11) on the
-/// steep braking with random loads alone, 80 → 60 m/s in 0.5 s: 1.25e-2 /
-/// 1.21e-2 (harmonic 2.70e-3 / 5.06e-3) — at 40 m/s² a node is crossed
-/// every 0.18 s, about one memory, so the table entering the bracket is
-/// mostly cold and its tail is not used (`Linear` there is nearest, 1.41e-2 /
-/// 1.33e-2, and 1.40e-2 harmonic). The other three ramps: `LinearCached`
-/// harmonic ≤ 3.9e-3, random ≤ 9.1e-3 (20 → 30 m/s in 0.5 s).
+/// at 1.5× rather than 2.9× the step with i16 heads) with entering tails used
+/// after a quarter of their memory, held to 1 %. `--ignored` (11 minutes).
+/// Measured (stop 26, BENCHMARKS §11): harmonic ≤ 5.38e-3, random ≤ 7.15e-3
+/// on all four ramps; with the whole memory as warm-up the steep braking's
+/// random loads were 1.25e-2 (a node crossed every 0.18 s at 40 m/s², about
+/// one memory: the entering tail was never used).
 #[test]
 #[ignore]
 fn linear_set_ramps_1067hz_n2_against_direct() {
