@@ -114,7 +114,20 @@ fn against_fe(
     load: &dyn Fn(usize, usize) -> f64,
     epb: usize,
     r: usize,
+    window: (f64, f64),
+) -> Vec<(SpeedBlend, Vec<f64>)> {
+    against_fe_warming(set, profile, load, (epb, r), window, None)
+}
+
+/// [`against_fe`] (elements per bay and substeps in `fe`) with entering
+/// tails used after `tail_warmup` of their memory.
+fn against_fe_warming(
+    set: &AlignedBytes,
+    profile: &SpeedProfile,
+    load: &dyn Fn(usize, usize) -> f64,
+    (epb, r): (usize, usize),
     (t0, t1): (f64, f64),
+    tail_warmup: Option<f32>,
 ) -> Vec<(SpeedBlend, Vec<f64>)> {
     let set = TableSet::from_bytes(set.bytes()).expect("set reads back");
     let dt = set.dt_s();
@@ -148,8 +161,11 @@ fn against_fe(
     BLENDS
         .into_iter()
         .map(|blend| {
-            let run = run_speed_kernel(&set, &SpeedOptions::new(blend), profile, steps, load)
-                .expect("kernel run");
+            let options = SpeedOptions {
+                tail_warmup,
+                ..SpeedOptions::new(blend)
+            };
+            let run = run_speed_kernel(&set, &options, profile, steps, load).expect("kernel run");
             (blend, rel_rms_window(&run.run.w_m, &fe_at_steps, n0))
         })
         .collect()
@@ -480,6 +496,33 @@ fn flash_set_ramps_1067hz_n2_against_fe() {
         report(&format!("flash set {nodes:?}, 1067 Hz {tag} vs FE"), &e);
         for (_, x) in &e {
             assert!(x.iter().all(|v| v.is_finite()));
+        }
+    }
+}
+
+/// [`flash_set_ramps_1067hz_n2_against_fe`] on the set of
+/// [`LINEAR_NODES_I16`] with entering tails used after a quarter of their
+/// memory (as [`linear_set_ramps_1067hz_n2_against_direct`]), harmonic
+/// 1067 Hz and seeded random 50–1200 Hz loads; reported (the FE model's own
+/// error at constant speed is 4–5e-3 at 1067 Hz). `--ignored` (minutes).
+#[test]
+#[ignore]
+fn linear_set_ramps_1067hz_n2_against_fe() {
+    let dt = 1.0 / (32.0 * 1067.0);
+    let (h, random) = (harmonic(1067.0, dt), random_band(dt, 7));
+    for (from, to, accel, t1, tag) in FOUR_RAMPS {
+        let nodes = bracketing(&LINEAR_NODES_I16, from.min(to), from.max(to));
+        let set = set_stored(&nodes, 1067.0, 32.0, Storage::I16);
+        let profile = ramp(from, to, accel);
+        for (name, load) in [
+            ("1067 Hz", &h as &dyn Fn(usize, usize) -> f64),
+            ("random", &random),
+        ] {
+            let e = against_fe_warming(&set, &profile, load, (20, 2), (0.2, t1), Some(0.25));
+            report(&format!("set {nodes:?} (I16), {name}, {tag} vs FE"), &e);
+            for (_, x) in &e {
+                assert!(x.iter().all(|v| v.is_finite()));
+            }
         }
     }
 }
