@@ -1643,11 +1643,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
                 // Before any load has reached the tail an empty tail is exact.
                 let untouched =
                     !state.cursor.prefilled && steps.saturating_add(1) < self.lags as u64;
-                *cold = if untouched {
-                    0
-                } else {
-                    self.memory_beyond_head(t)
-                };
+                *cold = if untouched { 0 } else { self.warmup_steps(t) };
             }
         }
         found
@@ -1656,7 +1652,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// Steps a tail entering a slot runs before it is warm: the share
     /// [`Self::with_tail_warmup`] of table `table`'s memory beyond its head
     /// (rounded up).
-    fn memory_beyond_head(&self, table: usize) -> u32 {
+    fn warmup_steps(&self, table: usize) -> u32 {
         self.kernels.get(table).map_or(0, |k| {
             let lags = k.table().memory_lags().saturating_sub(k.n_lags()) as u64;
             let share = (lags * u64::from(self.warmup_q16)).div_ceil(u64::from(WARMUP_ONE));

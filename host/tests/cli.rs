@@ -1405,38 +1405,43 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
     let o = ramp_with(&["--blend", "linear", "--tail-warmup", "0.25"], &csv6);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(read_rows(&csv6), rows);
-    for bad in ["1.5", "-0.1", "NaN"] {
-        let flag = format!("--tail-warmup={bad}");
-        let o = ramp_with(&["--blend", "linear", &flag], &tmp("never.csv"));
-        assert_eq!(o.status.code(), Some(2), "{o:?}");
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(
-            err.contains("--tail-warmup") && err.contains("0 to 1"),
-            "{err}"
-        );
-        assert!(!tmp("never.csv").exists());
-    }
-    for (flags, says) in [
+    // refused, nothing written: (flags, the flag named, what the error says)
+    for (flags, flag, says) in [
         (
-            ["--blend", "linear", "--head-refresh-ms", "40"],
+            &["--blend", "linear", "--head-refresh-ms", "40"][..],
+            "--head-refresh-ms",
             "only for --blend linear-head or linear-cached",
         ),
         (
-            ["--blend", "linear-head", "--head-refresh-ms", "0"],
+            &["--blend", "linear-head", "--head-refresh-ms", "0"],
+            "--head-refresh-ms",
             "at least one time step",
         ),
         (
-            ["--blend", "linear-head", "--head-refresh-ms", "NaN"],
+            &["--blend", "linear-head", "--head-refresh-ms", "NaN"],
+            "--head-refresh-ms",
             "at least one time step",
         ),
+        (
+            &["--blend", "linear", "--tail-warmup=1.5"],
+            "--tail-warmup",
+            "0 to 1",
+        ),
+        (
+            &["--blend", "linear", "--tail-warmup=-0.1"],
+            "--tail-warmup",
+            "0 to 1",
+        ),
+        (
+            &["--blend", "linear", "--tail-warmup=NaN"],
+            "--tail-warmup",
+            "0 to 1",
+        ),
     ] {
-        let o = ramp_with(&flags, &tmp("never.csv"));
+        let o = ramp_with(flags, &tmp("never.csv"));
         assert_eq!(o.status.code(), Some(2), "{o:?}");
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(
-            err.contains("--head-refresh-ms") && err.contains(says),
-            "{err}"
-        );
+        assert!(err.contains(flag) && err.contains(says), "{err}");
         assert!(!tmp("never.csv").exists());
     }
     let o = ramp_with(&["--blend", "cubic"], &tmp("never.csv"));

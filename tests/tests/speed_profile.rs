@@ -620,19 +620,32 @@ fn ramps_against_direct(
 #[test]
 #[ignore]
 fn flash_set_node_random_loads_against_direct() {
-    let dt = 1.0 / (32.0 * 1067.0);
-    let random = random_band(dt, 7);
-    let loads: [&dyn Fn(usize, usize) -> f64; 1] = [&random];
     let set = set_stored(&[74.4, 90.0], 1067.0, 32.0, Storage::F32);
-    let own = SpeedProfile::Points(vec![(0.0, 74.4)]);
-    let e = against_direct(&set, &own, &loads, 0.25, 32, (0.2, 0.6));
-    report(
-        "constant 74.4 m/s (a node), random 50..1200 Hz, vs direct",
-        &e[0],
-    );
-    for (_, x) in &e[0] {
+    let e = random_loads_at(&set, 74.4, (0.2, 0.6), "(a node)");
+    for (_, x) in &e {
         assert!(x.iter().all(|v| v.is_finite()));
     }
+}
+
+/// Every blend on `set` at a constant `v` m/s under the seeded random
+/// 50–1200 Hz loads against the direct convolution (reference memory
+/// 0.25 s, 32 sources per bay) over `window` s, reported with `tag`.
+fn random_loads_at(
+    set: &AlignedBytes,
+    v: f64,
+    window: (f64, f64),
+    tag: &str,
+) -> Vec<(SpeedBlend, Vec<f64>)> {
+    let random = random_band(1.0 / (32.0 * 1067.0), 7);
+    let loads: [&dyn Fn(usize, usize) -> f64; 1] = [&random];
+    let at = SpeedProfile::Points(vec![(0.0, v)]);
+    let mut e = against_direct(set, &at, &loads, 0.25, 32, window);
+    let e = e.swap_remove(0);
+    report(
+        &format!("constant {v} m/s {tag}, random 50..1200 Hz, vs direct"),
+        &e,
+    );
+    e
 }
 
 /// Constant speeds midway between every pair of neighbouring nodes of the
@@ -774,24 +787,13 @@ fn full_size_braking_1067hz_n2_against_direct() {
 #[test]
 #[ignore]
 fn flash_set_widest_gap_random_loads_against_direct() {
-    use railgreen_precompute::table::set::{
-        BAND_FREQUENCIES, LOAD_BAND_HZ, LoadPhasing, band_frequencies_hz, speed_errors_over,
-    };
-    let dt = 1.0 / (32.0 * 1067.0);
-    let random = random_band(dt, 7);
-    let loads: [&dyn Fn(usize, usize) -> f64; 1] = [&random];
+    use railgreen_precompute::table::set::random_load_speed_errors;
     let set = set_stored(&[64.7, 74.4, 90.0], 1067.0, 32.0, Storage::F32);
     let table_set = TableSet::from_bytes(set.bytes()).expect("set reads back");
-    let band = band_frequencies_hz(LOAD_BAND_HZ, BAND_FREQUENCIES);
-    let estimate = speed_errors_over(&table_set, &band, LoadPhasing::Independent)[1];
+    let estimate = random_load_speed_errors(&table_set)[1];
     assert_eq!(estimate.speeds_m_per_s, (74.4, 90.0));
-    let midway = SpeedProfile::Points(vec![(0.0, 82.2)]);
-    let e = against_direct(&set, &midway, &loads, 0.25, 32, (0.3, 0.6));
-    report(
-        "constant 82.2 m/s between 74.4 and 90, random 50..1200 Hz, vs direct",
-        &e[0],
-    );
-    for (blend, x) in &e[0] {
+    let e = random_loads_at(&set, 82.2, (0.3, 0.6), "between 74.4 and 90");
+    for (blend, x) in &e {
         let expected = match blend {
             SpeedBlend::Nearest => estimate.nearest,
             SpeedBlend::Linear | SpeedBlend::LinearCached => estimate.linear,

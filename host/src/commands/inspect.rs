@@ -5,8 +5,7 @@ use crate::table_file::TableFile;
 use railgreen_core::TableSet;
 use railgreen_precompute::table::describe::table_json;
 use railgreen_precompute::table::set::{
-    BAND_FREQUENCIES, LOAD_BAND_HZ, LoadPhasing, PairError, band_frequencies_hz, speed_errors,
-    speed_errors_over,
+    LOAD_BAND_HZ, PairError, random_load_speed_errors, speed_errors,
 };
 use serde_json::json;
 use std::path::PathBuf;
@@ -59,8 +58,7 @@ fn inspect_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
         .filter_map(|s| Some(table_json(&set.table(s)?, set.table_len_bytes(s)?)))
         .collect();
     let pairs = pairs_json(&speed_errors(&set, a.frequency));
-    let band = band_frequencies_hz(LOAD_BAND_HZ, BAND_FREQUENCIES);
-    let band_pairs = pairs_json(&speed_errors_over(&set, &band, LoadPhasing::Independent));
+    let band_pairs = pairs_json(&random_load_speed_errors(&set));
     let value = json!({
         "file": a.file.display().to_string(),
         "bytes": file.bytes().len(),

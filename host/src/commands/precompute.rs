@@ -8,8 +8,7 @@ use railgreen_precompute::Track;
 use railgreen_precompute::table::build::{BuildReport, build_table_within};
 use railgreen_precompute::table::scenario::{Scenario, Storage, TailKind};
 use railgreen_precompute::table::set::{
-    BAND_FREQUENCIES, LOAD_BAND_HZ, LoadPhasing, PairError, band_frequencies_hz, encode_table_set,
-    parse_speeds, speed_errors, speed_errors_over,
+    LOAD_BAND_HZ, PairError, encode_table_set, parse_speeds, random_load_speed_errors, speed_errors,
 };
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -320,8 +319,7 @@ fn run_set(a: &Args, track: &Track, speeds: &str) -> Result<(), CliError> {
         .map_err(|e| CliError::input(format!("internal: the set does not read back: {e}")))?;
     let frequency = base.reference_frequency_hz(track);
     let pairs = speed_errors(&set, frequency);
-    let band = band_frequencies_hz(LOAD_BAND_HZ, BAND_FREQUENCIES);
-    let band_pairs = speed_errors_over(&set, &band, LoadPhasing::Independent);
+    let band_pairs = random_load_speed_errors(&set);
     write_atomic(&a.out, &set_bytes)?;
     crate::out!(
         "{}: {} speeds {:?} m/s, {} bytes, worst table error {worst_table:.2e}",

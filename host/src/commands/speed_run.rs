@@ -154,7 +154,9 @@ pub fn blend_name(blend: SpeedBlend) -> &'static str {
         SpeedBlend::Linear => "linear",
         SpeedBlend::LinearHead => "linear-head",
         SpeedBlend::LinearCached => "linear-cached",
-        _ => "nearest",
+        SpeedBlend::Nearest => "nearest",
+        // a blend added to core but not to `--blend`
+        _ => "(unnamed)",
     }
 }
 

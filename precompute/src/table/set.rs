@@ -301,6 +301,14 @@ pub fn speed_errors(set: &TableSet<'_>, frequency_hz: f64) -> Vec<PairError> {
     speed_errors_over(set, &[frequency_hz], LoadPhasing::InPhase)
 }
 
+/// The speed-step errors for random loads independent at every wheel over
+/// [`LOAD_BAND_HZ`] ([`speed_errors_over`] on [`BAND_FREQUENCIES`]
+/// frequencies): the second report of `precompute --speeds` and `inspect`.
+pub fn random_load_speed_errors(set: &TableSet<'_>) -> Vec<PairError> {
+    let band = band_frequencies_hz(LOAD_BAND_HZ, BAND_FREQUENCIES);
+    speed_errors_over(set, &band, LoadPhasing::Independent)
+}
+
 /// How the loads of a broadband speed-step estimate relate to each other.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LoadPhasing {
