@@ -158,6 +158,19 @@ fn against_fe_warming(
         t_fe.elapsed().as_secs_f64()
     );
     let fe_at_steps: Vec<Vec<f64>> = fe.w_m.iter().step_by(r).take(steps).cloned().collect();
+    every_blend_against(&set, profile, load, steps, (&fe_at_steps, n0), tail_warmup)
+}
+
+/// Every blend's kernel run on `set` along `profile` for `steps` steps of
+/// load `load`, its error per load against `reference` from step `n0` on.
+fn every_blend_against(
+    set: &TableSet<'_>,
+    profile: &SpeedProfile,
+    load: &dyn Fn(usize, usize) -> f64,
+    steps: usize,
+    (reference, n0): (&[Vec<f64>], usize),
+    tail_warmup: Option<f32>,
+) -> Vec<(SpeedBlend, Vec<f64>)> {
     BLENDS
         .into_iter()
         .map(|blend| {
@@ -165,8 +178,8 @@ fn against_fe_warming(
                 tail_warmup,
                 ..SpeedOptions::new(blend)
             };
-            let run = run_speed_kernel(&set, &options, profile, steps, load).expect("kernel run");
-            (blend, rel_rms_window(&run.run.w_m, &fe_at_steps, n0))
+            let run = run_speed_kernel(set, &options, profile, steps, load).expect("kernel run");
+            (blend, rel_rms_window(&run.run.w_m, reference, n0))
         })
         .collect()
 }
@@ -250,18 +263,14 @@ fn against_direct_warming(
         .iter()
         .zip(&direct)
         .map(|(load, reference)| {
-            BLENDS
-                .into_iter()
-                .map(|blend| {
-                    let options = SpeedOptions {
-                        tail_warmup,
-                        ..SpeedOptions::new(blend)
-                    };
-                    let run = run_speed_kernel(&table_set, &options, profile, steps, *load)
-                        .expect("kernel run");
-                    (blend, rel_rms_window(&run.run.w_m, reference, n0))
-                })
-                .collect()
+            every_blend_against(
+                &table_set,
+                profile,
+                *load,
+                steps,
+                (reference, n0),
+                tail_warmup,
+            )
         })
         .collect()
 }
