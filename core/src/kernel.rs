@@ -166,6 +166,50 @@ fn advance(zr: f32, zi: f32, sr: f32, si: f32, x: f32) -> (f32, f32) {
     (zr * sr - zi * si + x, zr * si + zi * sr)
 }
 
+/// One tail coefficient row `[a | b]` of a table with the states
+/// `(Re s, Im s)` it weighs (M each).
+struct TailRow<'a> {
+    a: &'a [f32],
+    b: &'a [f32],
+    sr: &'a [f32],
+    si: &'a [f32],
+}
+
+impl TailRow<'_> {
+    /// `Σ_{m<count} a_m Re s_m + b_m Im s_m` of this row and of `other`
+    /// (the next phase's, same states): the low modes of a split blend, a
+    /// short run summed in one pass.
+    #[inline(always)]
+    fn low_dot(&self, other: &TailRow<'_>, count: usize) -> (f32, f32) {
+        fn first(x: &[f32], count: usize) -> &[f32] {
+            x.get(..count).unwrap_or(x)
+        }
+        let first = |x| first(x, count);
+        let states = first(self.sr).iter().zip(first(self.si));
+        let rows = first(self.a).iter().zip(first(self.b));
+        let next = first(other.a).iter().zip(first(other.b));
+        let (mut t0, mut t1) = (0.0f32, 0.0f32);
+        for (((&a0, &b0), (&a1, &b1)), (&sr, &si)) in rows.zip(next).zip(states) {
+            t0 += a0 * sr + b0 * si;
+            t1 += a1 * sr + b1 * si;
+        }
+        (t0, t1)
+    }
+
+    /// The same over the modes from `count` on, as the constant-speed
+    /// tail's dot products sum them.
+    #[inline(always)]
+    fn high_dot(&self, other: &TailRow<'_>, count: usize) -> (f32, f32) {
+        fn rest(x: &[f32], count: usize) -> &[f32] {
+            x.get(count..).unwrap_or(&[])
+        }
+        let rest = |x| rest(x, count);
+        let (ra0, ra1) = dot2(rest(self.a), rest(other.a), rest(self.sr));
+        let (rb0, rb1) = dot2(rest(self.b), rest(other.b), rest(self.si));
+        (ra0 + rb0, ra1 + rb1)
+    }
+}
+
 /// One load's tail recursions in one table: poles `(Re z, Im z)`, states
 /// `(Re s, Im s)` (M each) and the real sample `x` they take this step.
 struct TailLane<'a> {
@@ -177,15 +221,17 @@ struct TailLane<'a> {
 }
 
 impl<'a> TailLane<'a> {
-    /// The lane of `kernel`'s M modes in one load's slot `[Re s | Im s | …]`.
+    /// The lane of the first `count` of `kernel`'s M modes in one load's
+    /// slot `[Re s | Im s | …]`.
     #[inline(always)]
-    fn new(kernel: &'a Kernel<'_>, slot: &'a mut [f32], x: f32) -> Self {
+    fn new(kernel: &'a Kernel<'_>, slot: &'a mut [f32], x: f32, count: usize) -> Self {
         let m = kernel.modes.len();
         let states = slot.get_mut(..2 * m).unwrap_or(&mut []);
         let (sr, si) = states.split_at_mut(m.min(states.len()));
+        let c = count.min(m);
         Self {
-            zr: kernel.modes.poles_re,
-            zi: kernel.modes.poles_im,
+            zr: kernel.modes.poles_re.get(..c).unwrap_or(&[]),
+            zi: kernel.modes.poles_im.get(..c).unwrap_or(&[]),
             sr,
             si,
             x,
@@ -602,6 +648,70 @@ impl<'t> Kernel<'t> {
         self.history_by(s, rows, k, |_, _, _, _| (0.0, 0.0))
     }
 
+    /// [`Self::cached_history_at`] for a split speed blend: the head from
+    /// the cache slots `heads`, this table's tail modes from `low` on in
+    /// full and those below `low` weighted `w`, plus `other`'s modes below
+    /// its count (its state parts and count) weighted 1 − w (m).
+    #[inline(always)]
+    pub(crate) fn cached_split_history_at(
+        &self,
+        s: &Parts<'_>,
+        (p0, p1, f): (usize, usize, f32),
+        (c0, c1): (&[f32], &[f32]),
+        k: usize,
+        (low, w): (usize, f32),
+        other: Option<(&Kernel<'_>, &Parts<'_>, usize)>,
+    ) -> f32 {
+        let g = 1.0 - f;
+        let (h, past_len) = (self.lags, self.lags - 1);
+        let pos = s.cursor.pos;
+        let mut acc = 0.0;
+        for i in 0..self.n {
+            let ring = i * s.ring_len + pos;
+            let past = s.ring.get(ring..ring + past_len).unwrap_or(&[]);
+            let j = k * self.n + i;
+            let lags = j * h + 1..(j + 1) * h;
+            let (a, b) = (c0.get(lags.clone()), c1.get(lags));
+            let (mut t0, mut t1) = dot2(a.unwrap_or(&[]), b.unwrap_or(&[]), past);
+            let (r0, r1) = self.tail_rows(s, (p0, p1), k, i);
+            let (l0, l1) = r0.low_dot(&r1, low);
+            let (u0, u1) = r0.high_dot(&r1, low);
+            t0 += u0 + w * l0;
+            t1 += u1 + w * l1;
+            if let Some((o, parts, count)) = other {
+                let (q0, q1) = o.tail_rows(parts, (p0, p1), k, i);
+                let (l0, l1) = q0.low_dot(&q1, count);
+                t0 += (1.0 - w) * l0;
+                t1 += (1.0 - w) * l1;
+            }
+            acc += g * t0 + f * t1;
+        }
+        acc
+    }
+
+    /// The tail coefficient rows (k, i) of stored phases p0 and p1 with
+    /// load i's states in `s`.
+    #[inline(always)]
+    fn tail_rows<'a>(
+        &'a self,
+        s: &Parts<'a>,
+        (p0, p1): (usize, usize),
+        k: usize,
+        i: usize,
+    ) -> (TailRow<'a>, TailRow<'a>) {
+        let m = self.modes.len();
+        let at = i * 2 * s.mode_capacity;
+        let tail = s.modes.get(at..at + 2 * m).unwrap_or(&[]);
+        let (sr, si) = tail.split_at(m.min(tail.len()));
+        let row = |p: usize| {
+            let r = self.modes.coefficient_row(self.row_index(p, k, i));
+            let r = r.unwrap_or(&[]);
+            let (a, b) = r.split_at(m.min(r.len()));
+            TailRow { a, b, sr, si }
+        };
+        (row(p0), row(p1))
+    }
+
     /// [`Self::history_at`] with the head rows of p0 and p1 read from
     /// `heads` (two cache slots of N·N rows × H lags, row (k·N + i)·H,
     /// lag 0 first) instead of the table; the tail is this table's.
@@ -690,14 +800,24 @@ impl<'t> Kernel<'t> {
         loads: &[f32],
         k: usize,
     ) -> f32 {
-        let (_, _, f) = rows;
+        self.cached_history_at(s, rows, heads, k) + self.cached_instant_at(rows, heads, loads, k)
+    }
+
+    /// The current `loads` times the lag-0 weights of load `k` in the
+    /// cache slots `heads` of phase rows `rows` (m).
+    #[inline(always)]
+    pub(crate) fn cached_instant_at(
+        &self,
+        (_, _, f): (usize, usize, f32),
+        heads: (&[f32], &[f32]),
+        loads: &[f32],
+        k: usize,
+    ) -> f32 {
         let g = 1.0 - f;
-        let history = self.cached_history_at(s, rows, heads, k);
-        history
-            + loads.iter().enumerate().fold(0.0, |s, (i, p)| {
-                let (a0, a1) = Self::cached_lag0(heads, self.lags, k * self.n + i);
-                s + (g * a0 + f * a1) * p
-            })
+        loads.iter().enumerate().fold(0.0, |s, (i, p)| {
+            let (a0, a1) = Self::cached_lag0(heads, self.lags, k * self.n + i);
+            s + (g * a0 + f * a1) * p
+        })
     }
 
     /// Lag 0 of row `j` (= k·N + i) in the two cache slots `heads` of rows of `lags` weights.
@@ -859,7 +979,8 @@ impl<'t> Kernel<'t> {
     /// into the tail recursion, advances the phase. Loads are checked.
     fn push_into(&self, s: &mut StateView<'_>, loads: &[f32]) {
         let pos = Self::push_ring(self.lags, s.ring, s.ring_len, &mut s.cursor.pos, loads);
-        self.push_tails(s.ring, s.ring_len, pos, s.modes, s.mode_capacity);
+        let all = self.modes.len();
+        self.push_tails(s.ring, s.ring_len, pos, (s.modes, s.mode_capacity), all);
         let c = &mut *s.cursor;
         c.phase = c.phase.wrapping_add(self.phase_step);
         c.steps = c.steps.wrapping_add(1);
@@ -898,14 +1019,16 @@ impl<'t> Kernel<'t> {
     /// recursions (on the M7 about 10 instead of 14.5 instructions per mode
     /// and load); the arithmetic of each recursion is the same, so are
     /// the bits.
+    /// Only the first `count` modes run (all for `count ≥ M`): the
+    /// leading low-frequency lines of a split blend's second table.
     #[inline(always)]
     pub(crate) fn push_tails(
         &self,
         ring: &[f32],
         ring_len: usize,
         pos: usize,
-        modes: &mut [f32],
-        mode_capacity: usize,
+        (modes, mode_capacity): (&mut [f32], usize),
+        count: usize,
     ) {
         let sample = self.leaving_head(ring, ring_len, pos);
         let mut slots = modes
@@ -913,12 +1036,24 @@ impl<'t> Kernel<'t> {
             .take(self.n)
             .enumerate();
         while let Some((i, a)) = slots.next() {
-            let a = TailLane::new(self, a, sample(i));
+            let a = TailLane::new(self, a, sample(i), count);
             match slots.next() {
-                Some((j, b)) => advance_lanes(a, TailLane::new(self, b, sample(j))),
+                Some((j, b)) => advance_lanes(a, TailLane::new(self, b, sample(j), count)),
                 None => advance_lane(a),
             }
         }
+    }
+
+    /// How many leading modes lie at or below the pole angle θ given as
+    /// `(cos θ, sin θ)`, 0 ≤ θ ≤ π (θ = 2π·f·dt for a frequency f): the
+    /// count of the run of poles from mode 0 with arg z ≤ θ (writers store
+    /// the modes in increasing arg z).
+    pub(crate) fn modes_below(&self, (cos_t, sin_t): (f32, f32)) -> usize {
+        let poles = self.modes.poles_re.iter().zip(self.modes.poles_im);
+        // arg z ≤ θ for Im z ≥ 0: z lies clockwise of the ray at θ
+        poles
+            .take_while(|&(&re, &im)| cos_t * im - sin_t * re <= 0.0)
+            .count()
     }
 
     /// The sample of load `i` at lag H − 1 (ring position `pos`): the one

@@ -77,6 +77,23 @@ pub enum SpeedBlend {
     /// dot). For loads independent at the wheels, whose speed error is in
     /// the tails; when a bracket table's tail is cold, as `LinearHead`.
     LinearCached,
+    /// [`Self::LinearCached`]'s output from less work: the cached heads, the
+    /// tails' modes at or below a split frequency
+    /// ([`SpeedKernel::with_tail_split_hz`], by default 1.5 kHz) blended
+    /// linearly in v from both tables, the modes above it from one of them.
+    ///
+    /// Between neighbouring speeds a tail changes in its low lines (the
+    /// pinned-pinned waves, Doppler-shifted by ±V/(2d)); for loads below
+    /// the split the lines above it hardly change (BENCHMARKS §11). So one bracket table, the
+    /// *full* one, runs its whole tail, and the other only its modes below
+    /// the split (about a quarter of them): the cost of `LinearHead` less
+    /// three quarters of a tail update plus a quarter of a tail dot. The
+    /// full table stays as long as it is in the bracket; when the bracket
+    /// moves past it, the other table becomes the full one and its modes
+    /// above the split start empty (the high lines' share of the history is
+    /// then missing until they fill). The split takes the leading modes
+    /// (tables list them in increasing frequency).
+    LinearLowModes,
 }
 
 impl SpeedBlend {
@@ -88,7 +105,10 @@ impl SpeedBlend {
     /// assert!(!SpeedBlend::Linear.uses_head_cache());
     /// ```
     pub const fn uses_head_cache(self) -> bool {
-        matches!(self, SpeedBlend::LinearHead | SpeedBlend::LinearCached)
+        matches!(
+            self,
+            SpeedBlend::LinearHead | SpeedBlend::LinearCached | SpeedBlend::LinearLowModes
+        )
     }
 }
 
@@ -128,6 +148,10 @@ pub struct SpeedKernel<'k, 't> {
     /// Share of a table's memory beyond its head that a tail entering the
     /// bracket runs before it counts as warm, in 1/65536 (65536: all of it).
     warmup_q16: u32,
+    /// [`SpeedBlend::LinearLowModes`]' split frequency (Hz) and its pole
+    /// angle θ = 2π·f·dt as `(cos θ, sin θ)`.
+    split_hz: f32,
+    split_angle: (f32, f32),
     blend: SpeedBlend,
     /// Stored phases P (the same in every table).
     phases: usize,
@@ -172,6 +196,11 @@ pub struct SpeedCursor {
     /// Steps each slot's tail still has to run before it has seen its
     /// table's whole memory (0: warm).
     cold_steps: [u32; 2],
+    /// Modes at or below the split frequency of each slot's table
+    /// ([`SpeedBlend::LinearLowModes`]).
+    low_modes: [u16; 2],
+    /// The slot whose table runs its whole tail ([`SpeedBlend::LinearLowModes`]).
+    full_slot: u8,
     /// Set by [`SpeedKernel::prefill`]: the ring holds a history from before
     /// step 0, so a table entering the bracket early has not seen it.
     prefilled: bool,
@@ -819,6 +848,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             q_per_m: PHASE_ONE_F32 / t0.sleeper_bay_m() as f32,
             standstill_q: 1,
             warmup_q16: WARMUP_ONE,
+            split_hz: 0.0,
+            split_angle: (1.0, 0.0),
             blend: SpeedBlend::Nearest,
             phases: t0.n_phases(),
             head_chunk: 1,
@@ -830,7 +861,9 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             q_max.saturating_add(q_max / 100_000),
         );
         // A whole re-blend of the head cache every 40 ms by default.
-        Ok(schedule.with_head_refresh_s(DEFAULT_HEAD_REFRESH_S))
+        Ok(schedule
+            .with_head_refresh_s(DEFAULT_HEAD_REFRESH_S)
+            .with_tail_split_hz(DEFAULT_TAIL_SPLIT_HZ))
     }
 
     /// The same schedule with output `blend`.
@@ -1064,6 +1097,68 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         self.warmup_q16 as f32 / WARMUP_ONE as f32
     }
 
+    /// The same schedule with [`SpeedBlend::LinearLowModes`]' split at
+    /// `frequency_hz`: the tails' modes at or below it are blended in speed.
+    /// 0 blends none (the tail of the full table alone); the Nyquist
+    /// frequency 1/(2·dt) or more blends all ([`SpeedBlend::LinearCached`]'s
+    /// output). Clamped to that range; NaN is the default, 1.5 kHz.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?; // dt = 0.1 ms: Nyquist 5 kHz
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// assert_eq!(schedule.tail_split_hz(), 1500.0);
+    /// assert_eq!(schedule.with_tail_split_hz(1e9).tail_split_hz(), 5000.0);
+    /// assert_eq!(schedule.with_tail_split_hz(-1.0).tail_split_hz(), 0.0);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn with_tail_split_hz(mut self, frequency_hz: f32) -> Self {
+        let dt = self.kernels.first().map_or(0.0, |k| k.dt_s() as f32);
+        let nyquist = if dt > 0.0 { 0.5 / dt } else { 0.0 };
+        let f = if frequency_hz.is_nan() {
+            DEFAULT_TAIL_SPLIT_HZ
+        } else {
+            frequency_hz
+        };
+        // a comparison, not `f32::clamp` (which panics on a NaN bound)
+        let f = if f > nyquist {
+            nyquist
+        } else if f > 0.0 {
+            f
+        } else {
+            0.0
+        };
+        let theta = 2.0 * core::f32::consts::PI * f * dt;
+        self.split_hz = f;
+        // θ ≤ π; at the Nyquist frequency f32 rounding may put sin θ below 0
+        let sin = libm::sinf(theta);
+        self.split_angle = (libm::cosf(theta), if sin > 0.0 { sin } else { 0.0 });
+        self
+    }
+
+    /// [`SpeedBlend::LinearLowModes`]' split frequency, Hz
+    /// ([`Self::with_tail_split_hz`]).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// assert_eq!(SpeedKernel::new(&kernels)?.with_tail_split_hz(800.0).tail_split_hz(), 800.0);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn tail_split_hz(&self) -> f32 {
+        self.split_hz
+    }
+
     /// The same schedule with steps slower than `speed_m_per_s` taken as a
     /// standstill (static response) instead of refused as out of range:
     /// e.g. the set's lowest speed, to run through the crawl of a start.
@@ -1274,6 +1369,15 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             return Ok(STANDSTILL);
         }
         let choice = self.choose(state, &plan);
+        if let Some(split) = self.split_choice(state, &plan) {
+            let rows = split.full.phase_rows(state.cursor.cursor.phase);
+            let heads = self.cached_heads(state, rows);
+            for (k, h) in history.iter_mut().enumerate() {
+                *h = self.split_history_at(state, &split, rows, k);
+            }
+            self.cached_instant_into(heads, rows, instant);
+            return Ok(choice.step);
+        }
         if self.blend.uses_head_cache() {
             if let Some((kernel, slot)) = choice.first {
                 let parts = state.parts(slot);
@@ -1295,11 +1399,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
                         }
                     }
                 }
-                let (_, _, f) = rows;
-                for (j, a) in instant.iter_mut().enumerate() {
-                    let (a0, a1) = Kernel::cached_lag0(heads, self.lags, j);
-                    *a = (1.0 - f) * a0 + f * a1;
-                }
+                self.cached_instant_into(heads, rows, instant);
             }
             return Ok(choice.step);
         }
@@ -1484,10 +1584,17 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             loads,
         );
         let len = state.slot_len();
+        let split = self.blend == SpeedBlend::LinearLowModes;
         for (j, chunk) in state.tails.chunks_exact_mut(len.max(1)).enumerate().take(2) {
             let table = state.cursor.tables.get(j).copied().flatten();
+            // the split blend's second table runs its low modes only
+            let count = match state.cursor.low_modes.get(j) {
+                Some(&low) if split && j != usize::from(state.cursor.full_slot) => low.into(),
+                _ => usize::MAX,
+            };
             if let Some(k) = table.and_then(|t| self.kernels.get(usize::from(t))) {
-                k.push_tails(state.ring, state.ring_len, pos, chunk, state.mode_capacity);
+                let tails = (&mut *chunk, state.mode_capacity);
+                k.push_tails(state.ring, state.ring_len, pos, tails, count);
             }
             if let Some(w) = state.cursor.cold_steps.get_mut(j) {
                 *w = w.saturating_sub(1);
@@ -1610,6 +1717,60 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         if lo != hi && held == [Some(hi), Some(lo)] {
             return [1, 0];
         }
+        let found = self.fill_slots(state, lo, hi);
+        self.keep_full_slot(state, held, found);
+        found
+    }
+
+    /// The full slot of [`SpeedBlend::LinearLowModes`] after the bracket
+    /// moved to the tables in slots `found` (`held`: the tables before): the
+    /// same while its table stays in the bracket, else a slot whose table
+    /// stayed (its modes above the split start empty), else the lower one's.
+    fn keep_full_slot(
+        &self,
+        state: &mut SpeedStateView<'_>,
+        held: [Option<usize>; 2],
+        found: [usize; 2],
+    ) {
+        let cursor = &mut *state.cursor;
+        let full = usize::from(cursor.full_slot);
+        let now = cursor.tables.map(|t| t.map(usize::from));
+        let kept = |j: usize| now.get(j).copied().flatten().is_some() && now.get(j) == held.get(j);
+        if found.contains(&full) && kept(full) {
+            return;
+        }
+        let [slot_lo, slot_hi] = found;
+        let next = if kept(slot_lo) {
+            slot_lo
+        } else if kept(slot_hi) {
+            slot_hi
+        } else {
+            slot_lo
+        };
+        cursor.full_slot = u8::try_from(next).unwrap_or(0);
+        // a table that ran its low modes only: the others start empty
+        let table = now.get(next).copied().flatten();
+        let low = cursor.low_modes.get(next).copied().map_or(0, usize::from);
+        if let Some(kernel) = table.and_then(|t| self.kernels.get(t)) {
+            let len = state.slot_len();
+            let m = kernel.n_modes();
+            let slot = state
+                .tails
+                .get_mut(next * len..(next + 1) * len)
+                .unwrap_or(&mut []);
+            for load in slot.chunks_exact_mut((2 * state.mode_capacity).max(1)) {
+                for part in [low..m, m + low..2 * m] {
+                    if let Some(states) = load.get_mut(part) {
+                        states.fill(0.0);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Puts the bracket tables not yet in a slot into the free one(s),
+    /// empty; returns the slot of each of `lo`, `hi`.
+    fn fill_slots(&self, state: &mut SpeedStateView<'_>, lo: usize, hi: usize) -> [usize; 2] {
         let len = state.slot_len();
         let steps = state.cursor.cursor.steps;
         let mut found = [usize::MAX; 2];
@@ -1640,6 +1801,12 @@ impl<'k, 't> SpeedKernel<'k, 't> {
                 state.cursor.cold_steps.get_mut(free),
             ) {
                 *table = u16::try_from(t).ok();
+                if let (Some(low), Some(kernel)) =
+                    (state.cursor.low_modes.get_mut(free), self.kernels.get(t))
+                {
+                    let count = kernel.modes_below(self.split_angle);
+                    *low = u16::try_from(count).unwrap_or(u16::MAX);
+                }
                 // Before any load has reached the tail an empty tail is exact.
                 let untouched =
                     !state.cursor.prefilled && steps.saturating_add(1) < self.lags as u64;
@@ -1707,6 +1874,80 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         }
     }
 
+    /// Lag 0 of the cached heads of phase rows `rows`, interpolated in
+    /// phase, into `instant` (N·N, m/N).
+    fn cached_instant_into(
+        &self,
+        heads: (&[f32], &[f32]),
+        (_, _, f): (usize, usize, f32),
+        instant: &mut [f32],
+    ) {
+        for (j, a) in instant.iter_mut().enumerate() {
+            let (a0, a1) = Kernel::cached_lag0(heads, self.lags, j);
+            *a = (1.0 - f) * a0 + f * a1;
+        }
+    }
+
+    /// The tables of a moving [`SpeedBlend::LinearLowModes`] output (`None`
+    /// for any other blend): the full slot's and the other bracket table's,
+    /// with the speed weights of their low modes (the warm one's alone while
+    /// the other is cold, as [`Self::choose`] rules).
+    #[inline(always)]
+    fn split_choice(&self, state: &SpeedStateView<'_>, plan: &Plan) -> Option<Split<'k, 't>> {
+        if self.blend != SpeedBlend::LinearLowModes {
+            return None;
+        }
+        let c = &state.cursor;
+        let slot_of = |j: usize| c.tables.get(j).copied().flatten().map(usize::from);
+        let low_of = |j: usize| c.low_modes.get(j).copied().map_or(0, usize::from);
+        let jf = usize::from(c.full_slot).min(1);
+        let tf = slot_of(jf)?;
+        let full = self.kernels.get(tf)?;
+        let jo = 1 - jf;
+        let other = slot_of(jo)
+            .filter(|&t| t != tf && (t == plan.lo || t == plan.hi))
+            .and_then(|t| self.kernels.get(t));
+        let (warm_f, warm_o) = (self.warm(state, jf), self.warm(state, jo));
+        let w_full = match other {
+            None => 1.0,
+            Some(_) if warm_f && !warm_o => 1.0,
+            Some(_) if warm_o && !warm_f => 0.0,
+            Some(_) if tf == plan.hi => plan.g,
+            Some(_) => 1.0 - plan.g,
+        };
+        Some(Split {
+            full,
+            full_slot: jf,
+            full_low: low_of(jf),
+            w_full,
+            other: other.map(|k| (k, jo, low_of(jo))),
+        })
+    }
+
+    /// The history under load `k` of a [`SpeedBlend::LinearLowModes`]
+    /// output at phase rows `rows`: the cached head, the full table's tail
+    /// modes above the split, both tables' modes below it blended (m).
+    #[inline(always)]
+    fn split_history_at(
+        &self,
+        state: &SpeedStateView<'_>,
+        split: &Split<'_, '_>,
+        rows: (usize, usize, f32),
+        k: usize,
+    ) -> f32 {
+        let parts = state.parts(split.full_slot);
+        let heads = self.cached_heads(state, rows);
+        let other_parts = split.other.map(|(_, slot, _)| state.parts(slot));
+        let other = split
+            .other
+            .zip(other_parts.as_ref())
+            .map(|((kernel, _, low), parts)| (kernel, parts, low));
+        let low = (split.full_low, split.w_full);
+        split
+            .full
+            .cached_split_history_at(&parts, rows, heads, k, low, other)
+    }
+
     #[inline(always)]
     fn output(
         &self,
@@ -1724,6 +1965,15 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             return STANDSTILL;
         }
         let choice = self.choose(state, plan);
+        if let Some(split) = self.split_choice(state, plan) {
+            let rows = split.full.phase_rows(state.cursor.cursor.phase);
+            let heads = self.cached_heads(state, rows);
+            for (k, w_k) in out.iter_mut().enumerate() {
+                *w_k = self.split_history_at(state, &split, rows, k)
+                    + split.full.cached_instant_at(rows, heads, loads, k);
+            }
+            return choice.step;
+        }
         if self.blend.uses_head_cache() {
             // The head from the cache; the tail from the table Nearest would
             // use, or (LinearCached, both warm) the two tails blended. (The
@@ -1780,6 +2030,18 @@ struct Plan {
     g: f32,
 }
 
+/// The two tables of a [`SpeedBlend::LinearLowModes`] output.
+struct Split<'k, 't> {
+    /// The table that runs its whole tail, its slot and its modes below the split.
+    full: &'k Kernel<'t>,
+    full_slot: usize,
+    full_low: usize,
+    /// The speed weight of the full table's modes below the split.
+    w_full: f32,
+    /// The other bracket table, its slot and its modes below the split.
+    other: Option<(&'k Kernel<'t>, usize, usize)>,
+}
+
 /// The table(s) a moving tick's output comes from.
 struct Choice<'k, 't> {
     first: Option<(&'k Kernel<'t>, usize)>,
@@ -1810,6 +2072,16 @@ const WARMUP_ONE: u32 = 1 << 16;
 /// assert_eq!(railgreen_core::schedule::DEFAULT_HEAD_REFRESH_S, 0.04);
 /// ```
 pub const DEFAULT_HEAD_REFRESH_S: f64 = 0.04;
+
+/// The default split frequency of [`SpeedBlend::LinearLowModes`], Hz: above
+/// the pinned-pinned lines and their Doppler pairs (± V/(2d), 75 Hz at
+/// 90 m/s), above which the tails of tables 15.6 m/s apart make the same
+/// response to 50–1200 Hz loads (BENCHMARKS §11).
+///
+/// ```
+/// assert_eq!(railgreen_core::schedule::DEFAULT_TAIL_SPLIT_HZ, 1500.0);
+/// ```
+pub const DEFAULT_TAIL_SPLIT_HZ: f32 = 1500.0;
 
 /// The [`SpeedStep`] of a standstill tick (the lowest table's static response).
 const STANDSTILL: SpeedStep = SpeedStep {
@@ -1956,6 +2228,7 @@ mod tests {
             SpeedBlend::Linear,
             SpeedBlend::LinearHead,
             SpeedBlend::LinearCached,
+            SpeedBlend::LinearLowModes,
         ] {
             let schedule = SpeedKernel::new(&kernels).unwrap().with_blend(blend);
             let mut stepped = SpeedHeadState::<2, 12, 2, C>::new(&schedule).unwrap();
@@ -2297,6 +2570,153 @@ mod tests {
             assert_eq!((step.table_index, step.tail_warm), (1, true));
             assert_eq!(w_b, w_c, "cold step {n}");
         }
+    }
+
+    /// Tables at 10, 20, 30 m/s with three modes in increasing frequency
+    /// (arg z = 0, 0.22, 0.86 rad: 0, 348 and 1372 Hz at dt = 0.1 ms), the
+    /// same poles in each; the two low modes' coefficients differ between
+    /// the tables, the high mode's only if `high_differs`.
+    fn split_tables(high_differs: bool) -> Vec<AlignedBuf> {
+        let poles = std::vec![[0.5, 0.0], [0.9, 0.2], [0.6, 0.7]];
+        [10.0, 20.0, 30.0]
+            .iter()
+            .zip(SEEDS)
+            .map(|(&v, seed)| {
+                let rows = 4 * 2 * 2;
+                let coefficients = (0..rows * 6)
+                    .map(|j| {
+                        let (r, c) = (j / 6, j % 6);
+                        // column c: a_0, a_1, a_2, b_0, b_1, b_2
+                        let s = if c % 3 == 2 && !high_differs {
+                            1.0
+                        } else {
+                            seed
+                        };
+                        1e-10 * ((r as f64 + 0.3 * c as f64 + 1.0) * s).sin()
+                    })
+                    .collect();
+                let spec = Spec {
+                    n: 2,
+                    p: 4,
+                    l: 6,
+                    speed: v,
+                    storage: Storage::F32,
+                    modes: Some((poles.clone(), coefficients)),
+                    ..Spec::default()
+                };
+                AlignedBuf::new(&encode(&spec, &head_weights(seed)))
+            })
+            .collect()
+    }
+
+    /// Split between the second and third mode (800 Hz): the other table
+    /// runs two modes; with the high mode the same in every table the split
+    /// output is `LinearCached`'s (to rounding), with it different it is
+    /// not; with the split at the Nyquist frequency it is `LinearCached`'s
+    /// whatever the high mode; at 0 Hz it is the full table's whole tail,
+    /// which at 14 m/s (the nearer table is the full one) is `LinearHead`.
+    #[test]
+    fn linear_low_modes_blends_the_modes_below_the_split() {
+        let run = |high_differs: bool, split_hz: f32, other: SpeedBlend| {
+            let bytes = split_tables(high_differs);
+            let tables = views(&bytes);
+            let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+            let base = SpeedKernel::new(&kernels).unwrap();
+            let low = base
+                .with_blend(SpeedBlend::LinearLowModes)
+                .with_tail_split_hz(split_hz);
+            let reference = base.with_blend(other);
+            let mut a = SpeedHeadState::<2, 12, 3, C>::new(&low).unwrap();
+            let mut b = SpeedHeadState::<2, 12, 3, C>::new(&reference).unwrap();
+            let (mut worst, mut size) = (0.0f32, 0.0f32);
+            for n in 0..600 {
+                let loads = [(n as f32 * 0.37).sin() * 1e4, 5e3];
+                let (w_a, _) = a.step(&low, loads, 1.4e-3).unwrap();
+                let (w_b, _) = b.step(&reference, loads, 1.4e-3).unwrap();
+                for k in 0..2 {
+                    size = size.max(w_b[k].abs());
+                    worst = worst.max((w_a[k] - w_b[k]).abs());
+                }
+            }
+            let c = a.cursor();
+            let (full, other_slot) = (usize::from(c.full_slot), 1 - usize::from(c.full_slot));
+            assert_eq!(
+                c.slot_tables()[full],
+                Some(0),
+                "the lower table is the full one"
+            );
+            // the other table's modes above the split never ran
+            let (m, slot) = (3, &a.state.tails[other_slot]);
+            let ran = |mode: usize| (0..2).any(|i| slot[i][0][mode] != 0.0);
+            let low_modes = usize::from(c.low_modes[other_slot]);
+            assert!(
+                (0..low_modes).all(ran) && !(low_modes..m).any(ran),
+                "{slot:?}"
+            );
+            (worst / size, low_modes)
+        };
+        let (same, low) = run(false, 800.0, SpeedBlend::LinearCached);
+        assert_eq!(low, 2);
+        assert!(same < 1e-5, "high mode shared: {same:e}");
+        let (differs, _) = run(true, 800.0, SpeedBlend::LinearCached);
+        assert!(differs > 1e-4, "high mode differs: {differs:e}");
+        let (all, low) = run(true, 1e9, SpeedBlend::LinearCached);
+        assert_eq!(low, 3);
+        assert!(all < 1e-5, "split at Nyquist: {all:e}");
+        let (none, low) = run(true, 0.0, SpeedBlend::LinearHead);
+        assert_eq!(low, 1, "arg z = 0 is at the split of 0 Hz");
+        assert!(none > 0.0, "the real mode still blends");
+    }
+
+    /// Through a node the full table stays while it is in the bracket; when
+    /// the bracket moves past it the other table becomes the full one, its
+    /// modes above the split empty at that step.
+    #[test]
+    fn linear_low_modes_hands_the_full_tail_on_at_a_node() {
+        let bytes = split_tables(true);
+        let tables = views(&bytes);
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let schedule = SpeedKernel::new(&kernels)
+            .unwrap()
+            .with_blend(SpeedBlend::LinearLowModes)
+            .with_tail_split_hz(800.0);
+        let mut state = SpeedHeadState::<2, 12, 3, C>::new(&schedule).unwrap();
+        let full_table = |s: &SpeedHeadState<2, 12, 3, C>| {
+            let c = s.cursor();
+            c.slot_tables()[usize::from(c.full_slot)]
+        };
+        let mut handed = 0;
+        for n in 0..400 {
+            // 12 -> 28 m/s: the bracket moves from (10, 20) to (20, 30) at 20 m/s
+            let v = 12.0 + 16.0 * n as f32 / 400.0;
+            let before = state.cursor().slot_tables();
+            let loads = [(n as f32 * 0.37).sin() * 1e4, 5e3];
+            let mut view = state.view();
+            let (mut h, mut a) = ([0.0f32; 2], [0.0f32; 4]);
+            schedule
+                .rail_terms(&mut view, v * 1e-4, &mut h, &mut a)
+                .unwrap();
+            let now = state.cursor().slot_tables();
+            let full = usize::from(state.cursor().full_slot);
+            if !now.contains(&Some(2)) {
+                assert!(v < 20.1, "step {n}");
+                assert_eq!(full_table(&state), Some(0), "step {n}");
+            } else {
+                assert!(v > 19.9, "step {n}");
+                assert_eq!(full_table(&state), Some(1), "step {n}");
+                if before != now {
+                    handed += 1;
+                    // handed on: table 1 ran its low modes only until now
+                    let slot = &state.state.tails[full];
+                    assert!((0..2).all(|i| slot[i][0][2] == 0.0 && slot[i][1][2] == 0.0));
+                    assert!((0..2).any(|i| slot[i][0][0] != 0.0));
+                }
+            }
+            schedule
+                .advance(&mut state.view(), &loads, v * 1e-4)
+                .unwrap();
+        }
+        assert_eq!(handed, 1, "one hand-over at 20 m/s");
     }
 
     /// Without tails (M = 0) `LinearHead` differs from `Linear` only by the

@@ -79,9 +79,12 @@ type SS = SpeedHeadState<N, R, M, { shape::P * N * N * (R / 2) }>;
 
 /// The speed kernel's output: linear in speed with the feature `linear`,
 /// linear heads from the state's cache with `linear-head`, and both tails
-/// blended too with `linear-cached`.
+/// blended too with `linear-cached`, their modes below 1.5 kHz with
+/// `linear-low-modes`.
 #[cfg(feature = "speed")]
-const BLEND: SpeedBlend = if cfg!(feature = "linear-cached") {
+const BLEND: SpeedBlend = if cfg!(feature = "linear-low-modes") {
+    SpeedBlend::LinearLowModes
+} else if cfg!(feature = "linear-cached") {
     SpeedBlend::LinearCached
 } else if cfg!(feature = "linear-head") {
     SpeedBlend::LinearHead

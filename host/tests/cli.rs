@@ -1400,6 +1400,16 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
     }
     // the tiny tables have no tail (memory 2 ms < H): nothing to blend beyond linear-head
     assert_eq!(rows5, rows3);
+    // linear-low-modes: the cached heads again; without tails no mode to split
+    let csv7 = tmp("set_ramp_linear_low_modes.csv");
+    let o = ramp_with(
+        &["--blend", "linear-low-modes", "--tail-split-hz", "1500"],
+        &csv7,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("linear-low-modes: head cache"), "{err}");
+    assert_eq!(read_rows(&csv7), rows3);
     // --tail-warmup: a share of the memory, 0..=1; without tails it changes nothing
     let csv6 = tmp("set_ramp_linear_warmup.csv");
     let o = ramp_with(&["--blend", "linear", "--tail-warmup", "0.25"], &csv6);
@@ -1410,7 +1420,7 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         (
             &["--blend", "linear", "--head-refresh-ms", "40"][..],
             "--head-refresh-ms",
-            "only for --blend linear-head or linear-cached",
+            "only for --blend linear-head, linear-cached or linear-low-modes",
         ),
         (
             &["--blend", "linear-head", "--head-refresh-ms", "0"],
@@ -1436,6 +1446,21 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
             &["--blend", "linear", "--tail-warmup=NaN"],
             "--tail-warmup",
             "0 to 1",
+        ),
+        (
+            &["--blend", "linear-cached", "--tail-split-hz", "1500"],
+            "--tail-split-hz",
+            "only for --blend linear-low-modes",
+        ),
+        (
+            &["--blend", "linear-low-modes", "--tail-split-hz=-1"],
+            "--tail-split-hz",
+            "0 Hz or more",
+        ),
+        (
+            &["--blend", "linear-low-modes", "--tail-split-hz=NaN"],
+            "--tail-split-hz",
+            "0 Hz or more",
         ),
     ] {
         let o = ramp_with(flags, &tmp("never.csv"));
@@ -1640,7 +1665,7 @@ fn interact_runs_a_table_set_along_a_speed_profile() {
         &format!(
             "interact --table {s} --roughness {rough} --duration 0.2 --speed-profile ramp:from=20,to=30,accel=50 --head-refresh-ms 40 --out {o}"
         ),
-        "--head-refresh-ms: only for --blend linear-head or linear-cached",
+        "--head-refresh-ms: only for --blend linear-head, linear-cached or linear-low-modes",
     );
     fails_with(
         &format!(

@@ -152,6 +152,8 @@ enum Variant {
     SpeedLinearHead,
     /// Those cached heads with both tails blended (feature `linear-cached`).
     SpeedLinearCached,
+    /// Those cached heads with the tails' modes below 1.5 kHz blended (feature `linear-low-modes`).
+    SpeedLinearLowModes,
 }
 
 /// Builds the firmware around `table` (default `tables/small.rgt`) running `steps` steps and
@@ -183,6 +185,7 @@ fn build_firmware_with(table: Option<&Path>, steps: u64, variant: Variant) -> Pa
             Variant::SpeedLinear => &["--features", "linear"][..],
             Variant::SpeedLinearHead => &["--features", "linear-head"][..],
             Variant::SpeedLinearCached => &["--features", "linear-cached"][..],
+            Variant::SpeedLinearLowModes => &["--features", "linear-low-modes"][..],
         })
         // Settings of the enclosing host build must not leak into the
         // cross build (firmware/.cargo/config.toml has its own).
@@ -598,8 +601,9 @@ const SPEED_STEP_BUDGET: f64 = 1.2;
 /// table: the nearest output and linear heads from the cache (`LinearHead`,
 /// primed before the counted steps) within issue 14's 1.2×; the linear one
 /// (two tables' dot products) measured, bounded by 2.2× as a regression
-/// guard, and the cached heads with both tails (`LinearCached`, measured
-/// 1.495×) by 1.6×. Linear heads' steps
+/// guard, the cached heads with both tails (`LinearCached`, measured
+/// 1.495×) by 1.6×, and with the tails' modes below 1.5 kHz blended
+/// (`LinearLowModes`, measured 1.305×) by 1.4×. Linear heads' steps
 /// re-blend the same number of weights each, but a chunk that wraps at the
 /// cache's end (or, for i16 heads, crosses a row) costs a few instructions
 /// more: its count is the largest, the spread bounded.
@@ -633,6 +637,11 @@ fn firmware_speed_kernel_matches_host_within_the_step_budget() {
             SPEED_STEP_BUDGET,
         ),
         (Variant::SpeedLinearCached, SpeedBlend::LinearCached, 1.6),
+        (
+            Variant::SpeedLinearLowModes,
+            SpeedBlend::LinearLowModes,
+            1.4,
+        ),
     ] {
         let elf = build_firmware_with(Some(&set_path), steps, variant);
         let out = run_qemu(&elf, &[]);

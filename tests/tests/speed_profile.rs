@@ -98,11 +98,12 @@ fn random_band(dt_s: f64, seed: u64) -> impl Fn(usize, usize) -> f64 {
 }
 
 /// Every output of the speed-scheduled kernel, as the comparisons run them.
-const BLENDS: [SpeedBlend; 4] = [
+const BLENDS: [SpeedBlend; 5] = [
     SpeedBlend::Nearest,
     SpeedBlend::Linear,
     SpeedBlend::LinearHead,
     SpeedBlend::LinearCached,
+    SpeedBlend::LinearLowModes,
 ];
 
 /// Relative RMS error of the kernel (blend) against FE (`epb` elements per
@@ -551,7 +552,12 @@ fn linear_set_ramps_1067hz_n2_against_fe() {
 #[test]
 #[ignore]
 fn flash_set_ramps_1067hz_n2_against_direct() {
-    let over = ramps_against_direct(&FLASH_NODES_F32, Storage::F32, SpeedBlend::LinearHead, None);
+    let over = ramps_against_direct(
+        &FLASH_NODES_F32,
+        Storage::F32,
+        &[SpeedBlend::LinearHead],
+        None,
+    );
     assert!(over.is_empty(), "LinearHead over 1 %: {over:?}");
 }
 
@@ -570,28 +576,30 @@ const LINEAR_NODES_I16: [f64; 12] = [
 /// Measured (stop 26, BENCHMARKS §11): harmonic ≤ 5.38e-3, random ≤ 7.15e-3
 /// on all four ramps; with the whole memory as warm-up the steep braking's
 /// random loads were 1.25e-2 (a node crossed every 0.18 s at 40 m/s², about
-/// one memory: the entering tail was never used).
+/// one memory: the entering tail was never used). `LinearLowModes`
+/// (`LinearCached`'s output with the modes above 1.5 kHz from one table, at
+/// 1.3× the constant step) is held to the same.
 #[test]
 #[ignore]
 fn linear_set_ramps_1067hz_n2_against_direct() {
     let over = ramps_against_direct(
         &LINEAR_NODES_I16,
         Storage::I16,
-        SpeedBlend::LinearCached,
+        &[SpeedBlend::LinearCached, SpeedBlend::LinearLowModes],
         Some(0.25),
     );
-    assert!(over.is_empty(), "LinearCached over 1 %: {over:?}");
+    assert!(over.is_empty(), "over 1 %: {over:?}");
 }
 
 /// The four ramps of issue 14 on the tables of a set of `nodes` (those each
 /// ramp needs, `bracketing`) against the direct convolution along the same
 /// V(t), harmonic 1067 Hz and seeded random 50–1200 Hz loads (32 steps per
 /// period, reference memory 0.25 s, 32 sources per bay); every case reported,
-/// then the cases where `held` is over 1 %.
+/// then the cases where a blend of `held` is over 1 %.
 fn ramps_against_direct(
     nodes: &[f64],
     storage: Storage,
-    held: SpeedBlend,
+    held: &[SpeedBlend],
     tail_warmup: Option<f32>,
 ) -> Vec<String> {
     let dt = 1.0 / (32.0 * 1067.0);
@@ -612,8 +620,8 @@ fn ramps_against_direct(
             );
             for (blend, x) in e {
                 assert!(x.iter().all(|v| v.is_finite()), "{tag} {blend:?}: {x:?}");
-                if *blend == held && x.iter().any(|&v| v > 1e-2) {
-                    over.push(format!("{tag}, {name}: {x:?}"));
+                if held.contains(blend) && x.iter().any(|&v| v > 1e-2) {
+                    over.push(format!("{tag}, {name}, {blend:?}: {x:?}"));
                 }
             }
         }

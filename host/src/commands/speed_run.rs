@@ -22,7 +22,9 @@ pub struct SpeedArgs {
     /// `linear-head` (heads linear in speed from a cache in the state,
     /// re-blended round-robin, with the nearer table's tail: one dot product)
     /// or `linear-cached` (those cached heads with both tables' tails blended
-    /// linearly: one head dot and two tail dots; for independent random loads).
+    /// linearly: one head dot and two tail dots; for independent random loads)
+    /// or `linear-low-modes` (linear-cached's output from less work: the
+    /// tails' modes below --tail-split-hz blended, those above from one table).
     #[arg(long, default_value = "nearest")]
     pub blend: String,
     /// With `--blend linear-head` or `linear-cached`: the period (ms) of a full re-blend of the
@@ -36,6 +38,12 @@ pub struct SpeedArgs {
     /// steep ramps whose nodes pass about once a memory (BENCHMARKS.md §11).
     #[arg(long)]
     pub tail_warmup: Option<f32>,
+    /// With `--blend linear-low-modes`: the frequency (Hz) at or below which
+    /// the tails' modes are blended in speed from both tables [default:
+    /// 1500]; the modes above it come from one table. 0 blends none; the
+    /// Nyquist frequency or more blends all (linear-cached's output).
+    #[arg(long)]
+    pub tail_split_hz: Option<f32>,
 }
 
 impl SpeedArgs {
@@ -60,7 +68,8 @@ impl SpeedArgs {
             None => None,
             Some(_) if !blend.uses_head_cache() => {
                 return Err(CliError::input(format!(
-                    "--head-refresh-ms: only for --blend linear-head or linear-cached (the blend is `{}`)",
+                    "--head-refresh-ms: only for --blend linear-head, linear-cached or \
+                     linear-low-modes (the blend is `{}`)",
                     self.blend
                 )));
             }
@@ -82,10 +91,24 @@ impl SpeedArgs {
                 )));
             }
         }
+        if let Some(f) = self.tail_split_hz {
+            if blend != SpeedBlend::LinearLowModes {
+                return Err(CliError::input(format!(
+                    "--tail-split-hz: only for --blend linear-low-modes (the blend is `{}`)",
+                    self.blend
+                )));
+            }
+            if !(f.is_finite() && f >= 0.0) {
+                return Err(CliError::input(format!(
+                    "--tail-split-hz {f}: expected a frequency of 0 Hz or more"
+                )));
+            }
+        }
         Ok(SpeedOptions {
             head_refresh_s,
             standstill_below_m_per_s: standstill_below,
             tail_warmup: self.tail_warmup,
+            tail_split_hz: self.tail_split_hz,
             ..SpeedOptions::new(blend)
         })
     }
@@ -154,6 +177,7 @@ pub fn blend_name(blend: SpeedBlend) -> &'static str {
         SpeedBlend::Linear => "linear",
         SpeedBlend::LinearHead => "linear-head",
         SpeedBlend::LinearCached => "linear-cached",
+        SpeedBlend::LinearLowModes => "linear-low-modes",
         SpeedBlend::Nearest => "nearest",
         // a blend added to core but not to `--blend`
         _ => "(unnamed)",
@@ -167,8 +191,10 @@ pub fn parse_blend(text: &str) -> Result<SpeedBlend, CliError> {
         "linear" => Ok(SpeedBlend::Linear),
         "linear-head" => Ok(SpeedBlend::LinearHead),
         "linear-cached" => Ok(SpeedBlend::LinearCached),
+        "linear-low-modes" => Ok(SpeedBlend::LinearLowModes),
         other => Err(CliError::input(format!(
-            "--blend: `{other}` is not `nearest`, `linear`, `linear-head` or `linear-cached`"
+            "--blend: `{other}` is not `nearest`, `linear`, `linear-head`, `linear-cached` or \
+             `linear-low-modes`"
         ))),
     }
 }

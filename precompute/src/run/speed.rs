@@ -204,6 +204,9 @@ pub struct SpeedOptions {
     /// Share of its memory a tail entering the bracket runs before it is
     /// used (`SpeedKernel::with_tail_warmup`); `None`: all of it.
     pub tail_warmup: Option<f32>,
+    /// [`SpeedBlend::LinearLowModes`]' split frequency (Hz,
+    /// `SpeedKernel::with_tail_split_hz`); `None`: core's default, 1.5 kHz.
+    pub tail_split_hz: Option<f32>,
 }
 
 impl SpeedOptions {
@@ -220,6 +223,7 @@ impl SpeedOptions {
             head_refresh_s: None,
             standstill_below_m_per_s: None,
             tail_warmup: None,
+            tail_split_hz: None,
         }
     }
 
@@ -253,6 +257,9 @@ impl SpeedOptions {
         }
         if let Some(f) = self.tail_warmup {
             schedule = schedule.with_tail_warmup(f);
+        }
+        if let Some(f) = self.tail_split_hz {
+            schedule = schedule.with_tail_split_hz(f);
         }
         Ok(schedule)
     }

@@ -121,7 +121,10 @@ fn esprit(
 }
 
 /// One pole per conjugate pair (Im ≥ 0), rounded to the kernel's f32,
-/// strictly stable (|z| < 1 in f32, with a margin so the recursion decays).
+/// strictly stable (|z| < 1 in f32, with a margin so the recursion decays),
+/// in increasing frequency arg z (then modulus): the lines below a split
+/// frequency lead, as the speed kernel's split blend takes them
+/// (`SpeedBlend::LinearLowModes`).
 fn kernel_poles(z: &[Complex64]) -> Vec<[f32; 2]> {
     let mut out: Vec<[f32; 2]> = z
         .iter()
@@ -132,7 +135,13 @@ fn kernel_poles(z: &[Complex64]) -> Vec<[f32; 2]> {
             r2 < 1.0 - 1e-7 && r2 > 1e-12
         })
         .collect();
-    out.sort_by(|a, b| a[1].total_cmp(&b[1]).then(a[0].total_cmp(&b[0])));
+    let angle = |p: &[f32; 2]| f64::from(p[1]).atan2(f64::from(p[0]));
+    let modulus = |p: &[f32; 2]| f64::from(p[0]).hypot(f64::from(p[1]));
+    out.sort_by(|a, b| {
+        angle(a)
+            .total_cmp(&angle(b))
+            .then(modulus(a).total_cmp(&modulus(b)))
+    });
     out.dedup();
     out
 }
