@@ -177,8 +177,8 @@ struct TailRow<'a> {
 
 impl TailRow<'_> {
     /// `Σ_{m<count} a_m Re s_m + b_m Im s_m` of this row and of `other`
-    /// (the next phase's, same states): the low modes of a split blend, a
-    /// short run summed in one pass.
+    /// (the next phase's, same states): the few low modes of a split blend
+    /// in one pass (on the M7 cheaper than two short [`dot2`]s).
     #[inline(always)]
     fn low_dot(&self, other: &TailRow<'_>, count: usize) -> (f32, f32) {
         fn first(x: &[f32], count: usize) -> &[f32] {
@@ -189,15 +189,18 @@ impl TailRow<'_> {
         let rows = first(self.a).iter().zip(first(self.b));
         let next = first(other.a).iter().zip(first(other.b));
         let (mut t0, mut t1) = (0.0f32, 0.0f32);
+        // one multiply–add per term (`t += a·x + b·y` would round a·x + b·y first)
         for (((&a0, &b0), (&a1, &b1)), (&sr, &si)) in rows.zip(next).zip(states) {
-            t0 += a0 * sr + b0 * si;
-            t1 += a1 * sr + b1 * si;
+            t0 += a0 * sr;
+            t0 += b0 * si;
+            t1 += a1 * sr;
+            t1 += b1 * si;
         }
         (t0, t1)
     }
 
-    /// The same over the modes from `count` on, as the constant-speed
-    /// tail's dot products sum them.
+    /// The same over the modes from `count` on, by the constant-speed
+    /// tail's dot products.
     #[inline(always)]
     fn high_dot(&self, other: &TailRow<'_>, count: usize) -> (f32, f32) {
         fn rest(x: &[f32], count: usize) -> &[f32] {

@@ -1371,11 +1371,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         let choice = self.choose(state, &plan);
         if let Some(split) = self.split_choice(state, &plan) {
             let rows = split.full.phase_rows(state.cursor.cursor.phase);
-            let heads = self.cached_heads(state, rows);
-            for (k, h) in history.iter_mut().enumerate() {
-                *h = self.split_history_at(state, &split, rows, k);
-            }
-            self.cached_instant_into(heads, rows, instant);
+            self.split_history_into(state, &split, rows, history);
+            self.cached_instant_into(self.cached_heads(state, rows), rows, instant);
             return Ok(choice.step);
         }
         if self.blend.uses_head_cache() {
@@ -1924,17 +1921,18 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         })
     }
 
-    /// The history under load `k` of a [`SpeedBlend::LinearLowModes`]
-    /// output at phase rows `rows`: the cached head, the full table's tail
-    /// modes above the split, both tables' modes below it blended (m).
+    /// The history under each load of a [`SpeedBlend::LinearLowModes`]
+    /// output at phase rows `rows` into `history` (N, m): the cached head,
+    /// the full table's tail modes above the split, both tables' modes below
+    /// it blended.
     #[inline(always)]
-    fn split_history_at(
+    fn split_history_into(
         &self,
         state: &SpeedStateView<'_>,
         split: &Split<'_, '_>,
         rows: (usize, usize, f32),
-        k: usize,
-    ) -> f32 {
+        history: &mut [f32],
+    ) {
         let parts = state.parts(split.full_slot);
         let heads = self.cached_heads(state, rows);
         let other_parts = split.other.map(|(_, slot, _)| state.parts(slot));
@@ -1943,9 +1941,11 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             .zip(other_parts.as_ref())
             .map(|((kernel, _, low), parts)| (kernel, parts, low));
         let low = (split.full_low, split.w_full);
-        split
-            .full
-            .cached_split_history_at(&parts, rows, heads, k, low, other)
+        for (k, h) in history.iter_mut().enumerate() {
+            *h = split
+                .full
+                .cached_split_history_at(&parts, rows, heads, k, low, other);
+        }
     }
 
     #[inline(always)]
@@ -1967,10 +1967,10 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         let choice = self.choose(state, plan);
         if let Some(split) = self.split_choice(state, plan) {
             let rows = split.full.phase_rows(state.cursor.cursor.phase);
+            self.split_history_into(state, &split, rows, out);
             let heads = self.cached_heads(state, rows);
             for (k, w_k) in out.iter_mut().enumerate() {
-                *w_k = self.split_history_at(state, &split, rows, k)
-                    + split.full.cached_instant_at(rows, heads, loads, k);
+                *w_k += split.full.cached_instant_at(rows, heads, loads, k);
             }
             return choice.step;
         }
