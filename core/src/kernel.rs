@@ -1047,15 +1047,18 @@ impl<'t> Kernel<'t> {
         }
     }
 
-    /// How many leading modes lie at or below the pole angle θ given as
-    /// `(cos θ, sin θ)`, 0 ≤ θ ≤ π (θ = 2π·f·dt for a frequency f): the
-    /// count of the run of poles from mode 0 with arg z ≤ θ (writers store
-    /// the modes in increasing arg z).
-    pub(crate) fn modes_below(&self, (cos_t, sin_t): (f32, f32)) -> usize {
+    /// How many leading modes a split blend takes as low: the run of poles
+    /// from mode 0 with |z|² ≤ `fast_modulus2` (fast-decaying) or arg z ≤ θ,
+    /// θ given as `(cos θ, sin θ)`, 0 ≤ θ ≤ π (θ = 2π·f·dt for a frequency
+    /// f). Writers store the fast modes first, then the others in
+    /// increasing arg z.
+    pub(crate) fn modes_below(&self, (cos_t, sin_t): (f32, f32), fast_modulus2: f32) -> usize {
         let poles = self.modes.poles_re.iter().zip(self.modes.poles_im);
         // arg z ≤ θ for Im z ≥ 0: z lies clockwise of the ray at θ
         poles
-            .take_while(|&(&re, &im)| cos_t * im - sin_t * re <= 0.0)
+            .take_while(|&(&re, &im)| {
+                re * re + im * im <= fast_modulus2 || cos_t * im - sin_t * re <= 0.0
+            })
             .count()
     }
 

@@ -91,8 +91,10 @@ pub enum SpeedBlend {
     /// full table stays as long as it is in the bracket; when the bracket
     /// moves past it, the other table becomes the full one and its modes
     /// above the split start empty (the high lines' share of the history is
-    /// then missing until they fill). The split takes the leading modes
-    /// (tables list them in increasing frequency).
+    /// then missing until they fill). Modes decaying faster than
+    /// [`FAST_MODE_DECAY_PER_S`] count as low whatever their frequency. The
+    /// split takes the leading run of such modes (tables list the fast ones
+    /// first, then the others in increasing frequency).
     LinearLowModes,
 }
 
@@ -152,6 +154,9 @@ pub struct SpeedKernel<'k, 't> {
     /// angle θ = 2π·f·dt as `(cos θ, sin θ)`.
     split_hz: f32,
     split_angle: (f32, f32),
+    /// |z|² of a mode decaying at [`FAST_MODE_DECAY_PER_S`]: modes at or
+    /// inside it are blended too.
+    fast_modulus2: f32,
     blend: SpeedBlend,
     /// Stored phases P (the same in every table).
     phases: usize,
@@ -850,6 +855,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             warmup_q16: WARMUP_ONE,
             split_hz: 0.0,
             split_angle: (1.0, 0.0),
+            fast_modulus2: libm::exp(-2.0 * FAST_MODE_DECAY_PER_S * t0.dt_s()) as f32,
             blend: SpeedBlend::Nearest,
             phases: t0.n_phases(),
             head_chunk: 1,
@@ -1098,7 +1104,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     }
 
     /// The same schedule with [`SpeedBlend::LinearLowModes`]' split at
-    /// `frequency_hz`: the tails' modes at or below it are blended in speed.
+    /// `frequency_hz`: the tails' modes at or below it (and those decaying
+    /// faster than [`FAST_MODE_DECAY_PER_S`]) are blended in speed.
     /// 0 blends none (the tail of the full table alone); the Nyquist
     /// frequency 1/(2·dt) or more blends all ([`SpeedBlend::LinearCached`]'s
     /// output). Clamped to that range; NaN is the default, 1.5 kHz.
@@ -1801,7 +1808,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
                 if let (Some(low), Some(kernel)) =
                     (state.cursor.low_modes.get_mut(free), self.kernels.get(t))
                 {
-                    let count = kernel.modes_below(self.split_angle);
+                    let count = kernel.modes_below(self.split_angle, self.fast_modulus2);
                     *low = u16::try_from(count).unwrap_or(u16::MAX);
                 }
                 // Before any load has reached the tail an empty tail is exact.
@@ -2082,6 +2089,18 @@ pub const DEFAULT_HEAD_REFRESH_S: f64 = 0.04;
 /// assert_eq!(railgreen_core::schedule::DEFAULT_TAIL_SPLIT_HZ, 1500.0);
 /// ```
 pub const DEFAULT_TAIL_SPLIT_HZ: f32 = 1500.0;
+
+/// Tail modes decaying faster than this (1/s: gone within about a
+/// millisecond) are blended by [`SpeedBlend::LinearLowModes`] whatever their
+/// frequency: they shape the first lags after the head, and a fit may build
+/// that shape from terms of any frequency that cancel each other (a
+/// 17 kHz and a 0 Hz one of 0.19 of the response each in the 46.4 m/s
+/// table of BENCHMARKS §11), which only stay cancelled if blended together.
+///
+/// ```
+/// assert_eq!(railgreen_core::schedule::FAST_MODE_DECAY_PER_S, 2000.0);
+/// ```
+pub const FAST_MODE_DECAY_PER_S: f64 = 2000.0;
 
 /// The [`SpeedStep`] of a standstill tick (the lowest table's static response).
 const STANDSTILL: SpeedStep = SpeedStep {

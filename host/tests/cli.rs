@@ -1223,6 +1223,10 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         .as_f64()
         .unwrap();
     assert!(linear_head > 0.0 && linear_head.is_finite());
+    let low_modes = json["speed_steps"][0]["linear_low_modes_error"]
+        .as_f64()
+        .unwrap();
+    assert!(low_modes >= 0.0 && low_modes.is_finite());
     assert_eq!(json["band_hz"], serde_json::json!([50.0, 1200.0]));
     let band = json["speed_steps_band"][1]["nearest_error_midway"]
         .as_f64()

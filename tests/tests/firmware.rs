@@ -603,7 +603,7 @@ const SPEED_STEP_BUDGET: f64 = 1.2;
 /// (two tables' dot products) measured, bounded by 2.2× as a regression
 /// guard, the cached heads with both tails (`LinearCached`, measured
 /// 1.495×) by 1.6×, and with the tails' modes below 1.5 kHz blended
-/// (`LinearLowModes`, measured 1.305×) by 1.4×. Linear heads' steps
+/// (`LinearLowModes`, measured 1.33×) by 1.4×. Linear heads' steps
 /// re-blend the same number of weights each, but a chunk that wraps at the
 /// cache's end (or, for i16 heads, crosses a row) costs a few instructions
 /// more: its count is the largest, the spread bounded.

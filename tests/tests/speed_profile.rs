@@ -578,7 +578,7 @@ const LINEAR_NODES_I16: [f64; 12] = [
 /// random loads were 1.25e-2 (a node crossed every 0.18 s at 40 m/s², about
 /// one memory: the entering tail was never used). `LinearLowModes`
 /// (`LinearCached`'s output with the modes above 1.5 kHz from one table, at
-/// 1.3× the constant step) is held to the same.
+/// 1.33× the constant step) is held to the same.
 #[test]
 #[ignore]
 fn linear_set_ramps_1067hz_n2_against_direct() {
@@ -822,5 +822,28 @@ fn flash_set_widest_gap_random_loads_against_direct() {
             (0.4 * expected..=1.5 * expected).contains(&measured),
             "{blend:?}: measured {measured:.3e} against the estimate {expected:.3e}"
         );
+    }
+}
+
+/// The brackets of [`LINEAR_NODES_I16`] around its 124-mode 46.4 m/s table,
+/// at their midway speeds 42.75 and 50 m/s, random 50–1200 Hz loads against
+/// the direct convolution: `LinearLowModes` held to 1 %. That table's tail
+/// has a 17 kHz and a 0 Hz mode of 0.19 of the response each that cancel;
+/// split by frequency alone the blend broke them apart (the speed-step
+/// report's estimate 1.9e-1; with the fast modes blended as low ones,
+/// 6.5e-3). `--ignored` (minutes).
+#[test]
+#[ignore]
+fn linear_set_brackets_of_its_many_mode_table_random_loads_against_direct() {
+    for (lo, hi) in [(39.1, 46.4), (46.4, 53.6)] {
+        let set = set_stored(&[lo, hi], 1067.0, 32.0, Storage::I16);
+        let v = 0.5 * (lo + hi);
+        let e = random_loads_at(&set, v, (0.2, 0.6), &format!("(midway {lo}/{hi})"));
+        for (blend, x) in &e {
+            assert!(x.iter().all(|v| v.is_finite()), "{blend:?}: {x:?}");
+            if *blend == SpeedBlend::LinearLowModes {
+                assert!(x.iter().all(|&v| v < 1e-2), "{v} m/s, {blend:?}: {x:?}");
+            }
+        }
     }
 }

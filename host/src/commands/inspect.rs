@@ -95,6 +95,8 @@ fn pairs_json(pairs: &[PairError]) -> Vec<serde_json::Value> {
                 "nearest_error_midway": p.nearest,
                 "linear_error_midway": p.linear,
                 "linear_head_error_midway": p.linear_head,
+                "high_tail_difference": p.high_tail_difference,
+                "linear_low_modes_error": p.linear_low_modes,
             })
         })
         .collect()

@@ -347,7 +347,7 @@ pub fn speed_report(pairs: &[PairError], loads: &str, accuracy: f64) -> String {
     );
     for p in pairs {
         text += &format!(
-            "\n  {:>6.2}..{:<6.2} m/s: differ {:.2e} (head {:.2e}, tail {:.2e}; static {:.2e}); nearest {:.2e}, linear {:.2e}, linear-head {:.2e}",
+            "\n  {:>6.2}..{:<6.2} m/s: differ {:.2e} (head {:.2e}, tail {:.2e}; static {:.2e}); nearest {:.2e}, linear {:.2e}, linear-head {:.2e}, linear-low-modes {:.2e}",
             p.speeds_m_per_s.0,
             p.speeds_m_per_s.1,
             p.harmonic_difference,
@@ -356,7 +356,8 @@ pub fn speed_report(pairs: &[PairError], loads: &str, accuracy: f64) -> String {
             p.static_difference,
             p.nearest,
             p.linear,
-            p.linear_head
+            p.linear_head,
+            p.linear_low_modes
         );
     }
     let worst = |f: fn(&PairError) -> f64| pairs.iter().map(f).fold(0.0, f64::max);
@@ -378,18 +379,22 @@ pub fn speed_report(pairs: &[PairError], loads: &str, accuracy: f64) -> String {
         } else {
             f64::INFINITY
         };
-        // linear-head: the tails' half difference a grows ∝ step, the linear
-        // part b ∝ step²: the step ratio x with a·x + b·x² = accuracy
-        let a = worst(|p| p.linear_head - p.linear);
-        let linear_head_step = match (a > 0.0, linear > 0.0) {
+        // linear-head (linear-low-modes): the tails' half difference (the
+        // high modes' whole one) a grows ∝ step, the linear part b ∝ step²:
+        // the step ratio x with a·x + b·x² = accuracy
+        let step_for = |a: f64| match (a > 0.0, linear > 0.0) {
             (_, true) => step * (-a + (a * a + 4.0 * linear * accuracy).sqrt()) / (2.0 * linear),
             (true, false) => step * accuracy / a,
             (false, false) => f64::INFINITY,
         };
+        let linear_head_step = step_for(worst(|p| p.linear_head - p.linear));
+        let low_modes = worst(|p| p.linear_low_modes);
+        let low_modes_step = step_for(worst(|p| p.linear_low_modes - p.linear));
         text += &format!(
-            "\n  worst: nearest {nearest:.2e}, linear {linear:.2e}, linear-head {linear_head:.2e} at steps ≤ \
-             {step:.2} m/s; for --accuracy {accuracy:.0e} the step should be ≤ {nearest_step:.2} m/s \
-             (nearest), ≤ {linear_step:.2} m/s (linear) or ≤ {linear_head_step:.2} m/s (linear-head)"
+            "\n  worst: nearest {nearest:.2e}, linear {linear:.2e}, linear-head {linear_head:.2e}, \
+             linear-low-modes {low_modes:.2e} at steps ≤ {step:.2} m/s; for --accuracy {accuracy:.0e} \
+             the step should be ≤ {nearest_step:.2} m/s (nearest), ≤ {linear_step:.2} m/s (linear), \
+             ≤ {linear_head_step:.2} m/s (linear-head) or ≤ {low_modes_step:.2} m/s (linear-low-modes)"
         );
     }
     text
@@ -411,11 +416,13 @@ mod tests {
             nearest,
             linear,
             linear_head: linear + 0.5 * tail,
+            high_tail_difference: 0.25 * tail,
+            linear_low_modes: linear + 0.25 * tail,
         }
     }
 
     /// The suggested steps: nearest ∝ step, linear ∝ step², linear-head
-    /// the root of a·x + b·x² = accuracy (x the step ratio).
+    /// and linear-low-modes the root of a·x + b·x² = accuracy (x the step ratio).
     #[test]
     fn the_report_scales_each_output_by_its_own_law() {
         // nearest 2e-2 → 5 m/s; linear 4e-3 → 10·√(1e-2/4e-3) = 15.81 m/s;
@@ -424,9 +431,12 @@ mod tests {
         assert!(text.contains("≤ 5.00 m/s (nearest)"), "{text}");
         assert!(text.contains("≤ 15.81 m/s (linear)"), "{text}");
         assert!(text.contains("≤ 10.00 m/s (linear-head)"), "{text}");
+        // linear-low-modes: a = 3e-3 (the high modes' difference), b = 4e-3: x = 1.25
+        assert!(text.contains("≤ 12.50 m/s (linear-low-modes)"), "{text}");
         // no curvature (two speeds): linear-head ∝ step
         let text = speed_report(&[pair(2e-2, 0.0, 1e-2)], "1067 Hz", 1e-2);
         assert!(text.contains("≤ 20.00 m/s (linear-head)"), "{text}");
+        assert!(text.contains("≤ 40.00 m/s (linear-low-modes)"), "{text}");
         assert!(text.contains("≤ inf m/s (linear)"), "{text}");
     }
 }

@@ -143,6 +143,11 @@ pub struct ResponseParts {
     pub head: Vec<Complex64>,
     /// The modal tail in closed form, m/N (zero without a tail).
     pub tail: Vec<Complex64>,
+    /// The part of `tail` in the modes after the leading run at or below
+    /// the speed kernel's default split frequency
+    /// (`railgreen_core::schedule::DEFAULT_TAIL_SPLIT_HZ`): what
+    /// `SpeedBlend::LinearLowModes` takes from one table, m/N.
+    pub tail_high: Vec<Complex64>,
 }
 
 impl ResponseParts {
@@ -164,6 +169,7 @@ pub fn table_response_parts(t: &Table<'_>, f_hz: f64) -> ResponseParts {
     ResponseParts {
         head: sum(&rows.head),
         tail: sum(&rows.tail),
+        tail_high: sum(&rows.tail_high),
     }
 }
 
@@ -187,14 +193,27 @@ pub fn table_response_rows(t: &Table<'_>, f_hz: f64) -> ResponseParts {
         .collect();
     let head_phase: Vec<Complex64> = (0..h).map(|l| step.powu(l as u32)).collect();
     let tail_start = step.powu(h as u32);
+    // the kernel's split: the leading run of fast modes and modes with arg z ≤ 2π·f·dt
+    let split = TAU * f64::from(railgreen_core::schedule::DEFAULT_TAIL_SPLIT_HZ) * t.dt_s();
+    let fast = (-railgreen_core::schedule::FAST_MODE_DECAY_PER_S * t.dt_s()).exp();
+    let low = modes
+        .poles_re
+        .iter()
+        .zip(modes.poles_im)
+        .take_while(|&(&re, &im)| {
+            let (re, im) = (f64::from(re), f64::from(im));
+            re.hypot(im) <= fast || im.atan2(re) <= split
+        })
+        .count();
     let zero = Complex64::new(0.0, 0.0);
     let mut parts = ResponseParts {
         head: Vec::with_capacity(p * n * n),
         tail: Vec::with_capacity(p * n * n),
+        tail_high: Vec::with_capacity(p * n * n),
     };
     for r in 0..p * n * n {
         let (ph, k, i) = (r / (n * n), (r / n) % n, r % n);
-        let (mut head, mut tail) = (zero, zero);
+        let (mut head, mut tail, mut tail_high) = (zero, zero, zero);
         if let Some(row) = t.row(ph, k, i) {
             for (l, e) in head_phase.iter().enumerate() {
                 head += e * f64::from(row.weight(l).unwrap_or(0.0));
@@ -202,15 +221,20 @@ pub fn table_response_rows(t: &Table<'_>, f_hz: f64) -> ResponseParts {
         }
         if let Some(c) = modes.coefficient_row(r) {
             let (a, b) = c.split_at(m);
-            for ((a, b), (s, sc)) in a.iter().zip(b).zip(&sums) {
+            for (mode, ((a, b), (s, sc))) in a.iter().zip(b).zip(&sums).enumerate() {
                 // Re z^j = (z^j + z̄^j)/2, Im z^j = (z^j − z̄^j)/(2i)
                 let re = (s + sc) * 0.5;
                 let im = (s - sc) * Complex64::new(0.0, -0.5);
-                tail += tail_start * (re * f64::from(*a) + im * f64::from(*b));
+                let term = tail_start * (re * f64::from(*a) + im * f64::from(*b));
+                tail += term;
+                if mode >= low {
+                    tail_high += term;
+                }
             }
         }
         parts.head.push(head);
         parts.tail.push(tail);
+        parts.tail_high.push(tail_high);
     }
     parts
 }
@@ -241,6 +265,14 @@ pub struct PairError {
     /// tail (`SpeedBlend::LinearHead`) midway: the linear estimate plus half
     /// the tails' difference (an upper bound of the two added).
     pub linear_head: f64,
+    /// The part of `tail_difference` in the tails' modes above the split
+    /// frequency ([`ResponseParts::tail_high`]).
+    pub high_tail_difference: f64,
+    /// Estimated error of `SpeedBlend::LinearLowModes` (the tails' modes
+    /// below the split blended, those above from one table): the linear
+    /// estimate plus the high modes' whole difference (an upper bound over
+    /// the bracket: the table that runs its whole tail may be the farther one).
+    pub linear_low_modes: f64,
 }
 
 /// Per receiver k, RMS of `num` against RMS of `den` over every value of
@@ -344,6 +376,7 @@ pub fn speed_errors_over(
             let mut all = ResponseParts {
                 head: Vec::new(),
                 tail: Vec::new(),
+                tail_high: Vec::new(),
             };
             for &f in frequencies_hz {
                 let one = match phasing {
@@ -352,6 +385,7 @@ pub fn speed_errors_over(
                 };
                 all.head.extend(one.head);
                 all.tail.extend(one.tail);
+                all.tail_high.extend(one.tail_high);
             }
             all
         })
@@ -394,6 +428,7 @@ pub fn speed_errors_over(
                     interior.map(|j| curvature(j, h)).fold(0.0, f64::max)
                 }
             };
+            let high = part_difference(b, |r| &r.tail_high);
             PairError {
                 speeds_m_per_s: (speeds[b], speeds[b + 1]),
                 harmonic_difference: difference,
@@ -403,6 +438,8 @@ pub fn speed_errors_over(
                 nearest: 0.5 * difference,
                 linear,
                 linear_head: linear + 0.5 * part_difference(b, |r| &r.tail),
+                high_tail_difference: high,
+                linear_low_modes: linear + high,
             }
         })
         .collect()
@@ -415,7 +452,8 @@ mod tests {
     use crate::run::simulate::AlignedBytes;
     use crate::table::writer::{Storage, TableSpec, TailModes, encode_table_with_tail};
 
-    const POLES: [[f32; 2]; 2] = [[0.6, 0.3], [-0.2, 0.5]];
+    /// Slow modes (|z| 0.94, 0.90 at dt = 0.1 ms: 630 and 1040 1/s) at 700 Hz and 3.0 kHz.
+    const POLES: [[f32; 2]; 2] = [[0.85, 0.4], [-0.3, 0.85]];
 
     /// A two-load, two-phase table with an 8-lag head and a two-mode tail;
     /// `head_scale` and `tail_scale` scale its weights.
@@ -515,6 +553,12 @@ mod tests {
         assert_eq!(tails.linear, 0.0);
         assert!((tails.linear_head - 0.5 * tails.tail_difference).abs() < 1e-15);
         assert_eq!(heads.linear_head, 0.0);
+        // mode 0 (700 Hz) is below the 1.5 kHz split, mode 1 (3.0 kHz) above:
+        // linear-low-modes keeps the high one's whole difference
+        let high = tails.high_tail_difference;
+        assert!(high > 1e-4 && high < tails.tail_difference, "{tails:?}");
+        assert!((tails.linear_low_modes - high).abs() < 1e-15);
+        assert_eq!(heads.linear_low_modes, 0.0);
     }
 
     /// Heads that differ by +δ from the own load and −δ from the other:

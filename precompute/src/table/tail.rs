@@ -121,11 +121,12 @@ fn esprit(
 }
 
 /// One pole per conjugate pair (Im ≥ 0), rounded to the kernel's f32,
-/// strictly stable (|z| < 1 in f32, with a margin so the recursion decays),
-/// in increasing frequency arg z (then modulus): the lines below a split
-/// frequency lead, as the speed kernel's split blend takes them
-/// (`SpeedBlend::LinearLowModes`).
-fn kernel_poles(z: &[Complex64]) -> Vec<[f32; 2]> {
+/// strictly stable (|z| < 1 in f32, with a margin so the recursion decays):
+/// first those decaying faster than the speed kernel's
+/// `FAST_MODE_DECAY_PER_S` at `dt_s`, then the others, each in increasing
+/// frequency arg z (then modulus), so that the modes a split blend
+/// (`SpeedBlend::LinearLowModes`) takes as low lead.
+fn kernel_poles(z: &[Complex64], dt_s: f64) -> Vec<[f32; 2]> {
     let mut out: Vec<[f32; 2]> = z
         .iter()
         .filter(|z| z.im >= -1e-12)
@@ -137,9 +138,12 @@ fn kernel_poles(z: &[Complex64]) -> Vec<[f32; 2]> {
         .collect();
     let angle = |p: &[f32; 2]| f64::from(p[1]).atan2(f64::from(p[0]));
     let modulus = |p: &[f32; 2]| f64::from(p[0]).hypot(f64::from(p[1]));
+    let fast = (-railgreen_core::schedule::FAST_MODE_DECAY_PER_S * dt_s).exp();
+    let slow = |p: &[f32; 2]| modulus(p) > fast;
     out.sort_by(|a, b| {
-        angle(a)
-            .total_cmp(&angle(b))
+        slow(a)
+            .cmp(&slow(b))
+            .then(angle(a).total_cmp(&angle(b)))
             .then(modulus(a).total_cmp(&modulus(b)))
     });
     out.dedup();
@@ -376,7 +380,7 @@ pub fn fit_tail(
     let candidates = esprit(&signals, options.orders, options.pencil, options.stride)?;
     let mut best: Option<TailFit> = None;
     for z in &candidates {
-        let fit = samples.fit(kernel_poles(z));
+        let fit = samples.fit(kernel_poles(z, m.dt_s));
         let done = fit.fit_error <= target; // false for NaN
         if best
             .as_ref()
