@@ -1021,9 +1021,8 @@ impl<'t> Kernel<'t> {
     /// Loads go in pairs so that each pole is loaded once for two
     /// recursions (on the M7 about 10 instead of 14.5 instructions per mode
     /// and load); the arithmetic of each recursion is the same, so are
-    /// the bits.
-    /// Only the first `count` modes run (all for `count ≥ M`): the
-    /// leading low-frequency lines of a split blend's second table.
+    /// the bits. Only the first `count` modes run (all for `count ≥ M`):
+    /// the low modes of a split blend's second table.
     #[inline(always)]
     pub(crate) fn push_tails(
         &self,

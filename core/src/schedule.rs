@@ -86,8 +86,8 @@ pub enum SpeedBlend {
     /// pinned-pinned waves, Doppler-shifted by ±V/(2d)); for loads below
     /// the split the lines above it hardly change (BENCHMARKS §11). So one bracket table, the
     /// *full* one, runs its whole tail, and the other only its modes below
-    /// the split (about a quarter of them): the cost of `LinearHead` less
-    /// three quarters of a tail update plus a quarter of a tail dot. The
+    /// the split (about a quarter of them): on the M7 1.33× the constant
+    /// step, against 1.18× for `LinearHead` and 1.49× for `LinearCached`. The
     /// full table stays as long as it is in the bracket; when the bracket
     /// moves past it, the other table becomes the full one and its modes
     /// above the split start empty (the high lines' share of the history is
@@ -201,8 +201,8 @@ pub struct SpeedCursor {
     /// Steps each slot's tail still has to run before it has seen its
     /// table's whole memory (0: warm).
     cold_steps: [u32; 2],
-    /// Modes at or below the split frequency of each slot's table
-    /// ([`SpeedBlend::LinearLowModes`]).
+    /// Low modes (fast, or at or below the split frequency) of each slot's
+    /// table ([`SpeedBlend::LinearLowModes`]).
     low_modes: [u16; 2],
     /// The slot whose table runs its whole tail ([`SpeedBlend::LinearLowModes`]).
     full_slot: u8,
