@@ -46,6 +46,8 @@
 //! # Ok::<(), Box<dyn core::error::Error>>(())
 //! ```
 
+use core::ops::Range;
+
 use crate::error::KernelError;
 use crate::table::{Modes, PHASE_ONE_F32, Payload, Table};
 /// A table weight type that the dot product widens to `f32`.
@@ -166,51 +168,30 @@ fn advance(zr: f32, zi: f32, sr: f32, si: f32, x: f32) -> (f32, f32) {
     (zr * sr - zi * si + x, zr * si + zi * sr)
 }
 
-/// One tail coefficient row `[a | b]` of a table with the states
-/// `(Re s, Im s)` it weighs (M each).
-struct TailRow<'a> {
-    a: &'a [f32],
-    b: &'a [f32],
-    sr: &'a [f32],
-    si: &'a [f32],
-}
-
-impl TailRow<'_> {
-    /// `Σ_{m<count} a_m Re s_m + b_m Im s_m` of this row and of `other`
-    /// (the next phase's, same states): the few low modes of a split blend
-    /// in one pass (on the M7 cheaper than two short [`dot2`]s).
-    #[inline(always)]
-    fn low_dot(&self, other: &TailRow<'_>, count: usize) -> (f32, f32) {
-        fn first(x: &[f32], count: usize) -> &[f32] {
-            x.get(..count).unwrap_or(x)
-        }
-        let first = |x| first(x, count);
-        let states = first(self.sr).iter().zip(first(self.si));
-        let rows = first(self.a).iter().zip(first(self.b));
-        let next = first(other.a).iter().zip(first(other.b));
-        let (mut t0, mut t1) = (0.0f32, 0.0f32);
-        // one multiply–add per term (`t += a·x + b·y` would round a·x + b·y first)
-        for (((&a0, &b0), (&a1, &b1)), (&sr, &si)) in rows.zip(next).zip(states) {
-            t0 += a0 * sr;
-            t0 += b0 * si;
-            t1 += a1 * sr;
-            t1 += b1 * si;
-        }
-        (t0, t1)
+/// `Σ_m a_m·sr_m + b_m·si_m` of four tail rows `[a | b]` (two outputs at
+/// two phases) against the same states `(Re s, Im s)`, over the shortest
+/// length: the few low modes of a split blend in one pass (on the M7
+/// cheaper than short [`dot2`]s).
+#[inline(always)]
+fn low_dot(rows: [(&[f32], &[f32]); 4], (sr, si): (&[f32], &[f32])) -> [f32; 4] {
+    let [(a0, b0), (a1, b1), (a2, b2), (a3, b3)] = rows;
+    let states = sr.iter().zip(si);
+    let rows =
+        (a0.iter().zip(b0).zip(a1.iter().zip(b1))).zip(a2.iter().zip(b2).zip(a3.iter().zip(b3)));
+    let mut t = [0.0f32; 4];
+    // one multiply–add per term (`t += a·x + b·y` would round a·x + b·y first)
+    for ((((&a0, &b0), (&a1, &b1)), ((&a2, &b2), (&a3, &b3))), (&sr, &si)) in rows.zip(states) {
+        let [t0, t1, t2, t3] = &mut t;
+        *t0 += a0 * sr;
+        *t0 += b0 * si;
+        *t1 += a1 * sr;
+        *t1 += b1 * si;
+        *t2 += a2 * sr;
+        *t2 += b2 * si;
+        *t3 += a3 * sr;
+        *t3 += b3 * si;
     }
-
-    /// The same over the modes from `count` on, by the constant-speed
-    /// tail's dot products.
-    #[inline(always)]
-    fn high_dot(&self, other: &TailRow<'_>, count: usize) -> (f32, f32) {
-        fn rest(x: &[f32], count: usize) -> &[f32] {
-            x.get(count..).unwrap_or(&[])
-        }
-        let rest = |x| rest(x, count);
-        let (ra0, ra1) = dot2(rest(self.a), rest(other.a), rest(self.sr));
-        let (rb0, rb1) = dot2(rest(self.b), rest(other.b), rest(self.si));
-        (ra0 + rb0, ra1 + rb1)
-    }
+    t
 }
 
 /// One load's tail recursions in one table: poles `(Re z, Im z)`, states
@@ -224,19 +205,20 @@ struct TailLane<'a> {
 }
 
 impl<'a> TailLane<'a> {
-    /// The lane of the first `count` of `kernel`'s M modes in one load's
-    /// slot `[Re s | Im s | …]`.
+    /// The lane of `kernel`'s modes `modes` (clamped to its M) in one
+    /// load's slot `[Re s | Im s | …]`.
     #[inline(always)]
-    fn new(kernel: &'a Kernel<'_>, slot: &'a mut [f32], x: f32, count: usize) -> Self {
+    fn new(kernel: &'a Kernel<'_>, slot: &'a mut [f32], x: f32, modes: Range<usize>) -> Self {
         let m = kernel.modes.len();
         let states = slot.get_mut(..2 * m).unwrap_or(&mut []);
         let (sr, si) = states.split_at_mut(m.min(states.len()));
-        let c = count.min(m);
+        let (start, end) = (modes.start.min(m), modes.end.min(m));
+        let poles = |z: &'a [f32]| z.get(start..end).unwrap_or(&[]);
         Self {
-            zr: kernel.modes.poles_re.get(..c).unwrap_or(&[]),
-            zi: kernel.modes.poles_im.get(..c).unwrap_or(&[]),
-            sr,
-            si,
+            zr: poles(kernel.modes.poles_re),
+            zi: poles(kernel.modes.poles_im),
+            sr: sr.get_mut(start..).unwrap_or(&mut []),
+            si: si.get_mut(start..).unwrap_or(&mut []),
             x,
         }
     }
@@ -651,68 +633,51 @@ impl<'t> Kernel<'t> {
         self.history_by(s, rows, k, |_, _, _, _| (0.0, 0.0))
     }
 
-    /// [`Self::cached_history_at`] for a split speed blend: the head from
-    /// the cache slots `heads`, this table's tail modes from `low` on in
-    /// full and those below `low` weighted `w`, plus `other`'s modes below
-    /// its count (its state parts and count) weighted 1 − w (m).
+    /// Adds to `history` (N, m) this table's tail modes below `count` at
+    /// the phase rows `(p0, p1, f)`: under load k,
+    /// `Σ_i Σ_{m<count} a_m Re s_m + b_m Im s_m` interpolated in phase — the
+    /// second table's share of a split speed blend, whose states carry
+    /// their speed weight.
     #[inline(always)]
-    pub(crate) fn cached_split_history_at(
+    pub(crate) fn add_low_tail_history(
         &self,
         s: &Parts<'_>,
         (p0, p1, f): (usize, usize, f32),
-        (c0, c1): (&[f32], &[f32]),
-        k: usize,
-        (low, w): (usize, f32),
-        other: Option<(&Kernel<'_>, &Parts<'_>, usize)>,
-    ) -> f32 {
-        let g = 1.0 - f;
-        let (h, past_len) = (self.lags, self.lags - 1);
-        let pos = s.cursor.pos;
-        let mut acc = 0.0;
-        for i in 0..self.n {
-            let ring = i * s.ring_len + pos;
-            let past = s.ring.get(ring..ring + past_len).unwrap_or(&[]);
-            let j = k * self.n + i;
-            let lags = j * h + 1..(j + 1) * h;
-            let (a, b) = (c0.get(lags.clone()), c1.get(lags));
-            let (mut t0, mut t1) = dot2(a.unwrap_or(&[]), b.unwrap_or(&[]), past);
-            let (r0, r1) = self.tail_rows(s, (p0, p1), k, i);
-            let (l0, l1) = r0.low_dot(&r1, low);
-            let (u0, u1) = r0.high_dot(&r1, low);
-            t0 += u0 + w * l0;
-            t1 += u1 + w * l1;
-            if let Some((o, parts, count)) = other {
-                let (q0, q1) = o.tail_rows(parts, (p0, p1), k, i);
-                let (l0, l1) = q0.low_dot(&q1, count);
-                t0 += (1.0 - w) * l0;
-                t1 += (1.0 - w) * l1;
-            }
-            acc += g * t0 + f * t1;
+        count: usize,
+        history: &mut [f32],
+    ) {
+        let (m, n, g) = (self.modes.len(), self.n, 1.0 - f);
+        let c = count.min(m);
+        // the first c of each half [a | b] of a row or of a load's states
+        fn halves(x: &[f32], m: usize, c: usize) -> (&[f32], &[f32]) {
+            let (a, b) = x.split_at_checked(m).unwrap_or((&[], &[]));
+            (a.get(..c).unwrap_or(a), b.get(..c).unwrap_or(b))
         }
-        acc
-    }
-
-    /// The tail coefficient rows (k, i) of stored phases p0 and p1 with
-    /// load i's states in `s`.
-    #[inline(always)]
-    fn tail_rows<'a>(
-        &'a self,
-        s: &Parts<'a>,
-        (p0, p1): (usize, usize),
-        k: usize,
-        i: usize,
-    ) -> (TailRow<'a>, TailRow<'a>) {
-        let m = self.modes.len();
-        let at = i * 2 * s.mode_capacity;
-        let tail = s.modes.get(at..at + 2 * m).unwrap_or(&[]);
-        let (sr, si) = tail.split_at(m.min(tail.len()));
-        let row = |p: usize| {
-            let r = self.modes.coefficient_row(self.row_index(p, k, i));
-            let r = r.unwrap_or(&[]);
-            let (a, b) = r.split_at(m.min(r.len()));
-            TailRow { a, b, sr, si }
+        let coefficients = self.modes.coefficients;
+        let row = |p: usize, k: usize, i: usize| {
+            let start = 2 * m * self.row_index(p, k, i);
+            halves(coefficients.get(start..).unwrap_or(&[]), m, c)
         };
-        (row(p0), row(p1))
+        // two outputs at a time: each state is loaded once for eight multiply–adds
+        for (pair, h) in history.chunks_mut(2).enumerate() {
+            let (k0, k1) = (2 * pair, (2 * pair + 1).min(n - 1));
+            let mut acc = [0.0f32; 2];
+            for i in 0..n {
+                let states = s.modes.get(i * 2 * s.mode_capacity..).unwrap_or(&[]);
+                let rows = [
+                    row(p0, k0, i),
+                    row(p1, k0, i),
+                    row(p0, k1, i),
+                    row(p1, k1, i),
+                ];
+                let [t00, t01, t10, t11] = low_dot(rows, halves(states, m, c));
+                acc[0] += g * t00 + f * t01;
+                acc[1] += g * t10 + f * t11;
+            }
+            for (h, a) in h.iter_mut().zip(acc) {
+                *h += a;
+            }
+        }
     }
 
     /// [`Self::history_at`] with the head rows of p0 and p1 read from
@@ -982,8 +947,15 @@ impl<'t> Kernel<'t> {
     /// into the tail recursion, advances the phase. Loads are checked.
     fn push_into(&self, s: &mut StateView<'_>, loads: &[f32]) {
         let pos = Self::push_ring(self.lags, s.ring, s.ring_len, &mut s.cursor.pos, loads);
-        let all = self.modes.len();
-        self.push_tails(s.ring, s.ring_len, pos, (s.modes, s.mode_capacity), all);
+        let all = 0..self.modes.len();
+        self.push_tails(
+            s.ring,
+            s.ring_len,
+            pos,
+            (s.modes, s.mode_capacity),
+            all,
+            1.0,
+        );
         let c = &mut *s.cursor;
         c.phase = c.phase.wrapping_add(self.phase_step);
         c.steps = c.steps.wrapping_add(1);
@@ -1016,31 +988,39 @@ impl<'t> Kernel<'t> {
     }
 
     /// Feeds the sample leaving the head (lag H − 1 at ring position
-    /// `pos`) of every load into this table's tail recursions in `modes`.
+    /// `pos`) of every load, times `weight`, into this table's tail
+    /// recursions `modes` (clamped to its M) in `tails`.
     ///
     /// Loads go in pairs so that each pole is loaded once for two
     /// recursions (on the M7 about 10 instead of 14.5 instructions per mode
     /// and load); the arithmetic of each recursion is the same, so are
-    /// the bits. Only the first `count` modes run (all for `count ≥ M`):
-    /// the low modes of a split blend's second table.
+    /// the bits. The constant-speed step feeds all modes with weight 1 (a
+    /// product the compiler drops); a split speed blend feeds the low modes
+    /// with their table's speed weight. (Call it with a constant start, 0
+    /// where it can be: a start known only at run time measured ≈ 300
+    /// instructions dearer on the M7 for the whole tail.)
     #[inline(always)]
     pub(crate) fn push_tails(
         &self,
         ring: &[f32],
         ring_len: usize,
         pos: usize,
-        (modes, mode_capacity): (&mut [f32], usize),
-        count: usize,
+        (tails, mode_capacity): (&mut [f32], usize),
+        modes: Range<usize>,
+        weight: f32,
     ) {
         let sample = self.leaving_head(ring, ring_len, pos);
-        let mut slots = modes
+        let mut slots = tails
             .chunks_exact_mut((2 * mode_capacity).max(1))
             .take(self.n)
             .enumerate();
         while let Some((i, a)) = slots.next() {
-            let a = TailLane::new(self, a, sample(i), count);
+            let a = TailLane::new(self, a, weight * sample(i), modes.clone());
             match slots.next() {
-                Some((j, b)) => advance_lanes(a, TailLane::new(self, b, sample(j), count)),
+                Some((j, b)) => {
+                    let b = TailLane::new(self, b, weight * sample(j), modes.clone());
+                    advance_lanes(a, b);
+                }
                 None => advance_lane(a),
             }
         }

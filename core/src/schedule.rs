@@ -84,17 +84,23 @@ pub enum SpeedBlend {
     ///
     /// Between neighbouring speeds a tail changes in its low lines (the
     /// pinned-pinned waves, Doppler-shifted by ±V/(2d)); for loads below
-    /// the split the lines above it hardly change (BENCHMARKS §11). So one bracket table, the
-    /// *full* one, runs its whole tail, and the other only its modes below
-    /// the split (about a quarter of them): on the M7 1.33× the constant
-    /// step, against 1.18× for `LinearHead` and 1.49× for `LinearCached`. The
-    /// full table stays as long as it is in the bracket; when the bracket
-    /// moves past it, the other table becomes the full one and its modes
-    /// above the split start empty (the high lines' share of the history is
-    /// then missing until they fill). Modes decaying faster than
-    /// [`FAST_MODE_DECAY_PER_S`] count as low whatever their frequency. The
-    /// split takes the leading run of such modes (tables list the fast ones
-    /// first, then the others in increasing frequency).
+    /// the split the lines above it hardly change (BENCHMARKS §11). So one
+    /// bracket table, the *full* one, runs its whole tail, and the other
+    /// only its modes below the split (about a quarter of them). The blend
+    /// weights the samples as they enter the low modes — the full table's
+    /// by its speed weight w, the other's by 1 − w — so the full table's
+    /// whole tail is one dot product as at constant speed, the other's low
+    /// modes one short one, and a table entering the bracket (at w ≈ 0)
+    /// needs no warm-up. At a constant speed this is `LinearCached`'s
+    /// output; while the speed changes, each sample keeps the weight of the
+    /// speed at which it entered the tail. The full table stays as long as
+    /// it is in the bracket; when the bracket moves past it, the other
+    /// table becomes the full one and its modes above the split start
+    /// empty (the high lines' share of the history is then missing until
+    /// they fill). Modes decaying faster than [`FAST_MODE_DECAY_PER_S`]
+    /// count as low whatever their frequency. The split takes the leading
+    /// run of such modes (tables list the fast ones first, then the others
+    /// in increasing frequency).
     LinearLowModes,
 }
 
@@ -1531,6 +1537,11 @@ impl<'k, 't> SpeedKernel<'k, 't> {
                 *cold = 0;
             }
         }
+        // the split blend's low modes carry their table's speed weight
+        if let Some((full, w)) = self.split_weight(state, &plan) {
+            self.scale_modes(state, full, Some(w), 1.0);
+            self.scale_modes(state, 1 - full, Some(1.0 - w), 0.0);
+        }
         Ok(())
     }
 
@@ -1588,17 +1599,34 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             loads,
         );
         let len = state.slot_len();
-        let split = self.blend == SpeedBlend::LinearLowModes;
+        let split = self.split_weight(state, plan);
         for (j, chunk) in state.tails.chunks_exact_mut(len.max(1)).enumerate().take(2) {
             let table = state.cursor.tables.get(j).copied().flatten();
-            // the split blend's second table runs its low modes only
-            let count = match state.cursor.low_modes.get(j) {
-                Some(&low) if split && j != usize::from(state.cursor.full_slot) => low.into(),
-                _ => usize::MAX,
-            };
+            let low = state
+                .cursor
+                .low_modes
+                .get(j)
+                .copied()
+                .map_or(0, usize::from);
             if let Some(k) = table.and_then(|t| self.kernels.get(usize::from(t))) {
-                let tails = (&mut *chunk, state.mode_capacity);
-                k.push_tails(state.ring, state.ring_len, pos, tails, count);
+                let (ring, ring_len, cap) = (&*state.ring, state.ring_len, state.mode_capacity);
+                // The split blend: the low modes take the sample times their
+                // table's speed weight; the second table runs no others.
+                // (One call per case, so that each range's start is a constant.)
+                match split {
+                    Some((full, w)) if j == full => {
+                        k.push_tails(ring, ring_len, pos, (&mut *chunk, cap), 0..low, w);
+                        let high = low..usize::MAX;
+                        k.push_tails(ring, ring_len, pos, (&mut *chunk, cap), high, 1.0);
+                    }
+                    Some((_, w)) => {
+                        k.push_tails(ring, ring_len, pos, (&mut *chunk, cap), 0..low, 1.0 - w);
+                    }
+                    None => {
+                        let all = 0..usize::MAX;
+                        k.push_tails(ring, ring_len, pos, (&mut *chunk, cap), all, 1.0);
+                    }
+                }
             }
             if let Some(w) = state.cursor.cold_steps.get_mut(j) {
                 *w = w.saturating_sub(1);
@@ -1753,21 +1781,36 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         };
         cursor.full_slot = u8::try_from(next).unwrap_or(0);
         // a table that ran its low modes only: the others start empty
-        let table = now.get(next).copied().flatten();
-        let low = cursor.low_modes.get(next).copied().map_or(0, usize::from);
-        if let Some(kernel) = table.and_then(|t| self.kernels.get(t)) {
-            let len = state.slot_len();
-            let m = kernel.n_modes();
-            let slot = state
-                .tails
-                .get_mut(next * len..(next + 1) * len)
-                .unwrap_or(&mut []);
-            for load in slot.chunks_exact_mut((2 * state.mode_capacity).max(1)) {
-                for part in [low..m, m + low..2 * m] {
-                    if let Some(states) = load.get_mut(part) {
-                        states.fill(0.0);
-                    }
+        self.scale_modes(state, next, None, 0.0);
+    }
+
+    /// Multiplies the tail states of slot `j`'s table below its split by
+    /// `low` (`None`: kept) and those above it by `high`.
+    fn scale_modes(&self, state: &mut SpeedStateView<'_>, j: usize, low: Option<f32>, high: f32) {
+        let table = state.cursor.tables.get(j).copied().flatten();
+        let split = state
+            .cursor
+            .low_modes
+            .get(j)
+            .copied()
+            .map_or(0, usize::from);
+        let Some(kernel) = table.and_then(|t| self.kernels.get(usize::from(t))) else {
+            return;
+        };
+        let (len, m) = (state.slot_len(), kernel.n_modes());
+        let split = split.min(m);
+        let slot = state
+            .tails
+            .get_mut(j * len..(j + 1) * len)
+            .unwrap_or(&mut []);
+        for load in slot.chunks_exact_mut((2 * state.mode_capacity).max(1)) {
+            let (re, im) = load.split_at_mut(m.min(load.len()));
+            for states in [re, im] {
+                let (below, above) = states.split_at_mut(split.min(states.len()));
+                if let Some(factor) = low {
+                    below.iter_mut().for_each(|s| *s *= factor);
                 }
+                above.iter_mut().take(m - split).for_each(|s| *s *= high);
             }
         }
     }
@@ -1892,46 +1935,53 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         }
     }
 
-    /// The tables of a moving [`SpeedBlend::LinearLowModes`] output (`None`
-    /// for any other blend): the full slot's and the other bracket table's,
-    /// with the speed weights of their low modes (the warm one's alone while
-    /// the other is cold, as [`Self::choose`] rules).
+    /// The full slot of a [`SpeedBlend::LinearLowModes`] tick and the
+    /// speed weight of its table's low modes (the other table's take the
+    /// rest); `None` for any other blend.
     #[inline(always)]
-    fn split_choice(&self, state: &SpeedStateView<'_>, plan: &Plan) -> Option<Split<'k, 't>> {
+    fn split_weight(&self, state: &SpeedStateView<'_>, plan: &Plan) -> Option<(usize, f32)> {
         if self.blend != SpeedBlend::LinearLowModes {
             return None;
         }
+        let full = usize::from(state.cursor.full_slot).min(1);
+        let table = state.cursor.tables.get(full).copied().flatten();
+        let w = if plan.lo == plan.hi {
+            1.0
+        } else if table.map(usize::from) == Some(plan.hi) {
+            plan.g
+        } else {
+            1.0 - plan.g
+        };
+        Some((full, w))
+    }
+
+    /// The tables of a moving [`SpeedBlend::LinearLowModes`] output (`None`
+    /// for any other blend): the full slot's and the other bracket table's
+    /// with its modes below the split.
+    #[inline(always)]
+    fn split_choice(&self, state: &SpeedStateView<'_>, plan: &Plan) -> Option<Split<'k, 't>> {
+        let (jf, _) = self.split_weight(state, plan)?;
         let c = &state.cursor;
         let slot_of = |j: usize| c.tables.get(j).copied().flatten().map(usize::from);
-        let low_of = |j: usize| c.low_modes.get(j).copied().map_or(0, usize::from);
-        let jf = usize::from(c.full_slot).min(1);
         let tf = slot_of(jf)?;
         let full = self.kernels.get(tf)?;
         let jo = 1 - jf;
+        let low = c.low_modes.get(jo).copied().map_or(0, usize::from);
         let other = slot_of(jo)
             .filter(|&t| t != tf && (t == plan.lo || t == plan.hi))
-            .and_then(|t| self.kernels.get(t));
-        let (warm_f, warm_o) = (self.warm(state, jf), self.warm(state, jo));
-        let w_full = match other {
-            None => 1.0,
-            Some(_) if warm_f && !warm_o => 1.0,
-            Some(_) if warm_o && !warm_f => 0.0,
-            Some(_) if tf == plan.hi => plan.g,
-            Some(_) => 1.0 - plan.g,
-        };
+            .and_then(|t| self.kernels.get(t))
+            .map(|k| (k, jo, low));
         Some(Split {
             full,
             full_slot: jf,
-            full_low: low_of(jf),
-            w_full,
-            other: other.map(|k| (k, jo, low_of(jo))),
+            other,
         })
     }
 
     /// The history under each load of a [`SpeedBlend::LinearLowModes`]
-    /// output at phase rows `rows` into `history` (N, m): the cached head,
-    /// the full table's tail modes above the split, both tables' modes below
-    /// it blended.
+    /// output at phase rows `rows` into `history` (N, m): the cached head
+    /// and the full table's whole tail (its low modes weighted already),
+    /// plus the other table's low modes.
     #[inline(always)]
     fn split_history_into(
         &self,
@@ -1942,16 +1992,11 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     ) {
         let parts = state.parts(split.full_slot);
         let heads = self.cached_heads(state, rows);
-        let other_parts = split.other.map(|(_, slot, _)| state.parts(slot));
-        let other = split
-            .other
-            .zip(other_parts.as_ref())
-            .map(|((kernel, _, low), parts)| (kernel, parts, low));
-        let low = (split.full_low, split.w_full);
         for (k, h) in history.iter_mut().enumerate() {
-            *h = split
-                .full
-                .cached_split_history_at(&parts, rows, heads, k, low, other);
+            *h = split.full.cached_history_at(&parts, rows, heads, k);
+        }
+        if let Some((kernel, slot, low)) = split.other {
+            kernel.add_low_tail_history(&state.parts(slot), rows, low, history);
         }
     }
 
@@ -2039,12 +2084,9 @@ struct Plan {
 
 /// The two tables of a [`SpeedBlend::LinearLowModes`] output.
 struct Split<'k, 't> {
-    /// The table that runs its whole tail, its slot and its modes below the split.
+    /// The table that runs its whole tail and its slot.
     full: &'k Kernel<'t>,
     full_slot: usize,
-    full_low: usize,
-    /// The speed weight of the full table's modes below the split.
-    w_full: f32,
     /// The other bracket table, its slot and its modes below the split.
     other: Option<(&'k Kernel<'t>, usize, usize)>,
 }
