@@ -603,7 +603,7 @@ const SPEED_STEP_BUDGET: f64 = 1.2;
 /// (two tables' dot products) measured, bounded by 2.2× as a regression
 /// guard, the cached heads with both tails (`LinearCached`, measured
 /// 1.495×) by 1.6×, and with the tails' modes below 1.5 kHz blended
-/// (`LinearLowModes`, measured 1.33×) by 1.4×. Linear heads' steps
+/// (`LinearLowModes`, measured 1.236×) by 1.3×. Linear heads' steps
 /// re-blend the same number of weights each, but a chunk that wraps at the
 /// cache's end (or, for i16 heads, crosses a row) costs a few instructions
 /// more: its count is the largest, the spread bounded.
@@ -640,7 +640,7 @@ fn firmware_speed_kernel_matches_host_within_the_step_budget() {
         (
             Variant::SpeedLinearLowModes,
             SpeedBlend::LinearLowModes,
-            1.4,
+            1.3,
         ),
     ] {
         let elf = build_firmware_with(Some(&set_path), steps, variant);
