@@ -578,7 +578,7 @@ const LINEAR_NODES_I16: [f64; 12] = [
 /// random loads were 1.25e-2 (a node crossed every 0.18 s at 40 m/s², about
 /// one memory: the entering tail was never used). `LinearLowModes`
 /// (`LinearCached`'s output with the modes above 1.5 kHz from one table, at
-/// 1.33× the constant step) is held to the same.
+/// 1.24× the constant step) is held to the same.
 #[test]
 #[ignore]
 fn linear_set_ramps_1067hz_n2_against_direct() {
