@@ -2729,6 +2729,117 @@ mod tests {
         assert!(none > 0.0, "the real mode still blends");
     }
 
+    /// Along a ramp inside one bracket each sample enters the low modes with
+    /// the weights of the speed at that step: tables with the same heads
+    /// (phase-independent), the same poles and the same high mode differ from
+    /// the lower (full) table's constant-speed kernel by exactly
+    /// `Σ_{low m} (c_B − c_A)·Σ_t z_m^{n−1−t} g_t x_t`, g_t the upper table's
+    /// speed weight at step t and x_t the sample leaving the head — summed
+    /// here directly, in f64. Weighting the outputs instead (g_n times the
+    /// unweighted sum) is measurably different on this ramp.
+    #[test]
+    fn linear_low_modes_weights_each_sample_by_the_speed_it_entered_at() {
+        let poles = [[0.5f32, 0.0], [0.9, 0.2], [0.6, 0.7]];
+        let (n, h, p) = (2usize, 6usize, 4usize);
+        // column c of row (k, i): a_0, a_1, a_2, b_0, b_1, b_2; mode 2 the same in both
+        let coefficient = |seed: f64, k: usize, i: usize, c: usize| {
+            let s = if c % 3 == 2 { 1.0 } else { seed };
+            1e-10 * ((2 * k + i) as f64 + 0.7 * c as f64 + s).sin()
+        };
+        let heads: Vec<f64> = (0..p * n * n * h)
+            .map(|j| 1e-9 * (0.4 + 0.1 * ((j % (n * n * h)) as f64).cos()))
+            .collect();
+        let seeds = [1.0, 2.6];
+        let bytes: Vec<AlignedBuf> = [10.0, 20.0]
+            .iter()
+            .zip(seeds)
+            .map(|(&speed, seed)| {
+                let rows = (0..p * n * n).flat_map(|r| {
+                    let (k, i) = ((r / n) % n, r % n);
+                    (0..6).map(move |c| coefficient(seed, k, i, c))
+                });
+                let spec = Spec {
+                    n,
+                    p,
+                    l: h,
+                    speed,
+                    storage: Storage::F32,
+                    modes: Some((poles.to_vec(), rows.collect())),
+                    ..Spec::default()
+                };
+                AlignedBuf::new(&encode(&spec, &heads))
+            })
+            .collect();
+        let tables = views(&bytes);
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let schedule = SpeedKernel::new(&kernels)
+            .unwrap()
+            .with_blend(SpeedBlend::LinearLowModes)
+            .with_tail_split_hz(800.0);
+        let mut split = SpeedHeadState::<2, 12, 3, C>::new(&schedule).unwrap();
+        let mut constant = State::<2, 12, 3>::new(&kernels[0]).unwrap();
+        let steps = 300;
+        let loads = |t: usize| {
+            [
+                (t as f64 * 0.37).sin() * 1e4,
+                5e3 + 2e3 * (t as f64 * 0.11).cos(),
+            ]
+        };
+        let z = poles.map(|[re, im]| (f64::from(re), f64::from(im)));
+        // Σ_t z^{n−1−t} w_t x_t per load and low mode, input- and output-weighted
+        let (mut weighted, mut plain) = ([[(0.0f64, 0.0f64); 2]; 2], [[(0.0f64, 0.0f64); 2]; 2]);
+        let (mut worst, mut size, mut apart) = (0.0f64, 0.0f64, 0.0f64);
+        for t in 0..steps {
+            let v = 11.0 + 8.0 * t as f64 / steps as f64;
+            let g = (v - 10.0) / 10.0;
+            let p_t = loads(t);
+            let (w_split, _) = split
+                .step(&schedule, p_t.map(|x| x as f32), (v * 1e-4) as f32)
+                .unwrap();
+            let w_constant = constant.step(&kernels[0], p_t.map(|x| x as f32)).unwrap();
+            for k in 0..n {
+                let (mut input, mut output) = (0.0, 0.0);
+                for i in 0..n {
+                    for m in 0..2 {
+                        let da = coefficient(seeds[1], k, i, m) - coefficient(seeds[0], k, i, m);
+                        let db =
+                            coefficient(seeds[1], k, i, m + 3) - coefficient(seeds[0], k, i, m + 3);
+                        let ((wr, wi), (ur, ui)) = (weighted[i][m], plain[i][m]);
+                        input += da * wr + db * wi;
+                        output += g * (da * ur + db * ui);
+                    }
+                }
+                let found = f64::from(w_split[k]) - f64::from(w_constant[k]);
+                worst = worst.max((found - input).abs());
+                apart = apart.max((output - input).abs());
+                size = size.max(f64::from(w_constant[k]).abs());
+            }
+            // the sample leaving the head at step t: the load of step t − (H − 1)
+            let x = if t + 1 >= h {
+                loads(t + 1 - h)
+            } else {
+                [0.0; 2]
+            };
+            for i in 0..n {
+                for m in 0..2 {
+                    let (zr, zi) = z[m];
+                    for (s, w) in [(&mut weighted[i][m], g), (&mut plain[i][m], 1.0)] {
+                        *s = (zr * s.0 - zi * s.1 + w * x[i], zr * s.1 + zi * s.0);
+                    }
+                }
+            }
+        }
+        // measured: 5.5e-12 of 3.6e-5 (f32 rounding); output weighting 2.2e-7 off
+        assert!(
+            worst <= 1e-5 * size,
+            "input-weighted: {worst:e} of {size:e}"
+        );
+        assert!(
+            apart >= 1e-3 * size,
+            "output weighting differs by {apart:e} only"
+        );
+    }
+
     /// Through a node the full table stays while it is in the bracket; when
     /// the bracket moves past it the other table becomes the full one, its
     /// modes above the split empty at that step.
