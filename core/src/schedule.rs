@@ -2729,6 +2729,15 @@ mod tests {
         assert!(none > 0.0, "the real mode still blends");
     }
 
+    /// The split blend on `kernels` with the split at 800 Hz (between the
+    /// second and third pole of [`split_tables`]).
+    fn split_at_800_hz<'k, 't>(kernels: &'k [Kernel<'t>]) -> SpeedKernel<'k, 't> {
+        SpeedKernel::new(kernels)
+            .unwrap()
+            .with_blend(SpeedBlend::LinearLowModes)
+            .with_tail_split_hz(800.0)
+    }
+
     /// Along a ramp inside one bracket each sample enters the low modes with
     /// the weights of the speed at that step: tables with the same heads
     /// (phase-independent), the same poles and the same high mode differ from
@@ -2772,10 +2781,7 @@ mod tests {
             .collect();
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
-        let schedule = SpeedKernel::new(&kernels)
-            .unwrap()
-            .with_blend(SpeedBlend::LinearLowModes)
-            .with_tail_split_hz(800.0);
+        let schedule = split_at_800_hz(&kernels);
         let mut split = SpeedHeadState::<2, 12, 3, C>::new(&schedule).unwrap();
         let mut constant = State::<2, 12, 3>::new(&kernels[0]).unwrap();
         let steps = 300;
@@ -2848,10 +2854,7 @@ mod tests {
         let bytes = split_tables(true);
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
-        let schedule = SpeedKernel::new(&kernels)
-            .unwrap()
-            .with_blend(SpeedBlend::LinearLowModes)
-            .with_tail_split_hz(800.0);
+        let schedule = split_at_800_hz(&kernels);
         let mut state = SpeedHeadState::<2, 12, 3, C>::new(&schedule).unwrap();
         let full_table = |s: &SpeedHeadState<2, 12, 3, C>| {
             let c = s.cursor();
