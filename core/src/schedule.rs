@@ -2846,6 +2846,59 @@ mod tests {
         );
     }
 
+    /// A prefill puts the split blend's low modes in their steady state
+    /// times their table's speed weight (the full table's w, the other's
+    /// 1 − w; the other's high modes empty): with the high mode shared by
+    /// the tables its steady output is `LinearCached`'s.
+    #[test]
+    fn prefilled_split_tails_carry_their_speed_weights() {
+        let bytes = split_tables(false);
+        let tables = views(&bytes);
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let split = split_at_800_hz(&kernels);
+        let cached = split.with_blend(SpeedBlend::LinearCached);
+        let (loads, x14) = ([1e4, 2e4], 1.4e-3); // 14 m/s: g = 0.4 in (10, 20)
+        let mut a = SpeedHeadState::<2, 12, 3, C>::new(&split).unwrap();
+        let mut b = SpeedHeadState::<2, 12, 3, C>::new(&cached).unwrap();
+        split.prefill(&mut a.view(), &loads, x14).unwrap();
+        cached.prefill(&mut b.view(), &loads, x14).unwrap();
+        let c = a.cursor();
+        let full = usize::from(c.full_slot);
+        assert_eq!(c.slot_tables()[full], Some(0));
+        for (slot, table, w) in [(full, 0, 0.6f32), (1 - full, 1, 0.4)] {
+            let mut steady = [0.0f32; 2 * 2 * 3]; // per load [Re s | Im s], 3 modes
+            kernels[table].prefill_tails(&mut steady, 3, &loads);
+            let low = usize::from(c.low_modes[slot]);
+            assert_eq!(low, 2);
+            for (load, steady) in a.state.tails[slot].iter().zip(steady.chunks_exact(6)) {
+                for (part, steady) in load.iter().zip(steady.chunks_exact(3)) {
+                    for (m, (&s, &e)) in part.iter().zip(steady).enumerate() {
+                        let expected = match (m < low, slot == full) {
+                            (true, _) => w * e,
+                            (false, true) => e,
+                            (false, false) => 0.0,
+                        };
+                        let tolerance = 1e-6 * e.abs();
+                        assert!(
+                            (s - expected).abs() <= tolerance,
+                            "slot {slot} mode {m}: {s} vs {expected}"
+                        );
+                    }
+                }
+            }
+        }
+        for n in 0..20 {
+            let (w_a, _) = a.step(&split, loads, x14).unwrap();
+            let (w_b, _) = b.step(&cached, loads, x14).unwrap();
+            for (x, y) in w_a.iter().zip(&w_b) {
+                assert!(
+                    (x - y).abs() <= 1e-5 * y.abs(),
+                    "step {n}: {w_a:?} vs {w_b:?}"
+                );
+            }
+        }
+    }
+
     /// Through a node the full table stays while it is in the bracket; when
     /// the bracket moves past it the other table becomes the full one, its
     /// modes above the split empty at that step.
