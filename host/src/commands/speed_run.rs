@@ -24,7 +24,8 @@ pub struct SpeedArgs {
     /// or `linear-cached` (those cached heads with both tables' tails blended
     /// linearly: one head dot and two tail dots; for independent random loads)
     /// or `linear-low-modes` (linear-cached's output from less work: the
-    /// tails' modes below --tail-split-hz blended, those above from one table).
+    /// tails' modes below --tail-split-hz blended, each sample weighted by
+    /// the speed at which it entered the tail, those above from one table).
     #[arg(long, default_value = "nearest")]
     pub blend: String,
     /// With `--blend linear-head` or `linear-cached`: the period (ms) of a full re-blend of the
@@ -35,13 +36,15 @@ pub struct SpeedArgs {
     /// The share (0..1) of a table's memory that its tail, entering the
     /// bracket with no history, runs before it is used [default: 1, the
     /// exact tail]. 0.25 keeps linear and linear-cached blending through
-    /// steep ramps whose nodes pass about once a memory (BENCHMARKS.md §11).
+    /// steep ramps whose nodes pass about once a memory (BENCHMARKS.md §11);
+    /// linear-low-modes blends an entering table at once and needs none.
     #[arg(long)]
     pub tail_warmup: Option<f32>,
     /// With `--blend linear-low-modes`: the frequency (Hz) at or below which
     /// the tails' modes are blended in speed from both tables [default:
     /// 1500]; the modes above it come from one table. 0 blends none; the
-    /// Nyquist frequency or more blends all (linear-cached's output).
+    /// Nyquist frequency or more blends all (at a constant speed
+    /// linear-cached's output).
     #[arg(long)]
     pub tail_split_hz: Option<f32>,
 }
