@@ -1026,6 +1026,33 @@ impl<'t> Kernel<'t> {
         }
     }
 
+    /// How many of this table's tail modes [`SpeedBlend::LinearLowModes`]
+    /// with its split at `split_hz` (0 ..= the Nyquist frequency) blends from
+    /// both bracket tables: the leading run of modes that decay faster than
+    /// [`FAST_MODE_DECAY_PER_S`] or lie at or below the split (writers store
+    /// the fast ones first, then the others in increasing frequency) — the
+    /// count the speed kernel takes, for reports that estimate its error.
+    ///
+    /// [`SpeedBlend::LinearLowModes`]: crate::SpeedBlend::LinearLowModes
+    /// [`FAST_MODE_DECAY_PER_S`]: crate::schedule::FAST_MODE_DECAY_PER_S
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/modal_f32.rgt")));
+    /// use railgreen_core::{Kernel, Table};
+    /// // tests/data/modal_f32.rgt: one real mode z = 0.5 (0 Hz)
+    /// let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
+    /// assert_eq!(kernel.low_modes(0.0), 1); // at 0 Hz, and decaying fast
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn low_modes(&self, split_hz: f32) -> usize {
+        let dt = self.dt_s();
+        let angle = crate::schedule::split_angle(split_hz, dt as f32);
+        self.modes_below(angle, crate::schedule::fast_modulus2(dt))
+    }
+
     /// How many leading modes a split blend takes as low: the run of poles
     /// from mode 0 with |z|² ≤ `fast_modulus2` (fast-decaying) or arg z ≤ θ,
     /// θ given as `(cos θ, sin θ)`, 0 ≤ θ ≤ π (θ = 2π·f·dt for a frequency

@@ -861,7 +861,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             warmup_q16: WARMUP_ONE,
             split_hz: 0.0,
             split_angle: (1.0, 0.0),
-            fast_modulus2: libm::exp(-2.0 * FAST_MODE_DECAY_PER_S * t0.dt_s()) as f32,
+            fast_modulus2: fast_modulus2(t0.dt_s()),
             blend: SpeedBlend::Nearest,
             phases: t0.n_phases(),
             head_chunk: 1,
@@ -1146,11 +1146,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         } else {
             0.0
         };
-        let theta = 2.0 * core::f32::consts::PI * f * dt;
         self.split_hz = f;
-        // θ ≤ π; at the Nyquist frequency f32 rounding may put sin θ below 0
-        let sin = libm::sinf(theta);
-        self.split_angle = (libm::cosf(theta), if sin > 0.0 { sin } else { 0.0 });
+        self.split_angle = split_angle(f, dt);
         self
     }
 
@@ -1539,8 +1536,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         }
         // the split blend's low modes carry their table's speed weight
         if let Some((full, w)) = self.split_weight(state, &plan) {
-            self.scale_modes(state, full, Some(w), 1.0);
-            self.scale_modes(state, 1 - full, Some(1.0 - w), 0.0);
+            self.scale_modes(state, full, w, 1.0);
+            self.scale_modes(state, 1 - full, 1.0 - w, 0.0);
         }
         Ok(())
     }
@@ -1781,12 +1778,12 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         };
         cursor.full_slot = u8::try_from(next).unwrap_or(0);
         // a table that ran its low modes only: the others start empty
-        self.scale_modes(state, next, None, 0.0);
+        self.scale_modes(state, next, 1.0, 0.0);
     }
 
     /// Multiplies the tail states of slot `j`'s table below its split by
-    /// `low` (`None`: kept) and those above it by `high`.
-    fn scale_modes(&self, state: &mut SpeedStateView<'_>, j: usize, low: Option<f32>, high: f32) {
+    /// `low` and those above it by `high`.
+    fn scale_modes(&self, state: &mut SpeedStateView<'_>, j: usize, low: f32, high: f32) {
         let table = state.cursor.tables.get(j).copied().flatten();
         let split = state
             .cursor
@@ -1807,9 +1804,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             let (re, im) = load.split_at_mut(m.min(load.len()));
             for states in [re, im] {
                 let (below, above) = states.split_at_mut(split.min(states.len()));
-                if let Some(factor) = low {
-                    below.iter_mut().for_each(|s| *s *= factor);
-                }
+                below.iter_mut().for_each(|s| *s *= low);
                 above.iter_mut().take(m - split).for_each(|s| *s *= high);
             }
         }
@@ -2143,6 +2138,20 @@ pub const DEFAULT_TAIL_SPLIT_HZ: f32 = 1500.0;
 /// assert_eq!(railgreen_core::schedule::FAST_MODE_DECAY_PER_S, 2000.0);
 /// ```
 pub const FAST_MODE_DECAY_PER_S: f64 = 2000.0;
+
+/// The pole angle θ = 2π·f·dt of a split at `frequency_hz` (0 ≤ f ≤ the
+/// Nyquist frequency) as `(cos θ, sin θ)`.
+pub(crate) fn split_angle(frequency_hz: f32, dt_s: f32) -> (f32, f32) {
+    let theta = 2.0 * core::f32::consts::PI * frequency_hz * dt_s;
+    // θ ≤ π; at the Nyquist frequency f32 rounding may put sin θ below 0
+    let sin = libm::sinf(theta);
+    (libm::cosf(theta), if sin > 0.0 { sin } else { 0.0 })
+}
+
+/// |z|² of a mode decaying at [`FAST_MODE_DECAY_PER_S`] over a step of `dt_s`.
+pub(crate) fn fast_modulus2(dt_s: f64) -> f32 {
+    libm::exp(-2.0 * FAST_MODE_DECAY_PER_S * dt_s) as f32
+}
 
 /// The [`SpeedStep`] of a standstill tick (the lowest table's static response).
 const STANDSTILL: SpeedStep = SpeedStep {

@@ -193,18 +193,9 @@ pub fn table_response_rows(t: &Table<'_>, f_hz: f64) -> ResponseParts {
         .collect();
     let head_phase: Vec<Complex64> = (0..h).map(|l| step.powu(l as u32)).collect();
     let tail_start = step.powu(h as u32);
-    // the kernel's split: the leading run of fast modes and modes with arg z ≤ 2π·f·dt
-    let split = TAU * f64::from(railgreen_core::schedule::DEFAULT_TAIL_SPLIT_HZ) * t.dt_s();
-    let fast = (-railgreen_core::schedule::FAST_MODE_DECAY_PER_S * t.dt_s()).exp();
-    let low = modes
-        .poles_re
-        .iter()
-        .zip(modes.poles_im)
-        .take_while(|&(&re, &im)| {
-            let (re, im) = (f64::from(re), f64::from(im));
-            re.hypot(im) <= fast || im.atan2(re) <= split
-        })
-        .count();
+    // the modes the speed kernel's split blend takes as low, by its own rule
+    let low =
+        railgreen_core::Kernel::new(t).low_modes(railgreen_core::schedule::DEFAULT_TAIL_SPLIT_HZ);
     let zero = Complex64::new(0.0, 0.0);
     let mut parts = ResponseParts {
         head: Vec::with_capacity(p * n * n),
