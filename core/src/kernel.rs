@@ -168,28 +168,23 @@ fn advance(zr: f32, zi: f32, sr: f32, si: f32, x: f32) -> (f32, f32) {
     (zr * sr - zi * si + x, zr * si + zi * sr)
 }
 
-/// `Σ_m a_m·sr_m + b_m·si_m` of four tail rows `[a | b]` (two outputs at
-/// two phases) against the same states `(Re s, Im s)`, over the shortest
-/// length: the few low modes of a split blend in one pass (on the M7
-/// cheaper than short [`dot2`]s).
+/// `Σ_m a_m·sr_m + b_m·si_m` of two tail rows `[a | b]` (two outputs)
+/// against the same states `(Re s, Im s)`, over the shortest length: the
+/// few low modes of a split blend in one pass (on the M7 cheaper than short
+/// [`dot2`]s).
 #[inline(always)]
-fn low_dot(rows: [(&[f32], &[f32]); 4], (sr, si): (&[f32], &[f32])) -> [f32; 4] {
-    let [(a0, b0), (a1, b1), (a2, b2), (a3, b3)] = rows;
+fn low_dot(rows: [(&[f32], &[f32]); 2], (sr, si): (&[f32], &[f32])) -> [f32; 2] {
+    let [(a0, b0), (a1, b1)] = rows;
     let states = sr.iter().zip(si);
-    let rows =
-        (a0.iter().zip(b0).zip(a1.iter().zip(b1))).zip(a2.iter().zip(b2).zip(a3.iter().zip(b3)));
-    let mut t = [0.0f32; 4];
+    let rows = a0.iter().zip(b0).zip(a1.iter().zip(b1));
+    let mut t = [0.0f32; 2];
     // one multiply–add per term (`t += a·x + b·y` would round a·x + b·y first)
-    for ((((&a0, &b0), (&a1, &b1)), ((&a2, &b2), (&a3, &b3))), (&sr, &si)) in rows.zip(states) {
-        let [t0, t1, t2, t3] = &mut t;
+    for (((&a0, &b0), (&a1, &b1)), (&sr, &si)) in rows.zip(states) {
+        let [t0, t1] = &mut t;
         *t0 += a0 * sr;
         *t0 += b0 * si;
         *t1 += a1 * sr;
         *t1 += b1 * si;
-        *t2 += a2 * sr;
-        *t2 += b2 * si;
-        *t3 += a3 * sr;
-        *t3 += b3 * si;
     }
     t
 }
@@ -634,19 +629,21 @@ impl<'t> Kernel<'t> {
     }
 
     /// Adds to `history` (N, m) this table's tail modes below `count` at
-    /// the phase rows `(p0, p1, f)`: under load k,
-    /// `Σ_i Σ_{m<count} a_m Re s_m + b_m Im s_m` interpolated in phase — the
-    /// second table's share of a split speed blend, whose states carry
-    /// their speed weight.
+    /// phase row `p`: under load k, `Σ_i Σ_{m<count} a_m Re s_m + b_m Im s_m`
+    /// of rows (p, k, i) — the second table's share of a split speed blend,
+    /// whose states carry their speed weight. One row, not two interpolated
+    /// in phase: the caller passes the nearer one (half the work; the
+    /// share's phase error is within 2e-4 of the response on the ramps of
+    /// BENCHMARKS §11).
     #[inline(always)]
     pub(crate) fn add_low_tail_history(
         &self,
         s: &Parts<'_>,
-        (p0, p1, f): (usize, usize, f32),
+        p: usize,
         count: usize,
         history: &mut [f32],
     ) {
-        let (m, n, g) = (self.modes.len(), self.n, 1.0 - f);
+        let (m, n) = (self.modes.len(), self.n);
         let c = count.min(m);
         // the first c of each half [a | b] of a row or of a load's states
         fn halves(x: &[f32], m: usize, c: usize) -> (&[f32], &[f32]) {
@@ -654,25 +651,19 @@ impl<'t> Kernel<'t> {
             (a.get(..c).unwrap_or(a), b.get(..c).unwrap_or(b))
         }
         let coefficients = self.modes.coefficients;
-        let row = |p: usize, k: usize, i: usize| {
+        let row = |k: usize, i: usize| {
             let start = 2 * m * self.row_index(p, k, i);
             halves(coefficients.get(start..).unwrap_or(&[]), m, c)
         };
-        // two outputs at a time: each state is loaded once for eight multiply–adds
+        // two outputs at a time: each state is loaded once for four multiply–adds
         for (pair, h) in history.chunks_mut(2).enumerate() {
             let (k0, k1) = (2 * pair, (2 * pair + 1).min(n - 1));
             let mut acc = [0.0f32; 2];
             for i in 0..n {
                 let states = s.modes.get(i * 2 * s.mode_capacity..).unwrap_or(&[]);
-                let rows = [
-                    row(p0, k0, i),
-                    row(p1, k0, i),
-                    row(p0, k1, i),
-                    row(p1, k1, i),
-                ];
-                let [t00, t01, t10, t11] = low_dot(rows, halves(states, m, c));
-                acc[0] += g * t00 + f * t01;
-                acc[1] += g * t10 + f * t11;
+                let [t0, t1] = low_dot([row(k0, i), row(k1, i)], halves(states, m, c));
+                acc[0] += t0;
+                acc[1] += t1;
             }
             for (h, a) in h.iter_mut().zip(acc) {
                 *h += a;

@@ -1976,7 +1976,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// The history under each load of a [`SpeedBlend::LinearLowModes`]
     /// output at phase rows `rows` into `history` (N, m): the cached head
     /// and the full table's whole tail (its low modes weighted already),
-    /// plus the other table's low modes.
+    /// plus the other table's low modes at the nearer phase row.
     #[inline(always)]
     fn split_history_into(
         &self,
@@ -1991,7 +1991,9 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             *h = split.full.cached_history_at(&parts, rows, heads, k);
         }
         if let Some((kernel, slot, low)) = split.other {
-            kernel.add_low_tail_history(&state.parts(slot), rows, low, history);
+            let (p0, p1, f) = rows;
+            let nearer = if f < 0.5 { p0 } else { p1 };
+            kernel.add_low_tail_history(&state.parts(slot), nearer, low, history);
         }
     }
 
@@ -2645,7 +2647,9 @@ mod tests {
     /// Tables at 10, 20, 30 m/s with three modes in increasing frequency
     /// (arg z = 0, 0.22, 0.86 rad: 0, 348 and 1372 Hz at dt = 0.1 ms), the
     /// same poles in each; the two low modes' coefficients differ between
-    /// the tables, the high mode's only if `high_differs`.
+    /// the tables, the high mode's only if `high_differs`; no coefficient
+    /// depends on the phase (so the split blend's nearer phase row for the
+    /// other table is exact).
     fn split_tables(high_differs: bool) -> Vec<AlignedBuf> {
         let poles = std::vec![[0.5, 0.0], [0.9, 0.2], [0.6, 0.7]];
         [10.0, 20.0, 30.0]
@@ -2655,7 +2659,7 @@ mod tests {
                 let rows = 4 * 2 * 2;
                 let coefficients = (0..rows * 6)
                     .map(|j| {
-                        let (r, c) = (j / 6, j % 6);
+                        let (r, c) = ((j / 6) % 4, j % 6);
                         // column c: a_0, a_1, a_2, b_0, b_1, b_2
                         let s = if c % 3 == 2 && !high_differs {
                             1.0
@@ -2748,21 +2752,25 @@ mod tests {
     }
 
     /// Along a ramp inside one bracket each sample enters the low modes with
-    /// the weights of the speed at that step: tables with the same heads
-    /// (phase-independent), the same poles and the same high mode differ from
-    /// the lower (full) table's constant-speed kernel by exactly
-    /// `Σ_{low m} (c_B − c_A)·Σ_t z_m^{n−1−t} g_t x_t`, g_t the upper table's
-    /// speed weight at step t and x_t the sample leaving the head — summed
-    /// here directly, in f64. Weighting the outputs instead (g_n times the
-    /// unweighted sum) is measurably different on this ramp.
+    /// the weights of the speed at that step, and the other table's low
+    /// modes are read at the nearer phase row: tables with the same heads
+    /// (phase-independent), the same poles and the same high mode, the tail
+    /// coefficients varying with the phase. With S¹ = Σ_t z^{n−1−t} x_t and
+    /// Sᵍ = Σ_t z^{n−1−t} g_t x_t per load and mode (g_t the upper table's
+    /// speed weight at step t, x_t the sample leaving the head), the split
+    /// output less the lower (full) table's constant-speed one is
+    /// `Σ_low [c_A(φ)·(S¹ − Sᵍ) + c_B(p_near)·Sᵍ] + Σ_high c_A(φ)·S¹ − Σ c_A(φ_c)·S¹`,
+    /// c_A(φ) interpolated in phase, φ_c the constant kernel's phase —
+    /// summed here directly, in f64. Weighting the outputs instead, or
+    /// interpolating the other table's rows in phase, is measurably different.
     #[test]
     fn linear_low_modes_weights_each_sample_by_the_speed_it_entered_at() {
         let poles = [[0.5f32, 0.0], [0.9, 0.2], [0.6, 0.7]];
         let (n, h, p) = (2usize, 6usize, 4usize);
-        // column c of row (k, i): a_0, a_1, a_2, b_0, b_1, b_2; mode 2 the same in both
-        let coefficient = |seed: f64, k: usize, i: usize, c: usize| {
+        // column c of row (ph, k, i): a_0, a_1, a_2, b_0, b_1, b_2; mode 2 the same in both
+        let coefficient = |seed: f64, ph: usize, k: usize, i: usize, c: usize| {
             let s = if c % 3 == 2 { 1.0 } else { seed };
-            1e-10 * ((2 * k + i) as f64 + 0.7 * c as f64 + s).sin()
+            1e-10 * ((2 * k + i) as f64 + 0.7 * c as f64 + s + 0.9 * ph as f64).sin()
         };
         let heads: Vec<f64> = (0..p * n * n * h)
             .map(|j| 1e-9 * (0.4 + 0.1 * ((j % (n * n * h)) as f64).cos()))
@@ -2773,8 +2781,8 @@ mod tests {
             .zip(seeds)
             .map(|(&speed, seed)| {
                 let rows = (0..p * n * n).flat_map(|r| {
-                    let (k, i) = ((r / n) % n, r % n);
-                    (0..6).map(move |c| coefficient(seed, k, i, c))
+                    let (ph, k, i) = (r / (n * n), (r / n) % n, r % n);
+                    (0..6).map(move |c| coefficient(seed, ph, k, i, c))
                 });
                 let spec = Spec {
                     n,
@@ -2801,32 +2809,58 @@ mod tests {
             ]
         };
         let z = poles.map(|[re, im]| (f64::from(re), f64::from(im)));
-        // Σ_t z^{n−1−t} w_t x_t per load and low mode, input- and output-weighted
-        let (mut weighted, mut plain) = ([[(0.0f64, 0.0f64); 2]; 2], [[(0.0f64, 0.0f64); 2]; 2]);
-        let (mut worst, mut size, mut apart) = (0.0f64, 0.0f64, 0.0f64);
+        // table `seed`'s term (a·Re s + b·Im s) of mode m, rows (k, i) at phase q
+        let interpolated =
+            |seed: f64, q: u32, k: usize, i: usize, m: usize, (sr, si): (f64, f64)| {
+                let x = f64::from(q) / 2f64.powi(32) * p as f64;
+                let (p0, f) = (x.floor() as usize, x.fract());
+                let c = |ph: usize, col: usize| coefficient(seed, ph % p, k, i, col);
+                let term = |ph: usize| c(ph, m) * sr + c(ph, m + 3) * si;
+                (
+                    (1.0 - f) * term(p0) + f * term(p0 + 1),
+                    term(if f < 0.5 { p0 } else { p0 + 1 }),
+                )
+            };
+        // S¹ and Sᵍ per load and mode
+        let (mut plain, mut weighted) = ([[(0.0f64, 0.0f64); 3]; 2], [[(0.0f64, 0.0f64); 3]; 2]);
+        let (mut worst, mut size, mut apart, mut rows_apart) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
         for t in 0..steps {
             let v = 11.0 + 8.0 * t as f64 / steps as f64;
             let g = (v - 10.0) / 10.0;
             let p_t = loads(t);
+            let (q, q_c) = (split.cursor().cursor().phase_q32(), constant.phase_q32());
             let (w_split, _) = split
                 .step(&schedule, p_t.map(|x| x as f32), (v * 1e-4) as f32)
                 .unwrap();
             let w_constant = constant.step(&kernels[0], p_t.map(|x| x as f32)).unwrap();
             for k in 0..n {
-                let (mut input, mut output) = (0.0, 0.0);
+                let (mut expected, mut output, mut both) = (0.0, 0.0, 0.0);
                 for i in 0..n {
-                    for m in 0..2 {
-                        let da = coefficient(seeds[1], k, i, m) - coefficient(seeds[0], k, i, m);
-                        let db =
-                            coefficient(seeds[1], k, i, m + 3) - coefficient(seeds[0], k, i, m + 3);
-                        let ((wr, wi), (ur, ui)) = (weighted[i][m], plain[i][m]);
-                        input += da * wr + db * wi;
-                        output += g * (da * ur + db * ui);
+                    for m in 0..3 {
+                        let (s1, sg) = (plain[i][m], weighted[i][m]);
+                        let a = |s| interpolated(seeds[0], q, k, i, m, s).0;
+                        let (b_interp, b_near) = interpolated(seeds[1], q, k, i, m, sg);
+                        let a_c = interpolated(seeds[0], q_c, k, i, m, s1).0;
+                        if m < 2 {
+                            let full = a(s1) - a(sg);
+                            expected += full + b_near;
+                            both += full + b_interp;
+                            let b_plain = interpolated(seeds[1], q, k, i, m, s1).1;
+                            output += (1.0 - g) * a(s1) + g * b_plain;
+                        } else {
+                            expected += a(s1);
+                            both += a(s1);
+                            output += a(s1);
+                        }
+                        expected -= a_c;
+                        both -= a_c;
+                        output -= a_c;
                     }
                 }
                 let found = f64::from(w_split[k]) - f64::from(w_constant[k]);
-                worst = worst.max((found - input).abs());
-                apart = apart.max((output - input).abs());
+                worst = worst.max((found - expected).abs());
+                apart = apart.max((output - expected).abs());
+                rows_apart = rows_apart.max((both - expected).abs());
                 size = size.max(f64::from(w_constant[k]).abs());
             }
             // the sample leaving the head at step t: the load of step t − (H − 1)
@@ -2836,22 +2870,22 @@ mod tests {
                 [0.0; 2]
             };
             for i in 0..n {
-                for m in 0..2 {
-                    let (zr, zi) = z[m];
+                for (m, &(zr, zi)) in z.iter().enumerate() {
                     for (s, w) in [(&mut weighted[i][m], g), (&mut plain[i][m], 1.0)] {
                         *s = (zr * s.0 - zi * s.1 + w * x[i], zr * s.1 + zi * s.0);
                     }
                 }
             }
         }
-        // measured: 5.5e-12 of 3.6e-5 (f32 rounding); output weighting 2.2e-7 off
-        assert!(
-            worst <= 1e-5 * size,
-            "input-weighted: {worst:e} of {size:e}"
-        );
+        // measured: 6.2e-12 of 3.9e-5; output weighting 2.0e-7, interpolated rows 1.5e-6 off
+        assert!(worst <= 1e-5 * size, "split blend: {worst:e} of {size:e}");
         assert!(
             apart >= 1e-3 * size,
             "output weighting differs by {apart:e} only"
+        );
+        assert!(
+            rows_apart >= 1e-3 * size,
+            "interpolated rows differ by {rows_apart:e} only"
         );
     }
 
