@@ -916,9 +916,12 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     }
 
     /// The same schedule with the [`SpeedBlend::LinearHead`] cache re-blended
-    /// in full every `steps` moving steps (at least 1): ⌈P·N·N·H / steps⌉
-    /// weights a step. Fewer steps follow a faster change of speed more
-    /// closely and cost more per step; the default is the steps of 40 ms.
+    /// in full within `steps` moving steps (at least 1): with P·N·N rows of
+    /// H weights, ⌈H / ⌊steps / (P·N·N)⌋⌉ weights a step from one row (a
+    /// row's last run may be shorter; [`Self::head_refresh_steps`] gives the
+    /// period that makes), or whole rows a step when `steps` < P·N·N. Fewer
+    /// steps follow a faster change of speed more closely and cost more per
+    /// step; the default is the steps of 40 ms.
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -968,14 +971,55 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         self.with_head_refresh_steps(steps)
     }
 
-    /// Weights per step for a full re-blend in `steps` steps (1 ..= the cache).
+    /// Weights per step for a full re-blend in at most `steps` steps: less
+    /// than a row of H weights, so that each step blends one run within a
+    /// row (one pair of i16 row scales, never the cache's end: the same
+    /// work every step), or whole rows when a step must blend more.
     fn chunk_for(&self, steps: u32) -> usize {
-        let len = self.head_cache_len().max(1);
-        len.div_ceil(usize::try_from(steps.max(1)).unwrap_or(usize::MAX))
+        let (rows, h) = (self.head_rows(), self.lags.max(1));
+        let steps = usize::try_from(steps.max(1)).unwrap_or(usize::MAX);
+        if steps >= rows {
+            // ⌈H / chunk⌉ ≤ ⌊steps / rows⌋ steps a row
+            h.div_ceil(steps / rows)
+        } else {
+            rows.div_ceil(steps) * h
+        }
+    }
+
+    /// Rows of H weights in the head cache: P·N·N (at least 1).
+    fn head_rows(&self) -> usize {
+        (self.phases * self.n * self.n).max(1)
+    }
+
+    /// Moving steps in which the [`SpeedBlend::LinearHead`] blender
+    /// re-blends the whole head cache (so the most steps any cached weight
+    /// is old): a chunk shorter than a row blends ⌈H / chunk⌉ steps a row.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?; // P = 2, N = 1, H = 2
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// assert_eq!(schedule.with_head_refresh_steps(3).head_refresh_steps(), 2);
+    /// assert_eq!(schedule.with_head_refresh_steps(5).head_refresh_steps(), 4);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn head_refresh_steps(&self) -> usize {
+        let (rows, h, chunk) = (self.head_rows(), self.lags.max(1), self.head_chunk.max(1));
+        if chunk < h {
+            rows * h.div_ceil(chunk)
+        } else {
+            (rows * h).div_ceil(chunk)
+        }
     }
 
     /// Head weights the [`SpeedBlend::LinearHead`] blender writes per moving
-    /// step ([`Self::with_head_refresh_steps`]).
+    /// step ([`Self::with_head_refresh_steps`]; the last run of a row may be
+    /// shorter).
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -1691,17 +1735,23 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     }
 
     /// After a moving [`SpeedBlend::LinearHead`] output (the cache primed by
-    /// [`Self::ensure_heads`]): re-blends the next fixed chunk of the cache,
-    /// round-robin, at the tick's speed.
+    /// [`Self::ensure_heads`]): re-blends the next chunk of the cache,
+    /// round-robin, at the tick's speed (a chunk shorter than a row ends
+    /// at most at the row's end, so no step blends more than one run).
     #[inline(always)]
     fn blend_ahead(&self, state: &mut SpeedStateView<'_>, plan: &Plan) {
-        let len = state.heads.len();
+        let (len, h) = (state.heads.len(), self.lags.max(1));
         let mut left = self.head_chunk.min(len);
         while left > 0 {
             let start = state.cursor.head_offset.min(len);
-            let n = left.min(len - start);
+            // a chunk shorter than a row stops at the row's end
+            let n = if self.head_chunk < h {
+                left.min(h - start % h)
+            } else {
+                left.min(len - start)
+            };
             self.blend_heads(state, plan, start, n);
-            left -= n;
+            left = if self.head_chunk < h { 0 } else { left - n };
             let next = start + n;
             state.cursor.head_offset = if next >= len { 0 } else { next };
         }
@@ -2992,7 +3042,7 @@ mod tests {
 
     /// Without tails (M = 0) `LinearHead` differs from `Linear` only by the
     /// age of its cached weights and by rounding. Each weight is re-blended
-    /// once every ⌈P·N·N·H / chunk⌉ steps, so it is at most that (+ 1 step)
+    /// once every `head_refresh_steps` steps, so it is at most that (+ 1 step)
     /// old; along a ramp of a m/s per step its speed lags by at most a·age,
     /// and each weight is off by at most that times its slope
     /// |W_{s+1} − W_s| / (V_{s+1} − V_s).
@@ -3009,7 +3059,8 @@ mod tests {
         let accel_per_step = (v1 - v0) / n_steps as f64;
         let chunk = head.head_weights_per_step();
         assert_eq!(chunk, 1); // 96 weights, 40 ms = 400 steps of 0.1 ms
-        let dv_max = accel_per_step * (C.div_ceil(chunk) as f64 + 1.0);
+        assert_eq!(head.head_refresh_steps(), C); // H = 6 steps a row
+        let dv_max = accel_per_step * (head.head_refresh_steps() as f64 + 1.0);
         let dt = 1e-4;
         // slope[p][k][i][l]: the largest |ΔW|/ΔV over the two brackets (s/m·m/N)
         let w: Vec<Vec<f64>> = SEEDS
@@ -3140,6 +3191,55 @@ mod tests {
         assert_eq!(b.cursor().heads_blended, before);
         b.step(&crawl, [1e4, 5e3], 1.5e-2).unwrap();
         assert_eq!(b.cursor().heads_blended - before, chunk as u64);
+    }
+
+    /// A chunk shorter than a row of the head cache ends at most at the
+    /// row's end, so a step never blends across two rows' i16 scales: with
+    /// H = 7 lags and 4 weights a step each row takes a run of 4 and one of
+    /// 3, and the cache renews in 2·P·N·N steps.
+    #[test]
+    fn a_short_chunk_stays_within_its_row() {
+        let (n, p, h) = (2, 2, 7);
+        let bytes: Vec<AlignedBuf> = [10.0, 20.0]
+            .iter()
+            .zip(SEEDS)
+            .map(|(&speed, seed)| {
+                let heads: Vec<f64> = (0..p * n * n * h)
+                    .map(|j| 1e-9 * (0.3 + (j as f64 * 0.7 * seed).cos()))
+                    .collect();
+                let spec = Spec {
+                    n,
+                    p,
+                    l: h,
+                    speed,
+                    storage: Storage::I16,
+                    ..Spec::default()
+                };
+                AlignedBuf::new(&encode(&spec, &heads))
+            })
+            .collect();
+        let tables = views(&bytes);
+        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
+        let rows = p * n * n;
+        let head = SpeedKernel::new(&kernels)
+            .unwrap()
+            .with_blend(SpeedBlend::LinearHead)
+            .with_head_refresh_steps(2 * rows as u32);
+        assert_eq!(head.head_weights_per_step(), 4);
+        assert_eq!(head.head_refresh_steps(), 2 * rows);
+        let mut state = SpeedHeadState::<2, 14, 0, 56>::new(&head).unwrap();
+        state.step(&head, [1e4, 5e3], 1.5e-3).unwrap(); // primes, then one chunk
+        let mut offset = 4;
+        assert_eq!(state.cursor().head_offset(), offset);
+        for step in 0..4 * rows {
+            let before = state.cursor().heads_blended;
+            state.step(&head, [1e4, 5e3], 1.5e-3).unwrap();
+            let blended = (state.cursor().heads_blended - before) as usize;
+            let run = 4.min(h - offset % h);
+            assert_eq!(blended, run, "step {step} at {offset}");
+            offset = (offset + run) % (rows * h);
+            assert_eq!(state.cursor().head_offset(), offset, "step {step}");
+        }
     }
 
     /// `LinearHead` without a head cache (or with one of another length) is

@@ -285,7 +285,7 @@ fn head_note(set: &TableSet<'_>, options: &SpeedOptions) -> Result<Option<String
         .schedule(&kernels)
         .map_err(|e| CliError::input(format!("table set: {e}")))?;
     let (len, chunk) = (schedule.head_cache_len(), schedule.head_weights_per_step());
-    let period_ms = len.div_ceil(chunk.max(1)) as f64 * set.dt_s() * 1e3;
+    let period_ms = schedule.head_refresh_steps() as f64 * set.dt_s() * 1e3;
     Ok(Some(format!(
         "{}: head cache of {len} weights, {chunk} re-blended a step: in full every \
          {period_ms:.3} ms",
