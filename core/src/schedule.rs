@@ -62,10 +62,10 @@ pub enum SpeedBlend {
     /// `HeapSpeedState` (feature `std`)). Every moving step re-blends a
     /// fixed number of its weights, round-robin, at that step's speed, so
     /// each weight is renewed once per refresh period T
-    /// ([`SpeedKernel::with_head_refresh_steps`], by default 40 ms) and a
+    /// ([`SpeedKernel::with_head_refresh_steps`], by default 60 ms) and a
     /// step costs the same whatever the speed: the speed a weight was
     /// blended at lags the train's by at most what it gains in T (a·T:
-    /// 0.06 m/s at 1.5 m/s², 1.6 m/s at 40 m/s²). The rate is set by how
+    /// 0.09 m/s at 1.5 m/s², 2.4 m/s at 40 m/s²). The rate is set by how
     /// fast the speed changes, not by how fast the phase turns, so it holds
     /// at any speed of the set. The first moving step after construction, a
     /// reset or a prefill blends the whole cache (P·N·N·H weights, once);
@@ -872,7 +872,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             q_min - q_min / 100_000,
             q_max.saturating_add(q_max / 100_000),
         );
-        // A whole re-blend of the head cache every 40 ms by default.
+        // A whole re-blend of the head cache every 60 ms by default.
         Ok(schedule
             .with_head_refresh_s(DEFAULT_HEAD_REFRESH_S)
             .with_tail_split_hz(DEFAULT_TAIL_SPLIT_HZ))
@@ -921,7 +921,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// row's last run may be shorter; [`Self::head_refresh_steps`] gives the
     /// period that makes), or whole rows a step when `steps` < P·N·N. Fewer
     /// steps follow a faster change of speed more closely and cost more per
-    /// step; the default is the steps of 40 ms.
+    /// step; the default is the steps of 60 ms.
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -948,8 +948,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// in full every `period_s` seconds of steps: the steps of the tables'
     /// dt nearest to it, at least 1 (so a period up to one step, or one
     /// that is not a positive number, re-blends every step); see
-    /// [`Self::with_head_refresh_steps`]. The default is 0.04 s: at
-    /// 1.5 m/s² the weights' speed then lags the train's by ≤ 0.06 m/s.
+    /// [`Self::with_head_refresh_steps`]. The default is 0.06 s: at
+    /// 1.5 m/s² the weights' speed then lags the train's by ≤ 0.09 m/s.
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -2162,12 +2162,16 @@ fn array_step<const N: usize>(
 const WARMUP_ONE: u32 = 1 << 16;
 
 /// The default period of a full re-blend of the [`SpeedBlend::LinearHead`]
-/// cache, s: at 1.5 m/s² the weights' speed lags by ≤ 0.06 m/s.
+/// cache, s: at 1.5 m/s² the weights' speed lags by ≤ 0.09 m/s (1.2 % of
+/// a 7.3 m/s bracket). Chosen with the step cost: at 40 ms a split blend
+/// (`LinearLowModes`) on i16 tables costs 1.20–1.21× the constant step on
+/// the M7, at 60 ms 1.18–1.20×, the steep ramps' errors a little higher
+/// (BENCHMARKS §11, stop 29).
 ///
 /// ```
-/// assert_eq!(railgreen_core::schedule::DEFAULT_HEAD_REFRESH_S, 0.04);
+/// assert_eq!(railgreen_core::schedule::DEFAULT_HEAD_REFRESH_S, 0.06);
 /// ```
-pub const DEFAULT_HEAD_REFRESH_S: f64 = 0.04;
+pub const DEFAULT_HEAD_REFRESH_S: f64 = 0.06;
 
 /// The default split frequency of [`SpeedBlend::LinearLowModes`], Hz: above
 /// the pinned-pinned lines and their Doppler pairs (± V/(2d), 75 Hz at
@@ -3058,7 +3062,7 @@ mod tests {
         let (n_steps, v0, v1) = (3000, 10.0f64, 30.0f64);
         let accel_per_step = (v1 - v0) / n_steps as f64;
         let chunk = head.head_weights_per_step();
-        assert_eq!(chunk, 1); // 96 weights, 40 ms = 400 steps of 0.1 ms
+        assert_eq!(chunk, 1); // 96 weights, 60 ms = 600 steps of 0.1 ms
         assert_eq!(head.head_refresh_steps(), C); // H = 6 steps a row
         let dv_max = accel_per_step * (head.head_refresh_steps() as f64 + 1.0);
         let dt = 1e-4;

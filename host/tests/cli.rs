@@ -1326,7 +1326,7 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
     let csv3 = tmp("set_ramp_linear_head.csv");
     let o = ramp_with(&["--blend", "linear-head"], &csv3);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    // the default refresh: the whole cache in at most 40 ms
+    // the default refresh: the whole cache in at most 60 ms
     let head_note = |o: &std::process::Output| {
         let err = String::from_utf8_lossy(&o.stderr);
         let note = err.lines().find(|l| l.contains("linear-head: head cache"));
@@ -1341,7 +1341,7 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         .parse()
         .unwrap();
     // (a small cache, one weight a step, is renewed sooner)
-    assert!(every_ms > 0.0 && every_ms <= 40.1, "{note}");
+    assert!(every_ms > 0.0 && every_ms <= 60.1, "{note}");
     let rows3 = read_rows(&csv3);
     assert_eq!(rows3.len(), rows.len());
     for (a, b) in rows.iter().zip(&rows3) {
@@ -1350,7 +1350,7 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         assert!((a[6] - b[6]).abs() <= 5e-2 * a[6].abs(), "{a:?} vs {b:?}");
     }
     // --head-refresh-ms: a re-blend of the whole cache every step follows the
-    // ramp more closely than every 40 ms: the outputs differ, within 1 %
+    // ramp more closely than every 60 ms: the outputs differ, within 1 %
     let csv4 = tmp("set_ramp_linear_head_fast.csv");
     let dt_ms = rows3.iter().find(|r| r[0] > 0.0).unwrap()[0] * 1e3; // time_s of step 1
     let every_step = format!("{dt_ms}");

@@ -24,7 +24,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use railgreen_core::{Kernel, State, Storage, Table};
+use railgreen_core::{Kernel, SpeedBlend, State, Storage, Table};
 use railgreen_precompute::table::build::BuildReport;
 use railgreen_precompute::table::scenario::Scenario;
 use railgreen_precompute::table::writer::{TableSpec, encode_table};
@@ -588,61 +588,107 @@ fn firmware_estimator_matches_host_bit_for_bit() {
     }
 }
 
-/// Issue 14's budget for a speed step: 1.2× the constant-speed step. On the
-/// paper set at 50 m/s the M7 measures nearest 13,157 and linear heads
-/// (the default 40 ms refresh) 13,317 instructions against the constant
-/// step's 11,254: 1.169× and 1.183× (BENCHMARKS §11).
+/// Issue 14's budget for a speed step: 1.2× the constant-speed step
+/// (BENCHMARKS §11 for the measured ratios).
 const SPEED_STEP_BUDGET: f64 = 1.2;
 
 /// The speed-scheduled kernel on the M7: a set of the two paper tables
 /// (20 and 80 m/s) in flash, stepped at 50 m/s (both bracket tails live),
-/// bit for bit with the host's `SpeedKernel` for both outputs, and the fixed
+/// bit for bit with the host's `SpeedKernel` for every blend, and the
 /// instruction count of each against the constant-speed step on the 20 m/s
-/// table: the nearest output and linear heads from the cache (`LinearHead`,
-/// primed before the counted steps) within issue 14's 1.2×; the linear one
-/// (two tables' dot products) measured, bounded by 2.2× as a regression
-/// guard, the cached heads with both tails (`LinearCached`, measured
-/// 1.495×) by 1.6×, and with the tails' modes below 1.5 kHz blended
-/// (`LinearLowModes`, measured 1.236×) by 1.3×. Linear heads' steps
-/// re-blend the same number of weights each, but a chunk that wraps at the
-/// cache's end (or, for i16 heads, crosses a row) costs a few instructions
-/// more: its count is the largest, the spread bounded.
+/// table: the nearest output, linear heads from the cache (`LinearHead`)
+/// and those heads with the tails' modes below 1.5 kHz blended
+/// (`LinearLowModes`) within issue 14's 1.2×; the linear one (two tables'
+/// dot products) bounded by 2.2× and the cached heads with both tails
+/// (`LinearCached`) by 1.6× as regression guards.
 #[test]
 #[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test --workspace --test integration -- --ignored firmware::`"]
 fn firmware_speed_kernel_matches_host_within_the_step_budget() {
-    use railgreen_core::{HeapSpeedState, SpeedBlend, SpeedKernel, TableSet};
     let (slow, _) = paper_table(20.0);
     let (fast, _) = paper_table(80.0);
-    let set = railgreen_precompute::table::set::encode_table_set(&[slow.clone(), fast])
-        .expect("table set");
+    speed_steps_within(
+        &[slow.clone(), fast],
+        &slow,
+        &[
+            (Variant::Speed, SpeedBlend::Nearest, SPEED_STEP_BUDGET),
+            (Variant::SpeedLinear, SpeedBlend::Linear, 2.2),
+            (
+                Variant::SpeedLinearHead,
+                SpeedBlend::LinearHead,
+                SPEED_STEP_BUDGET,
+            ),
+            (Variant::SpeedLinearCached, SpeedBlend::LinearCached, 1.6),
+            (
+                Variant::SpeedLinearLowModes,
+                SpeedBlend::LinearLowModes,
+                SPEED_STEP_BUDGET,
+            ),
+        ],
+    );
+}
+
+/// The set issue 14's random loads need (12 tables 7.3 m/s apart, i16
+/// heads, BENCHMARKS §11) at one of its brackets of 62-mode tables, 60.9
+/// and 68.2 m/s, stepped midway: `LinearLowModes` and `LinearHead` bit
+/// for bit with the host and within 1.2× the constant-speed step of the
+/// 60.9 m/s table stored as f32 (the cheaper storage's step: the i16
+/// table's own is dearer).
+#[test]
+#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test --workspace --test integration -- --ignored firmware::`"]
+fn firmware_speed_kernel_on_an_i16_bracket_within_the_step_budget() {
+    let i16_table = |v: f64| {
+        let mut scenario = Scenario::paper(v);
+        scenario.accuracy = 1e-2;
+        scenario.storage = Storage::I16;
+        let built = railgreen_tests::build(&railgreen_precompute::Track::paper(), &scenario);
+        built.bytes.bytes().to_vec()
+    };
+    let (constant, _) = paper_table(60.9);
+    speed_steps_within(
+        &[i16_table(60.9), i16_table(68.2)],
+        &constant,
+        &[
+            (
+                Variant::SpeedLinearHead,
+                SpeedBlend::LinearHead,
+                SPEED_STEP_BUDGET,
+            ),
+            (
+                Variant::SpeedLinearLowModes,
+                SpeedBlend::LinearLowModes,
+                SPEED_STEP_BUDGET,
+            ),
+        ],
+    );
+}
+
+/// The firmware around the set of `tables` stepped midway between its
+/// first two speeds, for each `(variant, blend, bound)`: bit for bit with
+/// the host's `SpeedKernel`, and its step (the largest count; a blend with
+/// the head cache may vary by a few instructions of bookkeeping) within
+/// `bound` × the constant-speed step on `constant`.
+fn speed_steps_within(
+    tables: &[Vec<u8>],
+    constant: &[u8],
+    variants: &[(Variant, SpeedBlend, f64)],
+) {
+    use railgreen_core::{HeapSpeedState, SpeedKernel, TableSet};
+    let set = railgreen_precompute::table::set::encode_table_set(tables).expect("table set");
     let dir = tempfile::tempdir().expect("temp dir");
-    let (set_path, slow_path) = (dir.path().join("paper.rgs"), dir.path().join("v20.rgt"));
+    let (set_path, constant_path) = (dir.path().join("set.rgs"), dir.path().join("constant.rgt"));
     std::fs::write(&set_path, &set).expect("write set");
-    std::fs::write(&slow_path, &slow).expect("write table");
+    std::fs::write(&constant_path, constant).expect("write table");
     let steps = 100;
     let constant = instructions_per_step(
-        &build_firmware_with(Some(&slow_path), steps, Variant::Kernel),
+        &build_firmware_with(Some(&constant_path), steps, Variant::Kernel),
         steps,
     );
     let aligned = railgreen_precompute::run::simulate::AlignedBytes::new(&set);
     let set = TableSet::from_bytes(aligned.bytes()).expect("set reads back");
     let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    let dt = set.dt_s();
-    for (variant, blend, bound) in [
-        (Variant::Speed, SpeedBlend::Nearest, SPEED_STEP_BUDGET),
-        (Variant::SpeedLinear, SpeedBlend::Linear, 2.2),
-        (
-            Variant::SpeedLinearHead,
-            SpeedBlend::LinearHead,
-            SPEED_STEP_BUDGET,
-        ),
-        (Variant::SpeedLinearCached, SpeedBlend::LinearCached, 1.6),
-        (
-            Variant::SpeedLinearLowModes,
-            SpeedBlend::LinearLowModes,
-            1.3,
-        ),
-    ] {
+    let (dt, speeds): (f64, Vec<f64>) = (set.dt_s(), set.speeds_m_per_s().collect());
+    let midway = 0.5 * (speeds[0] + speeds[1]);
+    for &(variant, blend, bound) in variants {
         let elf = build_firmware_with(Some(&set_path), steps, variant);
         let out = run_qemu(&elf, &[]);
         assert!(out.contains(&format!("blend={blend:?}")), "{out}");
@@ -651,7 +697,7 @@ fn firmware_speed_kernel_matches_host_within_the_step_budget() {
             .find_map(|w| w.strip_prefix("travelled_bits="))
             .map(|h| f32::from_bits(u32::from_str_radix(h, 16).expect("hex")))
             .expect("travelled_bits in the header");
-        assert_eq!(travelled, (50.0 * dt) as f32);
+        assert_eq!(travelled, (midway * dt) as f32);
         let (_, lines) = parse_steps(&out, steps);
         let schedule = SpeedKernel::new(&kernels)
             .expect("schedule")
@@ -682,8 +728,9 @@ fn firmware_speed_kernel_matches_host_within_the_step_budget() {
         }
         let ratio = speed as f64 / constant as f64;
         eprintln!(
-            "firmware: speed-scheduled step ({blend:?}) {speed} instructions (least {min}), \
-             constant-speed step {constant} ({ratio:.3}x), {steps} steps bit-identical to host"
+            "firmware: speed-scheduled step ({blend:?}, {speeds:?} m/s at {midway} m/s) {speed} \
+             instructions (least {min}), constant-speed step {constant} ({ratio:.3}x), {steps} \
+             steps bit-identical to host"
         );
         assert!(
             ratio <= bound,

@@ -28,9 +28,11 @@ pub struct SpeedArgs {
     /// the speed at which it entered the tail, those above from one table).
     #[arg(long, default_value = "nearest")]
     pub blend: String,
-    /// With `--blend linear-head` or `linear-cached`: the period (ms) of a full re-blend of the
-    /// head cache at the current speed [default: 40]. A shorter one follows a
-    /// steeper change of speed and costs more per step (P·N·N·H·dt/T weights).
+    /// With `--blend linear-head`, `linear-cached` or `linear-low-modes`: the
+    /// longest period (ms) of a full re-blend of the head cache at the current
+    /// speed [default: 60]. A shorter one follows a steeper change of speed
+    /// and costs more per step (about P·N·N·H·dt/T weights, each step's within
+    /// one row).
     #[arg(long)]
     pub head_refresh_ms: Option<f64>,
     /// The share (0..1) of a table's memory that its tail, entering the

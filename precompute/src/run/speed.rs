@@ -197,7 +197,7 @@ pub struct SpeedOptions {
     /// How the output is taken from the two tables around the current speed.
     pub blend: SpeedBlend,
     /// Period of a full re-blend of the head cache (s) with
-    /// [`SpeedBlend::LinearHead`]; `None`: core's default, 40 ms.
+    /// [`SpeedBlend::LinearHead`]; `None`: core's default, 60 ms.
     pub head_refresh_s: Option<f64>,
     /// Speeds below this (m/s) are a standstill; `None`: only exact zero.
     pub standstill_below_m_per_s: Option<f32>,
