@@ -90,8 +90,10 @@ pub enum SpeedBlend {
     /// weights the samples as they enter the low modes — the full table's
     /// by its speed weight w, the other's by 1 − w — so the full table's
     /// whole tail is one dot product as at constant speed, the other's low
-    /// modes one short one, and a table entering the bracket (at w ≈ 0)
-    /// needs no warm-up. At a constant speed this is `LinearCached`'s
+    /// modes one short one (at the nearer stored phase row: half the work of
+    /// interpolating two, within 2e-4 of the response on the ramps of
+    /// BENCHMARKS §11), and a table entering the bracket (at w ≈ 0) needs no
+    /// warm-up. At a constant speed this is `LinearCached`'s
     /// output; while the speed changes, each sample keeps the weight of the
     /// speed at which it entered the tail. The full table stays as long as
     /// it is in the bracket; when the bracket moves past it, the other
