@@ -96,6 +96,7 @@ fn pairs_json(pairs: &[PairError]) -> Vec<serde_json::Value> {
                 "linear_error_midway": p.linear,
                 "linear_head_error_midway": p.linear_head,
                 "high_tail_difference": p.high_tail_difference,
+                "low_phase_error": p.low_phase,
                 "linear_low_modes_error": p.linear_low_modes,
             })
         })

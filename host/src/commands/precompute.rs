@@ -380,16 +380,27 @@ pub fn speed_report(pairs: &[PairError], loads: &str, accuracy: f64) -> String {
             f64::INFINITY
         };
         // linear-head (linear-low-modes): the tails' half difference (the
-        // high modes' whole one) a grows ∝ step, the linear part b ∝ step²:
-        // the step ratio x with a·x + b·x² = accuracy
-        let step_for = |a: f64| match (a > 0.0, linear > 0.0) {
-            (_, true) => step * (-a + (a * a + 4.0 * linear * accuracy).sqrt()) / (2.0 * linear),
-            (true, false) => step * accuracy / a,
-            (false, false) => f64::INFINITY,
+        // high modes' whole one) a grows ∝ step, the linear part b ∝ step²,
+        // and linear-low-modes' nearer-phase part c not at all: the step
+        // ratio x with c + a·x + b·x² = accuracy (none if c alone exceeds it)
+        let step_for = |a: f64, c: f64| {
+            let target = accuracy - c;
+            match (target > 0.0, a > 0.0, linear > 0.0) {
+                (false, _, _) => 0.0,
+                (true, _, true) => {
+                    step * (-a + (a * a + 4.0 * linear * target).sqrt()) / (2.0 * linear)
+                }
+                (true, true, false) => step * target / a,
+                (true, false, false) => f64::INFINITY,
+            }
         };
-        let linear_head_step = step_for(worst(|p| p.linear_head - p.linear));
+        let linear_head_step = step_for(worst(|p| p.linear_head - p.linear), 0.0);
         let low_modes = worst(|p| p.linear_low_modes);
-        let low_modes_step = step_for(worst(|p| p.linear_low_modes - p.linear));
+        let low_phase = worst(|p| p.low_phase);
+        let low_modes_step = step_for(
+            worst(|p| p.linear_low_modes - p.linear - p.low_phase),
+            low_phase,
+        );
         text += &format!(
             "\n  worst: nearest {nearest:.2e}, linear {linear:.2e}, linear-head {linear_head:.2e}, \
              linear-low-modes {low_modes:.2e} at steps ≤ {step:.2} m/s; for --accuracy {accuracy:.0e} \
@@ -417,6 +428,7 @@ mod tests {
             linear,
             linear_head: linear + 0.5 * tail,
             high_tail_difference: 0.25 * tail,
+            low_phase: 0.0,
             linear_low_modes: linear + 0.25 * tail,
         }
     }
@@ -438,5 +450,17 @@ mod tests {
         assert!(text.contains("≤ 20.00 m/s (linear-head)"), "{text}");
         assert!(text.contains("≤ 40.00 m/s (linear-low-modes)"), "{text}");
         assert!(text.contains("≤ inf m/s (linear)"), "{text}");
+        // linear-low-modes' nearer-phase part c = 1e-3 does not scale:
+        // c + a·x + b·x² = 1e-2 with a = 3e-3, b = 4e-3: x = 1.1712
+        let phased = |c: f64| PairError {
+            low_phase: c,
+            linear_low_modes: 4e-3 + 3e-3 + c,
+            ..pair(2e-2, 4e-3, 1.2e-2)
+        };
+        let text = speed_report(&[phased(1e-3)], "1067 Hz", 1e-2);
+        assert!(text.contains("≤ 11.71 m/s (linear-low-modes)"), "{text}");
+        // c alone over the accuracy: no step meets it
+        let text = speed_report(&[phased(1.2e-2)], "1067 Hz", 1e-2);
+        assert!(text.contains("≤ 0.00 m/s (linear-low-modes)"), "{text}");
     }
 }

@@ -259,10 +259,17 @@ pub struct PairError {
     /// The part of `tail_difference` in the tails' modes above the split
     /// frequency ([`ResponseParts::tail_high`]).
     pub high_tail_difference: f64,
+    /// The part of `linear_low_modes` from reading the other table's low
+    /// modes at the nearer stored phase instead of between two: 1/√12 of
+    /// their change from one stored phase to the next (the RMS over a bay of
+    /// the nearer phase's error), the larger of the pair's two tables. It
+    /// does not shrink with the speed step.
+    pub low_phase: f64,
     /// Estimated error of `SpeedBlend::LinearLowModes` (the tails' modes
     /// below the split blended, those above from one table): the linear
     /// estimate plus the high modes' whole difference (an upper bound over
-    /// the bracket: the table that runs its whole tail may be the farther one).
+    /// the bracket: the table that runs its whole tail may be the farther
+    /// one) plus `low_phase`.
     pub linear_low_modes: f64,
 }
 
@@ -391,6 +398,29 @@ pub fn speed_errors_over(
             .collect();
         ratio(&diff, &harmonic[b], n, group)
     };
+    // Table b's low modes' change from each stored phase to the next, 1/√12
+    // of it against its whole response: the nearer phase's RMS error.
+    let low_phase = |b: usize| {
+        let phases = tables[b].n_phases().max(1);
+        let stride = n * group;
+        let low: Vec<Complex64> = parts[b]
+            .tail
+            .iter()
+            .zip(&parts[b].tail_high)
+            .map(|(t, h)| t - h)
+            .collect();
+        let step: Vec<Complex64> = low
+            .chunks(phases * stride)
+            .flat_map(|block| {
+                (0..phases * stride).map(move |j| {
+                    let next = ((j / stride + 1) % phases) * stride + j % stride;
+                    block.get(next).copied().unwrap_or_default()
+                        - block.get(j).copied().unwrap_or_default()
+                })
+            })
+            .collect();
+        ratio(&step, &harmonic[b], n, group) / 12f64.sqrt()
+    };
     let stat: Vec<Vec<Complex64>> = tables.iter().map(|t| table_response(t, 0.0)).collect();
     // Curvature at interior speed b: second divided difference times h²/8 of each pair.
     let curvature = |b: usize, h: f64| -> f64 {
@@ -420,6 +450,7 @@ pub fn speed_errors_over(
                 }
             };
             let high = part_difference(b, |r| &r.tail_high);
+            let phase = low_phase(b).max(low_phase(b + 1));
             PairError {
                 speeds_m_per_s: (speeds[b], speeds[b + 1]),
                 harmonic_difference: difference,
@@ -430,7 +461,8 @@ pub fn speed_errors_over(
                 linear,
                 linear_head: linear + 0.5 * part_difference(b, |r| &r.tail),
                 high_tail_difference: high,
-                linear_low_modes: linear + high,
+                low_phase: phase,
+                linear_low_modes: linear + high + phase,
             }
         })
         .collect()
@@ -456,6 +488,17 @@ mod tests {
 
     /// [`table`] with head weight j (`[p][k][i][l]` order, 8 lags) given.
     fn table_with(speed_m_per_s: f64, tail_scale: f64, weight: impl Fn(usize) -> f64) -> Vec<u8> {
+        table_with_tail(speed_m_per_s, weight, |j| {
+            tail_scale * 1e-10 * (j as f64 * 0.91).cos()
+        })
+    }
+
+    /// [`table_with`] with tail coefficient j (`[p][k][i][a_0, a_1, b_0, b_1]`) given.
+    fn table_with_tail(
+        speed_m_per_s: f64,
+        weight: impl Fn(usize) -> f64,
+        coefficient: impl Fn(usize) -> f64,
+    ) -> Vec<u8> {
         let spec = TableSpec {
             n_loads: 2,
             n_phases: 2,
@@ -474,11 +517,60 @@ mod tests {
         let weights: Vec<f64> = (0..rows * 8).map(weight).collect();
         let tail = TailModes {
             poles: POLES.to_vec(),
-            coefficients: (0..rows * 4)
-                .map(|j| tail_scale * 1e-10 * (j as f64 * 0.91).cos())
-                .collect(),
+            coefficients: (0..rows * 4).map(coefficient).collect(),
         };
         encode_table_with_tail(&spec, &weights, &tail).unwrap()
+    }
+
+    /// The nearer phase's part of linear-low-modes' estimate is the low
+    /// modes' change from one stored phase to the next: none when they do
+    /// not change, else 1/√12 of that change against the response (worst
+    /// receiver), computed here from the response parts directly.
+    #[test]
+    fn the_nearer_phase_costs_the_low_modes_change_between_phases() {
+        let heads = |j: usize| 1e-9 * (1.0 + (j as f64 * 0.37).sin());
+        // row r = (p·2 + k)·2 + i: the phase p = r / 4 scales it by 1 + δ·p
+        let tail = |delta: f64| {
+            move |j: usize| {
+                let (r, c) = (j / 4, j % 4);
+                1e-10 * ((r % 4) as f64 * 0.91 + c as f64).cos() * (1.0 + delta * (r / 4) as f64)
+            }
+        };
+        let f_hz = 300.0;
+        for delta in [0.0, 0.2] {
+            let bytes = [20.0, 30.0].map(|v| table_with_tail(v, heads, tail(delta)));
+            let set = encode_table_set(&bytes).unwrap();
+            let set = AlignedBytes::new(&set);
+            let set = TableSet::from_bytes(set.bytes()).unwrap();
+            let (in_phase, independent) = (
+                speed_errors(&set, f_hz)[0].low_phase,
+                random_load_speed_errors(&set)[0].low_phase,
+            );
+            // mode 0 (700 Hz) is low, mode 1 (3.0 kHz) high; P = 2
+            let one = AlignedBytes::new(&bytes[0]);
+            let parts = table_response_parts(&Table::from_bytes(one.bytes()).unwrap(), f_hz);
+            let (whole, n) = (parts.whole(), 2);
+            let low = |p: usize, k: usize| parts.tail[p * n + k] - parts.tail_high[p * n + k];
+            let expected = (0..n)
+                .map(|k| {
+                    let change: f64 = (0..2)
+                        .map(|p| (low((p + 1) % 2, k) - low(p, k)).norm_sqr())
+                        .sum();
+                    let size: f64 = (0..2).map(|p| whole[p * n + k].norm_sqr()).sum();
+                    (change / size).sqrt() / 12f64.sqrt()
+                })
+                .fold(0.0, f64::max);
+            if delta == 0.0 {
+                assert_eq!((in_phase, independent), (0.0, 0.0));
+            } else {
+                assert!(expected > 1e-3, "{expected:e}");
+                assert!(
+                    (in_phase - expected).abs() <= 1e-12 * expected,
+                    "{in_phase:e} vs {expected:e}"
+                );
+                assert!(independent > 1e-3, "{independent:e}");
+            }
+        }
     }
 
     #[test]
@@ -548,8 +640,11 @@ mod tests {
         // linear-low-modes keeps the high one's whole difference
         let high = tails.high_tail_difference;
         assert!(high > 1e-4 && high < tails.tail_difference, "{tails:?}");
-        assert!((tails.linear_low_modes - high).abs() < 1e-15);
-        assert_eq!(heads.linear_low_modes, 0.0);
+        // the tail's coefficients vary with the phase: the nearer phase costs
+        // the same in both pairs, whose tails share their low modes' phase change
+        assert!(tails.low_phase > 0.0 && heads.low_phase > 0.0, "{tails:?}");
+        assert!((tails.linear_low_modes - high - tails.low_phase).abs() < 1e-15);
+        assert_eq!(heads.linear_low_modes, heads.low_phase);
     }
 
     /// Heads that differ by +δ from the own load and −δ from the other:
