@@ -665,6 +665,35 @@ fn random_loads_at(
     e
 }
 
+/// `LinearLowModes`' worst place for its nearer-phase reading: a ramp
+/// through the 60.9 / 68.2 m/s bracket of [`LINEAR_NODES_I16`] (20 m/s²
+/// from 61.2 m/s) that holds at 67.9 m/s, near the upper node, where the
+/// lower table still runs its whole tail and the upper one carries almost
+/// all of the low modes, read at the nearer stored phase (the speed-step
+/// report's `low_phase_error`, 2.5e-3 for random loads, is this share's
+/// bound). Random 50–1200 Hz loads, measured over the hold, against the
+/// direct convolution; `LinearLowModes` held to 1 %. `--ignored` (minutes).
+#[test]
+#[ignore]
+fn linear_low_modes_near_a_node_with_the_farther_table_full_against_direct() {
+    let set = set_stored(&[60.9, 68.2], 1067.0, 32.0, Storage::I16);
+    let random = random_band(1.0 / (32.0 * 1067.0), 7);
+    let loads: [&dyn Fn(usize, usize) -> f64; 1] = [&random];
+    let profile = ramp(61.2, 67.9, 20.0); // at 67.9 m/s from 0.335 s
+    let mut e = against_direct(&set, &profile, &loads, 0.25, 32, (0.45, 0.85));
+    let e = e.swap_remove(0);
+    report(
+        "61.2 -> 67.9 m/s at 20 m/s^2, held (60.9/68.2), random 50..1200 Hz, vs direct",
+        &e,
+    );
+    for (blend, x) in &e {
+        assert!(x.iter().all(|v| v.is_finite()), "{blend:?}: {x:?}");
+        if *blend == SpeedBlend::LinearLowModes {
+            assert!(x.iter().all(|&v| v < 1e-2), "{blend:?}: {x:?}");
+        }
+    }
+}
+
 /// Constant speeds midway between every pair of neighbouring nodes of the
 /// 2 MiB set, where the speed-step report's estimate of `LinearHead` is
 /// largest (up to 1.05e-2, the linear estimate plus half the tails'
