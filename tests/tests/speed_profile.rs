@@ -561,24 +561,28 @@ fn flash_set_ramps_1067hz_n2_against_direct() {
     assert!(over.is_empty(), "LinearHead over 1 %: {over:?}");
 }
 
-/// Nodes of a 10..90 m/s set for `SpeedBlend::Linear` under independent
-/// random loads at `--accuracy 1e-2`: 7.3 m/s apart, where the speed-step
-/// report's broadband estimate for independent loads is 5.8e-3 midway (it
-/// asks for ≤ 9.6 m/s); 12 tables with i16 heads, 1,642,980 bytes.
-const LINEAR_NODES_I16: [f64; 12] = [
-    10.0, 17.3, 24.5, 31.8, 39.1, 46.4, 53.6, 60.9, 68.2, 75.5, 82.7, 90.0,
+/// Nodes of a 10..90 m/s set for `SpeedBlend::Linear` and `LinearLowModes`
+/// under independent random loads at `--accuracy 1e-2`: ≤ 7.13 m/s apart,
+/// where the speed-step report's broadband estimate for independent loads is
+/// ≤ 5.7e-3 (linear) and 8.9e-3 (linear-low-modes) midway; 13 tables with
+/// i16 heads, 1,687,524 bytes. Chosen so that every table's tail fit has 61
+/// or 62 modes (the fit's count is erratic in speed: 24.5 m/s fits with 82,
+/// 46.4 m/s with 124, BENCHMARKS §11 stop 29), so that every bracket costs
+/// the same.
+const LINEAR_NODES_I16: [f64; 13] = [
+    10.0, 16.67, 23.8, 30.0, 36.67, 43.0, 50.0, 56.67, 63.33, 70.0, 76.67, 83.33, 90.0,
 ];
 
 /// [`flash_set_ramps_1067hz_n2_against_direct`] on the set of
 /// [`LINEAR_NODES_I16`], `LinearCached` (the blend for it: `Linear`'s output
 /// at 1.5× rather than 2.9× the step with i16 heads) with entering tails used
-/// after a quarter of their memory, held to 1 %. `--ignored` (11 minutes).
-/// Measured (stop 26, BENCHMARKS §11): harmonic ≤ 5.38e-3, random ≤ 7.15e-3
+/// after a quarter of their memory, held to 1 %. `--ignored` (about 25 minutes).
+/// On stop 26's 12 nodes (BENCHMARKS §11): harmonic ≤ 5.38e-3, random ≤ 7.15e-3
 /// on all four ramps; with the whole memory as warm-up the steep braking's
 /// random loads were 1.25e-2 (a node crossed every 0.18 s at 40 m/s², about
 /// one memory: the entering tail was never used). `LinearLowModes`
 /// (`LinearCached`'s output with the modes above 1.5 kHz from one table, at
-/// 1.24× the constant step) is held to the same.
+/// ≤ 1.2× the constant step on the M7) is held to the same.
 #[test]
 #[ignore]
 fn linear_set_ramps_1067hz_n2_against_direct() {
@@ -666,7 +670,7 @@ fn random_loads_at(
 }
 
 /// `LinearLowModes`' worst place for its nearer-phase reading: a ramp
-/// through the 60.9 / 68.2 m/s bracket of [`LINEAR_NODES_I16`] (20 m/s²
+/// through the 60.9 / 68.2 m/s bracket of stop 26's 12-node set (20 m/s²
 /// from 61.2 m/s) that holds at 67.9 m/s, near the upper node, where the
 /// lower table still runs its whole tail and the upper one carries almost
 /// all of the low modes, read at the nearer stored phase (the speed-step
@@ -854,7 +858,8 @@ fn flash_set_widest_gap_random_loads_against_direct() {
     }
 }
 
-/// The brackets of [`LINEAR_NODES_I16`] around its 124-mode 46.4 m/s table,
+/// The brackets of stop 26's 12-node set (7.3 m/s apart) around its
+/// 124-mode 46.4 m/s table,
 /// at their midway speeds 42.75 and 50 m/s, random 50–1200 Hz loads against
 /// the direct convolution: `LinearLowModes` held to 1 %. That table's tail
 /// has a 17 kHz and a 0 Hz mode of 0.19 of the response each that cancel;
