@@ -633,8 +633,9 @@ impl<'t> Kernel<'t> {
     /// of rows (p, k, i) — the second table's share of a split speed blend,
     /// whose states carry their speed weight. One row, not two interpolated
     /// in phase: the caller passes the nearer one (half the work; the
-    /// share's phase error is within 2e-4 of the response on the ramps of
-    /// BENCHMARKS §11).
+    /// share's phase error adds ≤ 2e-4 of the response on the ramps of
+    /// BENCHMARKS §11 and ≈ 2e-3 where it carries all the low modes, near a
+    /// node; the speed-step report's `low_phase_error` bounds it).
     #[inline(always)]
     pub(crate) fn add_low_tail_history(
         &self,

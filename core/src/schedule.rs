@@ -91,8 +91,8 @@ pub enum SpeedBlend {
     /// by its speed weight w, the other's by 1 − w — so the full table's
     /// whole tail is one dot product as at constant speed, the other's low
     /// modes one short one (at the nearer stored phase row: half the work of
-    /// interpolating two, within 2e-4 of the response on the ramps of
-    /// BENCHMARKS §11), and a table entering the bracket (at w ≈ 0) needs no
+    /// interpolating two, for ≤ 2e-4 of the response on the ramps of
+    /// BENCHMARKS §11 and ≈ 2e-3 held near a node), and a table entering the bracket (at w ≈ 0) needs no
     /// warm-up. At a constant speed this is `LinearCached`'s
     /// output; while the speed changes, each sample keeps the weight of the
     /// speed at which it entered the tail. The full table stays as long as

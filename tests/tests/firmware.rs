@@ -627,9 +627,9 @@ fn firmware_speed_kernel_matches_host_within_the_step_budget() {
     );
 }
 
-/// The set issue 14's random loads need (12 tables 7.3 m/s apart, i16
-/// heads, BENCHMARKS §11) at one of its brackets of 62-mode tables, 60.9
-/// and 68.2 m/s, stepped midway: `LinearLowModes` and `LinearHead` bit
+/// A bracket of like (62- and 61-mode) i16 tables of stop 26's 12-node set
+/// for random loads (7.3 m/s apart, BENCHMARKS §11), 60.9 and 68.2 m/s,
+/// stepped midway: `LinearLowModes` and `LinearHead` bit
 /// for bit with the host and within 1.2× the constant-speed step of the
 /// 60.9 m/s table stored as f32 (the cheaper storage's step: the i16
 /// table's own is dearer).
