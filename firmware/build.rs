@@ -2,9 +2,11 @@
 //! embeds the table named by `RAILGREEN_TABLE` (default `tables/small.rgt`):
 //! copies it to `OUT_DIR/table.rgt` and writes its shape (N, P, R = 2·H, M)
 //! and the step count (`RAILGREEN_STEPS`, default 300) to `OUT_DIR/shape.rs`,
-//! with the `linear-head` refresh period `RAILGREEN_HEAD_REFRESH_MS` (ms, default core's).
-//! A table set (`.rgs`, for the feature `speed`) is embedded whole; its
-//! shape is its first table's, M the most modes of any, S its speed count.
+//! with the head cache's refresh period `RAILGREEN_HEAD_REFRESH_MS` (ms, default core's).
+//! A table set (`.rgs`) is embedded whole and sets the cfg `railgreen_set`;
+//! its shape is its first table's, M the most modes of any, S its speed
+//! count, its blend `RAILGREEN_BLEND` (`interpolated`, the default, or
+//! `nearest`) and C the head cache that blend needs (P·N·N·H or 0).
 use std::{env, fs, path::PathBuf};
 
 fn u32_at(b: &[u8], o: usize) -> u32 {
@@ -19,11 +21,25 @@ fn main() {
     println!("cargo:rerun-if-env-changed=RAILGREEN_TABLE");
     println!("cargo:rerun-if-env-changed=RAILGREEN_STEPS");
     println!("cargo:rerun-if-env-changed=RAILGREEN_HEAD_REFRESH_MS");
+    println!("cargo:rerun-if-env-changed=RAILGREEN_BLEND");
+    println!("cargo::rustc-check-cfg=cfg(railgreen_set)");
     let table = env::var("RAILGREEN_TABLE").unwrap_or_else(|_| "tables/small.rgt".into());
     println!("cargo:rerun-if-changed={table}");
     let bytes = fs::read(&table).unwrap_or_else(|e| panic!("RAILGREEN_TABLE={table}: {e}"));
-    // A table set (feature `speed`): the shape of its first table, the most modes of any.
+    // A table set: the shape of its first table, the most modes of any.
     let is_set = bytes.len() >= 32 && &bytes[..8] == b"RAILGRS\0";
+    if is_set {
+        assert!(
+            env::var_os("CARGO_FEATURE_ESTIMATOR").is_none(),
+            "RAILGREEN_TABLE={table}: the estimator build takes a single table (.rgt), not a set"
+        );
+        println!("cargo:rustc-cfg=railgreen_set");
+    }
+    let (blend, cached) = match env::var("RAILGREEN_BLEND").as_deref() {
+        Ok("interpolated") | Err(_) => ("Interpolated", true),
+        Ok("nearest") => ("Nearest", false),
+        Ok(other) => panic!("RAILGREEN_BLEND={other}: expected interpolated or nearest"),
+    };
     let tables: Vec<&[u8]> = if is_set {
         (0..u32_at(&bytes, 16) as usize)
             .map(|s| {
@@ -52,7 +68,7 @@ fn main() {
         .ok()
         .map(|s| s.parse().expect("RAILGREEN_STEPS: a step count"))
         .unwrap_or(300);
-    // `linear-head`'s refresh period (ms), or core's default
+    // the head cache's refresh period (ms), or core's default
     let refresh = match env::var("RAILGREEN_HEAD_REFRESH_MS") {
         Ok(ms) => {
             let ms: f64 = ms
@@ -76,10 +92,15 @@ fn main() {
              /// Tail modes M of the embedded table.\npub const M: usize = {m};\n\
              /// Steps run.\npub const STEPS: u64 = {steps};\n\
              /// Tables embedded (a table set has several).\npub const S: usize = {};\n\
-             /// `linear-head`: the head cache's refresh period, s (None: core's default).\n\
-             pub const HEAD_REFRESH_S: Option<f64> = {refresh};\n",
+             /// The head cache's refresh period, s (None: core's default).\n\
+             pub const HEAD_REFRESH_S: Option<f64> = {refresh};\n\
+             /// A table set's blend.\n\
+             pub const BLEND: railgreen_core::SpeedBlend = railgreen_core::SpeedBlend::{blend};\n\
+             /// Head cache values of that blend (P·N·N·H, or 0 if it keeps none).\n\
+             pub const C: usize = {cache};\n",
             2 * h,
-            tables.len()
+            tables.len(),
+            cache = if cached { p * n * n * h } else { 0 },
         ),
     )
     .expect("write shape.rs");

@@ -14,8 +14,7 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use railgreen_core::{
-    Coupling, Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, SpeedState, State, Storage, Table,
-    Wheel,
+    Coupling, Kernel, SpeedBlend, SpeedKernel, SpeedState, State, Storage, Table, Wheel,
 };
 use std::hint::black_box;
 use std::time::Duration;
@@ -320,12 +319,16 @@ fn speed_schedule(c: &mut Criterion) {
         })
     });
     let schedule = SpeedKernel::new(&kernels).expect("schedule");
+    // The interpolated blend keeps a head cache of P·N·N·H = 32768 values,
+    // re-blended a fixed chunk per step and primed by the warm-up steps; the
+    // reference blend (both tables' whole outputs) for scale.
     for (name, blend) in [
         ("nearest", SpeedBlend::Nearest),
-        ("linear", SpeedBlend::Linear),
+        ("interpolated", SpeedBlend::Interpolated),
+        ("reference", SpeedBlend::Reference),
     ] {
         let schedule = schedule.with_blend(blend);
-        let mut s: Box<SpeedState<2, 512, 62>> =
+        let mut s: Box<SpeedState<2, 512, 62, 32768>> =
             Box::new(SpeedState::new(&schedule).expect("shape"));
         // 24.5 m/s: bracket (20, 30), both tails live and warm
         let travelled = (24.5 * DT) as f32;
@@ -341,23 +344,6 @@ fn speed_schedule(c: &mut Criterion) {
             })
         });
     }
-    // Heads linear in speed from the state's cache (P·N·N·H = 32768 values),
-    // re-blended a fixed chunk per step; primed by the warm-up steps.
-    let schedule = schedule.with_blend(SpeedBlend::LinearHead);
-    let mut s: Box<SpeedHeadState<2, 512, 62, 32768>> =
-        Box::new(SpeedHeadState::new(&schedule).expect("shape"));
-    let travelled = (24.5 * DT) as f32;
-    for j in 0..8000 {
-        s.step(&schedule, loads::<2>(j), travelled)
-            .expect("in range");
-    }
-    g.bench_function("linear_head", |b| {
-        let mut j = 0u32;
-        b.iter(|| {
-            j = j.wrapping_add(1);
-            s.step(&schedule, black_box(loads::<2>(j)), black_box(travelled))
-        })
-    });
     g.finish();
 }
 

@@ -599,7 +599,7 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
 /// let set = TableSet::from_bytes(&SET.0)?;
 /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
 /// let schedule = SpeedKernel::new(&kernels)?;
-/// let mut storage = SpeedState::<1, 4, 1>::new(&schedule)?;
+/// let mut storage = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
 /// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
 /// // in static equilibrium at 12 m/s (1.2 mm per tick)
 /// let mut c = SpeedCoupling::new(schedule, storage.view(), [wheel], [0.0], 1.2e-3)?;
@@ -658,7 +658,7 @@ impl<'k, 't, 's, const N: usize> SpeedCoupling<'k, 't, 's, N> {
     /// let set = TableSet::from_bytes(&SET.0)?; // 10 and 20 m/s, dt = 0.1 ms
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
     /// let schedule = SpeedKernel::new(&kernels)?;
-    /// let mut storage = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// let mut storage = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
     /// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// // 30 m/s is outside the set
     /// let e = SpeedCoupling::new(schedule, storage.view(), [wheel], [0.0], 3e-3).err();
@@ -699,7 +699,7 @@ impl<'k, 't, 's, const N: usize> SpeedCoupling<'k, 't, 's, N> {
     /// # use railgreen_core::{Kernel, SpeedCoupling, SpeedKernel, SpeedState, TableSet, Wheel};
     /// # let set = TableSet::from_bytes(&SET.0)?;
     /// # let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// # let mut storage = SpeedState::<1, 4, 1>::new(&SpeedKernel::new(&kernels)?)?;
+    /// # let mut storage = SpeedState::<1, 4, 1, 4>::new(&SpeedKernel::new(&kernels)?)?;
     /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// let c = SpeedCoupling::new(SpeedKernel::new(&kernels)?, storage.view(), [wheel], [0.0], 1.2e-3)?;
     /// assert_eq!(c.schedule().kernels().len(), 2);
@@ -734,7 +734,7 @@ impl<'k, 't, 's, const N: usize> SpeedCoupling<'k, 't, 's, N> {
     /// # use railgreen_core::{Kernel, SpeedCoupling, SpeedKernel, SpeedState, TableSet, Wheel};
     /// # let set = TableSet::from_bytes(&SET.0)?;
     /// # let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// # let mut storage = SpeedState::<1, 4, 1>::new(&SpeedKernel::new(&kernels)?)?;
+    /// # let mut storage = SpeedState::<1, 4, 1, 4>::new(&SpeedKernel::new(&kernels)?)?;
     /// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// let c = SpeedCoupling::new(SpeedKernel::new(&kernels)?, storage.view(), [wheel], [0.0], 1.2e-3)?;
     /// // at rest: the rail's static deflection plus the Hertz compression

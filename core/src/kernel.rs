@@ -332,20 +332,6 @@ pub(crate) struct Parts<'a> {
     pub(crate) cursor: Cursor,
 }
 
-impl Parts<'_> {
-    /// The same ring with no tail recursions: a history over the head alone.
-    #[inline(always)]
-    pub(crate) fn without_tails(&self) -> Parts<'_> {
-        Parts {
-            ring: self.ring,
-            ring_len: self.ring_len,
-            modes: &[],
-            mode_capacity: 0,
-            cursor: self.cursor,
-        }
-    }
-}
-
 /// Whether a state of `loads` rings of `ring_len` samples and `mode_capacity`
 /// modes per load fits a configuration of `[N, H, M]`; else the mismatch.
 pub(crate) fn fit_shape(
@@ -616,26 +602,12 @@ impl<'t> Kernel<'t> {
         self.history_by(s, rows, k, |_, r0, r1, past| self.head_dots(r0, r1, past))
     }
 
-    /// The tails' part of [`Self::history_at`]: Σ_i the tail dots of rows
-    /// (p0, k, i) and (p1, k, i), interpolated in phase (m).
-    #[inline(always)]
-    pub(crate) fn tail_history_at(
-        &self,
-        s: &Parts<'_>,
-        rows: (usize, usize, f32),
-        k: usize,
-    ) -> f32 {
-        self.history_by(s, rows, k, |_, _, _, _| (0.0, 0.0))
-    }
-
     /// Adds to `history` (N, m) this table's tail modes below `count` at
     /// phase row `p`: under load k, `Σ_i Σ_{m<count} a_m Re s_m + b_m Im s_m`
     /// of rows (p, k, i) — the second table's share of a split speed blend,
     /// whose states carry their speed weight. One row, not two interpolated
     /// in phase: the caller passes the nearer one (half the work; the
-    /// share's phase error adds ≤ 2e-4 of the response on the ramps of
-    /// BENCHMARKS §11 and ≈ 2e-3 where it carries all the low modes, near a
-    /// node; the speed-step report's `low_phase_error` bounds it).
+    /// speed-step report's `low_phase_error` bounds the share's phase error).
     #[inline(always)]
     pub(crate) fn add_low_tail_history(
         &self,
@@ -747,20 +719,6 @@ impl<'t> Kernel<'t> {
             + loads.iter().enumerate().fold(0.0, |s, (i, p)| {
                 s + (g * self.lag0(p0, k, i) + f * self.lag0(p1, k, i)) * p
             })
-    }
-
-    /// [`Self::response_at`] with the head (lag 0 included) from the cache
-    /// slots `heads` of p0 and p1 ([`Self::cached_history_at`]).
-    #[inline(always)]
-    pub(crate) fn cached_response_at(
-        &self,
-        s: &Parts<'_>,
-        rows: (usize, usize, f32),
-        heads: (&[f32], &[f32]),
-        loads: &[f32],
-        k: usize,
-    ) -> f32 {
-        self.cached_history_at(s, rows, heads, k) + self.cached_instant_at(rows, heads, loads, k)
     }
 
     /// The current `loads` times the lag-0 weights of load `k` in the

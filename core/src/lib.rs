@@ -31,9 +31,7 @@ pub use kernel::HeapState;
 pub use kernel::{Cursor, Kernel, State, StateView};
 #[cfg(feature = "std")]
 pub use schedule::HeapSpeedState;
-pub use schedule::{
-    SpeedBlend, SpeedCursor, SpeedHeadState, SpeedKernel, SpeedState, SpeedStateView, SpeedStep,
-};
+pub use schedule::{SpeedBlend, SpeedCursor, SpeedKernel, SpeedState, SpeedStateView, SpeedStep};
 pub use source::{Constant, Harmonic, LoadSource};
 pub use table::{Header, Modes, Payload, Row, Storage, Table};
 pub use table_set::TableSet;

@@ -12,19 +12,15 @@
 //!   V_b ≤ v ≤ V_{b+1}.
 //!
 //! The state keeps the tail recursions of the two bracket tables up to date
-//! (their poles differ, so each table has its own). The output is that of the
-//! table nearest to v ([`SpeedBlend::Nearest`], the cost of a constant-speed
-//! step plus one tail update), or the two blended linearly in v
-//! ([`SpeedBlend::Linear`], about twice the cost), or heads linear in v from
-//! a cache of the whole blended head in the state, re-blended round-robin,
-//! with the nearer table's tail ([`SpeedBlend::LinearHead`], the cost of
-//! `Nearest` plus a fixed share of the head re-blended each step), or those
-//! cached heads with both tails blended linearly ([`SpeedBlend::LinearCached`],
-//! `LinearHead` plus a second tail dot product). A table
-//! that enters the
-//! bracket mid-run starts with an empty tail; until it has seen its whole
-//! memory it is used only if the other bracket table is no better off
-//! ([`SpeedStep::tail_warm`] says so).
+//! (their poles differ, so each table has its own). The output is
+//! interpolated in v between them ([`SpeedBlend::Interpolated`], the
+//! default, at about the cost of one table's step) or taken from the table
+//! nearest to v ([`SpeedBlend::Nearest`], the cheapest); a third blend,
+//! [`SpeedBlend::Reference`], blends both tables' whole outputs at twice
+//! the cost and serves the tests as the reference. A table that enters the
+//! bracket mid-run starts with an empty tail; `Nearest` and `Reference`
+//! use it only once it has seen its memory, unless the other bracket table
+//! is no better off ([`SpeedStep::tail_warm`] says so).
 //!
 //! Range ends: a speed outside `[V_0, V_{S−1}]` (widened by 1e-5 of each
 //! end for the rounding of odometry) is refused with
@@ -38,72 +34,51 @@ use crate::error::KernelError;
 use crate::kernel::{Cursor, Kernel, Parts, fit_shape};
 use crate::table::PHASE_ONE_F32;
 
-/// How the output is taken from the two bracket tables.
+/// How the output is taken from the two tables whose speeds bracket the
+/// train's.
 ///
 /// ```
 /// use railgreen_core::SpeedBlend;
-/// assert_eq!(SpeedBlend::default(), SpeedBlend::Nearest);
+/// assert_eq!(SpeedBlend::default(), SpeedBlend::Interpolated);
 /// ```
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum SpeedBlend {
-    /// The table whose speed is nearest to the step's (one dot product).
-    #[default]
-    Nearest,
-    /// Linear in speed between the two (two dot products).
-    Linear,
-    /// Heads linear in speed, the tail of the nearer warm table (as
-    /// [`Self::Nearest`] picks it; both tails keep running): one dot product.
+    /// Linear in speed between the two tables, at about the cost of one
+    /// table's step: the accurate choice.
     ///
-    /// The head weights `(1 − g)·W_lo + g·W_hi` (g = (v − V_lo)/(V_hi − V_lo),
-    /// so g = 0 and 1 copy a table's weights exactly) of every stored phase
-    /// are kept in a cache of P·N·N·H `f32` in the state
-    /// ([`SpeedStateView::with_head_cache`], [`SpeedHeadState`],
-    /// `HeapSpeedState` (feature `std`)). Every moving step re-blends a
-    /// fixed number of its weights, round-robin, at that step's speed, so
-    /// each weight is renewed once per refresh period T
-    /// ([`SpeedKernel::with_head_refresh_steps`], by default 60 ms) and a
-    /// step costs the same whatever the speed: the speed a weight was
-    /// blended at lags the train's by at most what it gains in T (a·T:
-    /// 0.09 m/s at 1.5 m/s², 2.4 m/s at 40 m/s²). The rate is set by how
-    /// fast the speed changes, not by how fast the phase turns, so it holds
-    /// at any speed of the set. The first moving step after construction, a
-    /// reset or a prefill blends the whole cache (P·N·N·H weights, once);
-    /// [`SpeedKernel::prime_heads`] does that ahead of a timed loop.
-    LinearHead,
-    /// [`Self::Linear`]'s output with the heads from [`Self::LinearHead`]'s
-    /// cache: the two warm tables' tails blended linearly in v, the head
-    /// one dot product on the cache (the cost of `LinearHead` plus one tail
-    /// dot). For loads independent at the wheels, whose speed error is in
-    /// the tails; when a bracket table's tail is cold, as `LinearHead`.
-    LinearCached,
-    /// [`Self::LinearCached`]'s output from less work: the cached heads, the
-    /// tails' modes at or below a split frequency
-    /// ([`SpeedKernel::with_tail_split_hz`], by default 1.5 kHz) blended
-    /// linearly in v from both tables, the modes above it from one of them.
+    /// The heads come from a cache in the state of the blended weights
+    /// `(1 − g)·W_lo + g·W_hi` (g = (v − V_lo)/(V_hi − V_lo)) of every
+    /// stored phase, P·N·N·H `f32` ([`SpeedKernel::head_cache_len`]). Every
+    /// moving step re-blends a fixed number of them, round-robin, at that
+    /// step's speed, so each weight is renewed once per refresh period T
+    /// ([`SpeedKernel::with_head_refresh_steps`], by default
+    /// [`DEFAULT_HEAD_REFRESH_S`]) and a step costs the same whatever the
+    /// speed; the speed a weight was blended at lags the train's by at most
+    /// a·T.
     ///
     /// Between neighbouring speeds a tail changes in its low lines (the
-    /// pinned-pinned waves, Doppler-shifted by ±V/(2d)); for loads below
-    /// the split the lines above it hardly change (BENCHMARKS §11). So one
-    /// bracket table, the *full* one, runs its whole tail, and the other
-    /// only its modes below the split (about a quarter of them). The blend
-    /// weights the samples as they enter the low modes — the full table's
-    /// by its speed weight w, the other's by 1 − w — so the full table's
-    /// whole tail is one dot product as at constant speed, the other's low
-    /// modes one short one (at the nearer stored phase row: half the work of
-    /// interpolating two, for ≤ 2e-4 of the response on the ramps of
-    /// BENCHMARKS §11 and ≈ 2e-3 held near a node), and a table entering the bracket (at w ≈ 0) needs no
-    /// warm-up. At a constant speed this is `LinearCached`'s
-    /// output; while the speed changes, each sample keeps the weight of the
-    /// speed at which it entered the tail. The full table stays as long as
-    /// it is in the bracket; when the bracket moves past it, the other
-    /// table becomes the full one and its modes above the split start
-    /// empty (the high lines' share of the history is then missing until
-    /// they fill). Modes decaying faster than [`FAST_MODE_DECAY_PER_S`]
-    /// count as low whatever their frequency. The split takes the leading
-    /// run of such modes (tables list the fast ones first, then the others
-    /// in increasing frequency).
-    LinearLowModes,
+    /// pinned-pinned waves, Doppler-shifted by ±V/(2d)); the lines above
+    /// hardly change. So one bracket table, the *full* one, runs its whole
+    /// tail, and the other only its modes at or below a split frequency
+    /// ([`SpeedKernel::with_tail_split_hz`], by default
+    /// [`DEFAULT_TAIL_SPLIT_HZ`]) or decaying faster than
+    /// [`FAST_MODE_DECAY_PER_S`]. Each sample enters the low modes weighted
+    /// by the speed of the step it entered at (the full table's by its
+    /// weight w, the other's by 1 − w), so the full table's tail is one dot
+    /// product as at constant speed, the other's low modes one short one at
+    /// the nearer stored phase, and a table entering the bracket needs no
+    /// warm-up. When the bracket moves past the full table, the other one
+    /// becomes full and its modes above the split start empty.
+    #[default]
+    Interpolated,
+    /// The table whose speed is nearer to the step's: the cost of a
+    /// constant-speed step plus a second tail update, the cheapest choice.
+    Nearest,
+    /// Both tables' whole outputs linear in speed (twice the work of a
+    /// constant-speed step): the reference that [`Self::Interpolated`] is
+    /// tested against, not meant for a controller.
+    Reference,
 }
 
 impl SpeedBlend {
@@ -111,14 +86,11 @@ impl SpeedBlend {
     ///
     /// ```
     /// use railgreen_core::SpeedBlend;
-    /// assert!(SpeedBlend::LinearCached.uses_head_cache());
-    /// assert!(!SpeedBlend::Linear.uses_head_cache());
+    /// assert!(SpeedBlend::Interpolated.uses_head_cache());
+    /// assert!(!SpeedBlend::Nearest.uses_head_cache());
     /// ```
     pub const fn uses_head_cache(self) -> bool {
-        matches!(
-            self,
-            SpeedBlend::LinearHead | SpeedBlend::LinearCached | SpeedBlend::LinearLowModes
-        )
+        matches!(self, SpeedBlend::Interpolated)
     }
 }
 
@@ -135,11 +107,12 @@ impl SpeedBlend {
 /// let set = TableSet::from_bytes(&SET.0)?;
 /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
 /// let schedule = SpeedKernel::new(&kernels)?;
-/// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
-/// // 12 m/s: 1.2 mm per 0.1 ms tick, nearest to the 10 m/s table
+/// let mut state = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
+/// // 12 m/s: 1.2 mm per 0.1 ms tick, nearer to the 10 m/s table
 /// let (w, step) = state.step(&schedule, [1e5], 1.2e-3)?;
 /// assert_eq!(step.table_index, 0);
-/// assert!((w[0] - 2e-4).abs() < 1e-9); // lag 0 of the 10 m/s table: 2e-9 m/N
+/// // lag 0 interpolated: 2e-9 + 0.2·(4e-9 − 2e-9) m/N
+/// assert!((w[0] - 2.4e-4).abs() < 1e-9);
 /// // 19 m/s: the 20 m/s table (its tail is warm: the history is only one step old)
 /// let (_, step) = state.step(&schedule, [1e5], 1.9e-3)?;
 /// assert_eq!((step.table_index, step.tail_warm), (1, true));
@@ -158,7 +131,7 @@ pub struct SpeedKernel<'k, 't> {
     /// Share of a table's memory beyond its head that a tail entering the
     /// bracket runs before it counts as warm, in 1/65536 (65536: all of it).
     warmup_q16: u32,
-    /// [`SpeedBlend::LinearLowModes`]' split frequency (Hz) and its pole
+    /// [`SpeedBlend::Interpolated`]' split frequency (Hz) and its pole
     /// angle θ = 2π·f·dt as `(cos θ, sin θ)`.
     split_hz: f32,
     split_angle: (f32, f32),
@@ -168,7 +141,7 @@ pub struct SpeedKernel<'k, 't> {
     blend: SpeedBlend,
     /// Stored phases P (the same in every table).
     phases: usize,
-    /// Head weights the [`SpeedBlend::LinearHead`] blender writes per
+    /// Head weights the [`SpeedBlend::Interpolated`] blender writes per
     /// moving step (1 ..= P·N·N·H).
     head_chunk: usize,
     /// Phase advances per step accepted as moving: the set's lowest and
@@ -210,14 +183,14 @@ pub struct SpeedCursor {
     /// table's whole memory (0: warm).
     cold_steps: [u32; 2],
     /// Low modes (fast, or at or below the split frequency) of each slot's
-    /// table ([`SpeedBlend::LinearLowModes`]).
+    /// table ([`SpeedBlend::Interpolated`]).
     low_modes: [u16; 2],
-    /// The slot whose table runs its whole tail ([`SpeedBlend::LinearLowModes`]).
+    /// The slot whose table runs its whole tail ([`SpeedBlend::Interpolated`]).
     full_slot: u8,
     /// Set by [`SpeedKernel::prefill`]: the ring holds a history from before
     /// step 0, so a table entering the bracket early has not seen it.
     prefilled: bool,
-    /// Whether the [`SpeedBlend::LinearHead`] cache has been blended in full.
+    /// Whether the [`SpeedBlend::Interpolated`] cache has been blended in full.
     heads_primed: bool,
     /// Next weight the round-robin blender writes (index into the cache).
     head_offset: usize,
@@ -247,7 +220,7 @@ impl SpeedCursor {
         self.tables.map(|t| t.map(usize::from))
     }
 
-    /// Whether the [`SpeedBlend::LinearHead`] head cache holds a full blend
+    /// Whether the [`SpeedBlend::Interpolated`] head cache holds a full blend
     /// (false after construction, a reset or a prefill until the next
     /// moving step or [`SpeedKernel::prime_heads`]).
     ///
@@ -256,11 +229,11 @@ impl SpeedCursor {
     /// # struct Aligned<B: ?Sized>(B);
     /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
     /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
-    /// use railgreen_core::{Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, TableSet};
+    /// use railgreen_core::{Kernel, SpeedBlend, SpeedState, SpeedKernel, TableSet};
     /// let set = TableSet::from_bytes(&SET.0)?; // P = 2 phases, N = 1, H = 2
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::LinearHead);
-    /// let mut state = SpeedHeadState::<1, 4, 1, 4>::new(&schedule)?;
+    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::Interpolated);
+    /// let mut state = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
     /// assert!(!state.cursor().heads_primed());
     /// schedule.prime_heads(&mut state.view(), 1.5e-3)?;
     /// assert!(state.cursor().heads_primed());
@@ -272,7 +245,7 @@ impl SpeedCursor {
 
     /// The next weight (index ((p·N + k)·N + i)·H + l) the head blender
     /// writes: it moves on by a fixed count every moving step
-    /// ([`SpeedBlend::LinearHead`]), wrapping at P·N·N·H.
+    /// ([`SpeedBlend::Interpolated`]), wrapping at P·N·N·H.
     ///
     /// ```
     /// assert_eq!(railgreen_core::SpeedCursor::default().head_offset(), 0);
@@ -291,10 +264,11 @@ impl SpeedCursor {
 /// # struct Aligned<B: ?Sized>(B);
 /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
 /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
-/// use railgreen_core::{Kernel, SpeedCursor, SpeedKernel, SpeedStateView, TableSet};
+/// use railgreen_core::{Kernel, SpeedBlend, SpeedCursor, SpeedKernel, SpeedStateView, TableSet};
 /// let set = TableSet::from_bytes(&SET.0)?; // N = 1, H = 2, M = 1
 /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-/// let schedule = SpeedKernel::new(&kernels)?;
+/// // the nearer table's output needs no head cache
+/// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::Nearest);
 /// let (mut ring, mut tails, mut cursor) = ([0.0f32; 4], [0.0f32; 4], SpeedCursor::default());
 /// let mut view = SpeedStateView::new(&mut ring, &mut tails, &mut cursor, 1, 4, 1).ok_or("sizes")?;
 /// let mut w = [0.0f32];
@@ -311,7 +285,7 @@ pub struct SpeedStateView<'s> {
     loads: usize,
     ring_len: usize,
     mode_capacity: usize,
-    /// The [`SpeedBlend::LinearHead`] cache: three slots of N·N·H (or empty).
+    /// The [`SpeedBlend::Interpolated`] cache: three slots of N·N·H (or empty).
     heads: &'s mut [f32],
 }
 
@@ -348,7 +322,7 @@ impl<'s> SpeedStateView<'s> {
     }
 
     /// The same view with `cache` as the head cache that
-    /// [`SpeedBlend::LinearHead`] needs: P·N·N·H values, the blended head of
+    /// [`SpeedBlend::Interpolated`] needs: P·N·N·H values, the blended head of
     /// every stored phase ([`SpeedKernel::head_cache_len`]). `None` unless
     /// the length is a non-zero multiple of N·N (a step checks that it is
     /// the schedule's).
@@ -361,7 +335,7 @@ impl<'s> SpeedStateView<'s> {
     /// use railgreen_core::{Kernel, KernelError, SpeedBlend, SpeedCursor, SpeedKernel, SpeedStateView, TableSet};
     /// let set = TableSet::from_bytes(&SET.0)?; // N = 1, P = 2, H = 2, M = 1
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::LinearHead);
+    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::Interpolated);
     /// let (mut ring, mut tails, mut cursor) = ([0.0f32; 4], [0.0f32; 4], SpeedCursor::default());
     /// let mut view = SpeedStateView::new(&mut ring, &mut tails, &mut cursor, 1, 4, 1).ok_or("sizes")?;
     /// let mut w = [0.0f32];
@@ -442,7 +416,11 @@ impl<'s> SpeedStateView<'s> {
 
 /// The const-generic storage of a speed-scheduled state: `N` loads, rings of
 /// `R ≥ 2·H` samples, two tail slots of room for `M ≥` the largest table's
-/// modes. `N·(R + 4M)·4` bytes plus a few words; no allocation.
+/// modes, and `C` values of head cache: P·N·N·H for
+/// [`SpeedBlend::Interpolated`] ([`SpeedKernel::head_cache_len`]), any
+/// (0 saves the room) for the other blends. `N·(R + 4M)·4 + 4·C` bytes plus
+/// a few words; no allocation (at N = 2, P = 32, H = 256 the cache is
+/// 128 KiB: put the state in a `static`, not on a small stack).
 ///
 /// ```
 /// # #[repr(C, align(4))]
@@ -450,43 +428,56 @@ impl<'s> SpeedStateView<'s> {
 /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
 /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
 /// use railgreen_core::{Kernel, SpeedKernel, SpeedState, TableSet};
-/// let set = TableSet::from_bytes(&SET.0)?;
+/// let set = TableSet::from_bytes(&SET.0)?; // N = 1, P = 2, H = 2, M = 1: C = 2·1·1·2
 /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
 /// let schedule = SpeedKernel::new(&kernels)?;
-/// assert!(SpeedState::<1, 3, 1>::new(&schedule).is_err()); // R = 3 < 2·H = 4
-/// let state = SpeedState::<1, 4, 1>::new(&schedule)?;
-/// assert_eq!(state.cursor().cursor().steps(), 0);
+/// assert!(SpeedState::<1, 3, 1, 4>::new(&schedule).is_err()); // R = 3 < 2·H = 4
+/// assert!(SpeedState::<1, 4, 1, 6>::new(&schedule).is_err()); // C ≠ 4
+/// let mut state = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
+/// let (w, _) = state.step(&schedule, [1.0], 1.5e-3)?; // 15 m/s
+/// assert!((w[0] - 3e-9).abs() < 1e-14); // lag 0 half way between 2e-9 and 4e-9 m/N
 /// # Ok::<(), Box<dyn core::error::Error>>(())
 /// ```
 #[derive(Clone, Debug)]
-pub struct SpeedState<const N: usize, const R: usize, const M: usize> {
+pub struct SpeedState<const N: usize, const R: usize, const M: usize, const C: usize> {
     ring: [[f32; R]; N],
     tails: [[[[f32; M]; 2]; N]; 2],
+    heads: [f32; C],
     cursor: SpeedCursor,
 }
 
-impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
-    /// An unloaded track at phase 0, checked against the schedule's shape.
+impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedState<N, R, M, C> {
+    /// An unloaded track at phase 0 with an empty head cache, checked
+    /// against the schedule's shape.
     ///
-    /// Errors: [`KernelError::ShapeMismatch`] if `N`, `R` or `M` does not fit.
+    /// Errors: [`KernelError::ShapeMismatch`] if `N`, `R` or `M` does not
+    /// fit, [`KernelError::HeadCacheMismatch`] if the schedule's blend keeps
+    /// a head cache and `C ≠ P·N·N·H`.
     ///
     /// ```
     /// # #[repr(C, align(4))]
     /// # struct Aligned<B: ?Sized>(B);
     /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
     /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
-    /// use railgreen_core::{Kernel, SpeedKernel, SpeedState, TableSet};
+    /// use railgreen_core::{Kernel, KernelError, SpeedBlend, SpeedKernel, SpeedState, TableSet};
     /// let set = TableSet::from_bytes(&SET.0)?;
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
     /// let schedule = SpeedKernel::new(&kernels)?;
-    /// assert!(SpeedState::<2, 4, 1>::new(&schedule).is_err()); // the set has N = 1
+    /// assert!(SpeedState::<2, 4, 1, 4>::new(&schedule).is_err()); // the set has N = 1
+    /// let e = SpeedState::<1, 4, 1, 8>::new(&schedule).err();
+    /// assert_eq!(e, Some(KernelError::HeadCacheMismatch { needed: 4, len: 8 }));
+    /// // the nearest table's output needs no cache
+    /// let nearest = schedule.with_blend(SpeedBlend::Nearest);
+    /// assert!(SpeedState::<1, 4, 1, 0>::new(&nearest).is_ok());
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn new(schedule: &SpeedKernel<'_, '_>) -> Result<Self, KernelError> {
         schedule.shape(N, R, M)?;
+        schedule.check_cache_len(C)?;
         Ok(Self {
             ring: [[0.0; R]; N],
             tails: [[[[0.0; M]; 2]; N]; 2],
+            heads: [0.0; C],
             cursor: SpeedCursor::default(),
         })
     }
@@ -502,7 +493,7 @@ impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
     /// let set = TableSet::from_bytes(&SET.0)?;
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
     /// let schedule = SpeedKernel::new(&kernels)?;
-    /// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// let mut state = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
     /// let mut w = [0.0f32];
     /// schedule.step(&mut state.view(), &[0.0], 1e-3, &mut w)?;
     /// assert_eq!(state.cursor().cursor().steps(), 1);
@@ -521,7 +512,7 @@ impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
             loads: N,
             ring_len: R,
             mode_capacity: M,
-            heads: Default::default(),
+            heads: &mut self.heads,
         }
     }
 
@@ -535,7 +526,7 @@ impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
     /// use railgreen_core::{Kernel, SpeedKernel, SpeedState, TableSet};
     /// let set = TableSet::from_bytes(&SET.0)?;
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let state = SpeedState::<1, 4, 1>::new(&SpeedKernel::new(&kernels)?)?;
+    /// let state = SpeedState::<1, 4, 1, 4>::new(&SpeedKernel::new(&kernels)?)?;
     /// assert_eq!(state.cursor().slot_tables(), [None, None]);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
@@ -554,7 +545,7 @@ impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
     /// let set = TableSet::from_bytes(&SET.0)?; // 10 and 20 m/s, dt = 0.1 ms
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
     /// let schedule = SpeedKernel::new(&kernels)?;
-    /// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// let mut state = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
     /// let e = state.step(&schedule, [1e5], 3e-3).err(); // 30 m/s: beyond the set
     /// assert!(matches!(e, Some(KernelError::SpeedOutOfRange { speed_mm_per_s: 30_000, .. })));
     /// assert_eq!(state.cursor().cursor().steps(), 0); // state kept
@@ -567,136 +558,9 @@ impl<const N: usize, const R: usize, const M: usize> SpeedState<N, R, M> {
         loads: [f32; N],
         travelled_m: f32,
     ) -> Result<([f32; N], SpeedStep), KernelError> {
-        array_step(schedule, &mut self.view(), loads, travelled_m)
-    }
-}
-
-/// The const-generic storage of a speed-scheduled state with the head
-/// cache of [`SpeedBlend::LinearHead`]: a [`SpeedState<N, R, M>`] plus
-/// `C = P·N·N·H` cache values (the blended head of every stored phase),
-/// checked at [`Self::new`]. `N·(R + 4M)·4 + 4·C` bytes plus a few words; no
-/// allocation (at N = 2, P = 32, H = 256 the cache is 128 KiB: put the state
-/// in a `static`, not on a small stack).
-///
-/// ```
-/// # #[repr(C, align(4))]
-/// # struct Aligned<B: ?Sized>(B);
-/// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
-/// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
-/// use railgreen_core::{Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, TableSet};
-/// let set = TableSet::from_bytes(&SET.0)?; // N = 1, P = 2, H = 2, M = 1: C = 2·1·1·2
-/// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-/// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::LinearHead);
-/// assert!(SpeedHeadState::<1, 4, 1, 6>::new(&schedule).is_err()); // C ≠ 4
-/// let mut state = SpeedHeadState::<1, 4, 1, 4>::new(&schedule)?;
-/// let (w, _) = state.step(&schedule, [1.0], 1.5e-3)?; // 15 m/s
-/// assert!((w[0] - 3e-9).abs() < 1e-14); // lag 0 half way between 2e-9 and 4e-9 m/N
-/// # Ok::<(), Box<dyn core::error::Error>>(())
-/// ```
-#[derive(Clone, Debug)]
-pub struct SpeedHeadState<const N: usize, const R: usize, const M: usize, const C: usize> {
-    state: SpeedState<N, R, M>,
-    heads: [f32; C],
-}
-
-impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedHeadState<N, R, M, C> {
-    /// An unloaded track at phase 0 with an empty head cache, checked
-    /// against the schedule's shape.
-    ///
-    /// Errors: [`KernelError::ShapeMismatch`] if `N`, `R` or `M` does not
-    /// fit, [`KernelError::HeadCacheMismatch`] if `C ≠ P·N·N·H`.
-    ///
-    /// ```
-    /// # #[repr(C, align(4))]
-    /// # struct Aligned<B: ?Sized>(B);
-    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
-    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
-    /// use railgreen_core::{Kernel, KernelError, SpeedHeadState, SpeedKernel, TableSet};
-    /// let set = TableSet::from_bytes(&SET.0)?;
-    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let schedule = SpeedKernel::new(&kernels)?;
-    /// let e = SpeedHeadState::<1, 4, 1, 8>::new(&schedule).err();
-    /// assert_eq!(e, Some(KernelError::HeadCacheMismatch { needed: 4, len: 8 }));
-    /// # Ok::<(), Box<dyn core::error::Error>>(())
-    /// ```
-    pub fn new(schedule: &SpeedKernel<'_, '_>) -> Result<Self, KernelError> {
-        let state = SpeedState::new(schedule)?;
-        let needed = schedule.head_cache_len();
-        if C != needed {
-            return Err(KernelError::HeadCacheMismatch { needed, len: C });
-        }
-        Ok(Self {
-            state,
-            heads: [0.0; C],
-        })
-    }
-
-    /// The size-erased view of this storage, head cache included.
-    ///
-    /// ```
-    /// # #[repr(C, align(4))]
-    /// # struct Aligned<B: ?Sized>(B);
-    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
-    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
-    /// use railgreen_core::{Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, TableSet};
-    /// let set = TableSet::from_bytes(&SET.0)?;
-    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::LinearHead);
-    /// let mut state = SpeedHeadState::<1, 4, 1, 4>::new(&schedule)?;
-    /// schedule.prime_heads(&mut state.view(), 1.5e-3)?;
-    /// assert!(state.cursor().heads_primed());
-    /// # Ok::<(), Box<dyn core::error::Error>>(())
-    /// ```
-    #[inline(always)]
-    pub fn view(&mut self) -> SpeedStateView<'_> {
-        SpeedStateView {
-            heads: &mut self.heads,
-            ..self.state.view()
-        }
-    }
-
-    /// The state's cursor.
-    ///
-    /// ```
-    /// # #[repr(C, align(4))]
-    /// # struct Aligned<B: ?Sized>(B);
-    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
-    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
-    /// use railgreen_core::{Kernel, SpeedHeadState, SpeedKernel, TableSet};
-    /// let set = TableSet::from_bytes(&SET.0)?;
-    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let state = SpeedHeadState::<1, 4, 1, 4>::new(&SpeedKernel::new(&kernels)?)?;
-    /// assert!(!state.cursor().heads_primed());
-    /// # Ok::<(), Box<dyn core::error::Error>>(())
-    /// ```
-    pub fn cursor(&self) -> &SpeedCursor {
-        self.state.cursor()
-    }
-
-    /// One step ([`SpeedKernel::step`]) with array loads and outputs.
-    ///
-    /// ```
-    /// # #[repr(C, align(4))]
-    /// # struct Aligned<B: ?Sized>(B);
-    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
-    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
-    /// use railgreen_core::{Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, TableSet};
-    /// let set = TableSet::from_bytes(&SET.0)?; // 10 and 20 m/s
-    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::LinearHead);
-    /// let mut state = SpeedHeadState::<1, 4, 1, 4>::new(&schedule)?;
-    /// let (w, step) = state.step(&schedule, [1.0], 1.0e-3)?; // 10 m/s: the 10 m/s table
-    /// assert_eq!((w[0], step.table_index), (2e-9, 0));
-    /// # Ok::<(), Box<dyn core::error::Error>>(())
-    /// ```
-    #[inline(always)]
-    pub fn step(
-        &mut self,
-        schedule: &SpeedKernel<'_, '_>,
-        loads: [f32; N],
-        travelled_m: f32,
-    ) -> Result<([f32; N], SpeedStep), KernelError> {
-        array_step(schedule, &mut self.view(), loads, travelled_m)
+        let mut out = [0.0; N];
+        let step = schedule.step(&mut self.view(), &loads, travelled_m, &mut out)?;
+        Ok((out, step))
     }
 }
 
@@ -734,7 +598,7 @@ pub struct HeapSpeedState {
 impl HeapSpeedState {
     /// An unloaded track at phase 0, sized for `schedule`: rings of 2·H,
     /// slots for its largest table's modes, and for a
-    /// [`SpeedBlend::LinearHead`] schedule its head cache (P·N·N·H values;
+    /// [`SpeedBlend::Interpolated`] schedule its head cache (P·N·N·H values;
     /// none for the other blends).
     ///
     /// ```
@@ -864,7 +728,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             split_hz: 0.0,
             split_angle: (1.0, 0.0),
             fast_modulus2: fast_modulus2(t0.dt_s()),
-            blend: SpeedBlend::Nearest,
+            blend: SpeedBlend::Interpolated,
             phases: t0.n_phases(),
             head_chunk: 1,
             q_range: (0, 0),
@@ -890,8 +754,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// use railgreen_core::{Kernel, SpeedBlend, SpeedKernel, SpeedState, TableSet};
     /// let set = TableSet::from_bytes(&SET.0)?; // lag 0: 2e-9 m/N at 10 m/s, 4e-9 at 20 m/s
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::Linear);
-    /// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::Reference);
+    /// let mut state = SpeedState::<1, 4, 1, 0>::new(&schedule)?;
     /// let (w, _) = state.step(&schedule, [1.0], 1.5e-3)?; // 15 m/s: half way
     /// assert!((w[0] - 3e-9).abs() < 1e-14);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
@@ -910,14 +774,14 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// use railgreen_core::{Kernel, SpeedBlend, SpeedKernel, TableSet};
     /// let set = TableSet::from_bytes(&SET.0)?;
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// assert_eq!(SpeedKernel::new(&kernels)?.blend(), SpeedBlend::Nearest);
+    /// assert_eq!(SpeedKernel::new(&kernels)?.blend(), SpeedBlend::Interpolated);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn blend(&self) -> SpeedBlend {
         self.blend
     }
 
-    /// The same schedule with the [`SpeedBlend::LinearHead`] cache re-blended
+    /// The same schedule with the [`SpeedBlend::Interpolated`] cache re-blended
     /// in full within `steps` moving steps (at least 1): with P·N·N rows of
     /// H weights, ⌈H / ⌊steps / (P·N·N)⌋⌉ weights a step from one row (a
     /// row's last run may be shorter; [`Self::head_refresh_steps`] gives the
@@ -946,7 +810,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         }
     }
 
-    /// The same schedule with the [`SpeedBlend::LinearHead`] cache re-blended
+    /// The same schedule with the [`SpeedBlend::Interpolated`] cache re-blended
     /// in full every `period_s` seconds of steps: the steps of the tables'
     /// dt nearest to it, at least 1 (so a period up to one step, or one
     /// that is not a positive number, re-blends every step); see
@@ -993,7 +857,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         (self.phases * self.n * self.n).max(1)
     }
 
-    /// Moving steps in which the [`SpeedBlend::LinearHead`] blender
+    /// Moving steps in which the [`SpeedBlend::Interpolated`] blender
     /// re-blends the whole head cache (so the most steps any cached weight
     /// is old): a chunk shorter than a row blends ⌈H / chunk⌉ steps a row.
     ///
@@ -1019,7 +883,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         }
     }
 
-    /// Head weights the [`SpeedBlend::LinearHead`] blender writes per moving
+    /// Head weights the [`SpeedBlend::Interpolated`] blender writes per moving
     /// step ([`Self::with_head_refresh_steps`]; the last run of a row may be
     /// shorter).
     ///
@@ -1038,7 +902,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         self.head_chunk
     }
 
-    /// Values of the [`SpeedBlend::LinearHead`] head cache: P·N·N·H.
+    /// Values of the [`SpeedBlend::Interpolated`] head cache: P·N·N·H.
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -1071,11 +935,11 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// # struct Aligned<B: ?Sized>(B);
     /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
     /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
-    /// use railgreen_core::{Kernel, SpeedBlend, SpeedHeadState, SpeedKernel, TableSet};
+    /// use railgreen_core::{Kernel, SpeedBlend, SpeedState, SpeedKernel, TableSet};
     /// let set = TableSet::from_bytes(&SET.0)?; // N = 1, P = 2, H = 2, M = 1
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::LinearHead);
-    /// let mut state = SpeedHeadState::<1, 4, 1, 4>::new(&schedule)?;
+    /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::Interpolated);
+    /// let mut state = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
     /// let mut view = state.view();
     /// schedule.prefill(&mut view, &[1e5], 1.5e-3)?;
     /// schedule.prime_heads(&mut view, 1.5e-3)?; // the one-time blend, outside the loop
@@ -1102,14 +966,13 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     }
 
     /// The same schedule with a tail that enters the bracket counted warm
-    /// (used by [`SpeedBlend::Linear`] and [`SpeedBlend::LinearCached`], and
-    /// as the nearer table) once it has run `fraction` of its table's memory
-    /// beyond the head, instead of all of it (the default, 1: the tail is
-    /// then exact). What a tail misses before that is the table's weights
-    /// beyond that lag, which have mostly decayed: on a steep braking
-    /// (80 → 60 m/s in 0.5 s, nodes 7.3 m/s apart, crossed about once a
-    /// memory) 0.25 brings linear from 1.4e-2 to 4.5e-3 of the direct
-    /// convolution (BENCHMARKS §11). Clamped to 0..=1; NaN is 1.
+    /// by [`SpeedBlend::Nearest`] and [`SpeedBlend::Reference`] once it has
+    /// run `fraction` of its table's memory beyond the head, instead of all
+    /// of it (the default, 1: the tail is then exact). What a tail misses
+    /// before that is the table's weights beyond that lag, which have mostly
+    /// decayed, so a share below 1 lets a bracket crossed about once a
+    /// memory use its entering table sooner. [`SpeedBlend::Interpolated`]
+    /// needs no warm-up. Clamped to 0..=1; NaN is 1.
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -1155,12 +1018,12 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         self.warmup_q16 as f32 / WARMUP_ONE as f32
     }
 
-    /// The same schedule with [`SpeedBlend::LinearLowModes`]' split at
+    /// The same schedule with [`SpeedBlend::Interpolated`]' split at
     /// `frequency_hz`: the tails' modes at or below it (and those decaying
     /// faster than [`FAST_MODE_DECAY_PER_S`]) are blended in speed.
     /// 0 blends none (the tail of the full table alone); the Nyquist
-    /// frequency 1/(2·dt) or more blends all ([`SpeedBlend::LinearCached`]'s
-    /// output). Clamped to that range; NaN is the default, 1.5 kHz.
+    /// frequency 1/(2·dt) or more blends all (at a constant speed,
+    /// [`SpeedBlend::Reference`]'s output). Clamped to that range; NaN is the default, 1.5 kHz.
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -1197,7 +1060,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         self
     }
 
-    /// [`SpeedBlend::LinearLowModes`]' split frequency, Hz
+    /// [`SpeedBlend::Interpolated`]' split frequency, Hz
     /// ([`Self::with_tail_split_hz`]).
     ///
     /// ```
@@ -1230,7 +1093,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
     /// let strict = SpeedKernel::new(&kernels)?;
     /// let crawl = strict.with_standstill_below(10.0);
-    /// let mut state = SpeedState::<1, 4, 1>::new(&strict)?;
+    /// let mut state = SpeedState::<1, 4, 1, 4>::new(&strict)?;
     /// assert!(state.step(&strict, [1.0], 0.5e-3).is_err()); // 5 m/s: out of range
     /// let (_, step) = state.step(&crawl, [1.0], 0.5e-3)?;
     /// assert!(step.standstill);
@@ -1303,13 +1166,13 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// two) constant-speed dot products, two tail updates, a binary search
     /// over the S speeds.
     ///
-    /// [`SpeedBlend::LinearHead`]: one dot product on the cached head rows
+    /// [`SpeedBlend::Interpolated`]: one dot product on the cached head rows
     /// plus a fixed-size blend ahead (the first moving step after a reset
     /// or prefill also blends the whole cache, once).
     ///
     /// Errors (state unchanged): [`KernelError::ShapeMismatch`],
     /// [`KernelError::NonFiniteLoad`], [`KernelError::BadTravelledDistance`],
-    /// [`KernelError::SpeedOutOfRange`], and for [`SpeedBlend::LinearHead`]
+    /// [`KernelError::SpeedOutOfRange`], and for [`SpeedBlend::Interpolated`]
     /// [`KernelError::HeadCacheMismatch`].
     ///
     /// ```
@@ -1321,7 +1184,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// let set = TableSet::from_bytes(&SET.0)?;
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
     /// let schedule = SpeedKernel::new(&kernels)?;
-    /// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// let mut state = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
     /// // a standing load: the static response, the whole memory summed:
     /// // 10 m/s table, 2e-9 + 1e-9 + 1e-9/(1 − 0.5) = 5e-9 m/N
     /// let (w, step) = state.step(&schedule, [1e5], 0.0)?;
@@ -1332,7 +1195,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// ```
     // Inlined (with its parts) into the const-generic states' `step`, where
     // the shapes N, R, M are constants: about 140 instructions fewer a step
-    // on the M7 (BENCHMARKS §11).
+    // on the M7.
     #[inline(always)]
     pub fn step(
         &self,
@@ -1383,11 +1246,13 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// let set = TableSet::from_bytes(&SET.0)?;
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
     /// let schedule = SpeedKernel::new(&kernels)?;
-    /// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// let mut state = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
     /// let mut view = state.view();
     /// let (mut h, mut a) = ([0.0f32; 1], [0.0f32; 1]);
     /// schedule.rail_terms(&mut view, 1.2e-3, &mut h, &mut a)?; // 12 m/s
-    /// assert_eq!((h[0], a[0]), (0.0, 2e-9)); // unloaded; lag 0 of the 10 m/s table
+    /// // unloaded; lag 0 interpolated between 2e-9 (10 m/s) and 4e-9 m/N (20 m/s)
+    /// assert_eq!(h[0], 0.0);
+    /// assert!((a[0] - 2.4e-9).abs() < 1e-15);
     /// schedule.advance(&mut view, &[1e5], 1.2e-3)?;
     /// schedule.rail_terms(&mut view, 1.2e-3, &mut h, &mut a)?;
     /// let w = h[0] + a[0] * 5e4; // what a step with 50 kN outputs:
@@ -1431,31 +1296,6 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             self.cached_instant_into(self.cached_heads(state, rows), rows, instant);
             return Ok(choice.step);
         }
-        if self.blend.uses_head_cache() {
-            if let Some((kernel, slot)) = choice.first {
-                let parts = state.parts(slot);
-                let rows = kernel.phase_rows(parts.cursor.phase);
-                let heads = self.cached_heads(state, rows);
-                match choice.second {
-                    Some((other, slot_hi, g)) => {
-                        let (head, hi) = (parts.without_tails(), state.parts(slot_hi));
-                        let rows_hi = other.phase_rows(hi.cursor.phase);
-                        for (k, h) in history.iter_mut().enumerate() {
-                            *h = kernel.cached_history_at(&head, rows, heads, k)
-                                + (1.0 - g) * kernel.tail_history_at(&parts, rows, k)
-                                + g * other.tail_history_at(&hi, rows_hi, k);
-                        }
-                    }
-                    None => {
-                        for (k, h) in history.iter_mut().enumerate() {
-                            *h = kernel.cached_history_at(&parts, rows, heads, k);
-                        }
-                    }
-                }
-                self.cached_instant_into(heads, rows, instant);
-            }
-            return Ok(choice.step);
-        }
         if let Some((kernel, slot)) = choice.first {
             let parts = state.parts(slot);
             kernel.history_into(&parts, history);
@@ -1492,7 +1332,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// let set = TableSet::from_bytes(&SET.0)?;
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
     /// let schedule = SpeedKernel::new(&kernels)?;
-    /// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// let mut state = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
     /// let mut view = state.view();
     /// schedule.advance(&mut view, &[1e5], 1.2e-3)?;
     /// assert_eq!(view.cursor().cursor().steps(), 1);
@@ -1521,7 +1361,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// forever at the speed of `travelled_m` (m per tick): every ring sample
     /// is `loads`, and the tails of the bracket's two tables are in their
     /// steady state (warm). Step count and phase start at 0; the head cache
-    /// of [`SpeedBlend::LinearHead`] is emptied (the next moving step, or
+    /// of [`SpeedBlend::Interpolated`] is emptied (the next moving step, or
     /// [`Self::prime_heads`], blends it in full).
     ///
     /// Errors (state unchanged): those of [`Self::step`].
@@ -1535,7 +1375,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// let set = TableSet::from_bytes(&SET.0)?;
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
     /// let schedule = SpeedKernel::new(&kernels)?;
-    /// let mut state = SpeedState::<1, 4, 1>::new(&schedule)?;
+    /// let mut state = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
     /// let mut view = state.view();
     /// schedule.prefill(&mut view, &[1e5], 1.0e-3)?; // 100 kN forever at 10 m/s
     /// let (mut h, mut a) = ([0.0f32; 1], [0.0f32; 1]);
@@ -1683,17 +1523,17 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         c.steps = c.steps.wrapping_add(1);
     }
 
-    /// Refuses a [`SpeedBlend::LinearHead`] step on a state without its cache.
+    /// Refuses an [`SpeedBlend::Interpolated`] step on a state without its cache.
     fn check_heads(&self, state: &SpeedStateView<'_>) -> Result<(), KernelError> {
-        if !self.blend.uses_head_cache() {
-            return Ok(());
-        }
+        self.check_cache_len(state.heads.len())
+    }
+
+    /// Refuses a head cache of `len` values if the blend keeps one and it
+    /// is not P·N·N·H long.
+    pub(crate) fn check_cache_len(&self, len: usize) -> Result<(), KernelError> {
         let needed = self.head_cache_len();
-        if state.heads.len() != needed {
-            return Err(KernelError::HeadCacheMismatch {
-                needed,
-                len: state.heads.len(),
-            });
+        if self.blend.uses_head_cache() && len != needed {
+            return Err(KernelError::HeadCacheMismatch { needed, len });
         }
         Ok(())
     }
@@ -1721,7 +1561,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         (state.phase_heads(p0, len), state.phase_heads(p1, len))
     }
 
-    /// Before a moving [`SpeedBlend::LinearHead`] output: blends the whole
+    /// Before a moving [`SpeedBlend::Interpolated`] output: blends the whole
     /// cache if it is not primed (after construction, a reset or a prefill).
     fn ensure_heads(&self, state: &mut SpeedStateView<'_>, plan: &Plan) {
         if self.blend.uses_head_cache() && !plan.standstill && !state.cursor.heads_primed {
@@ -1736,7 +1576,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         state.cursor.head_offset = 0;
     }
 
-    /// After a moving [`SpeedBlend::LinearHead`] output (the cache primed by
+    /// After a moving [`SpeedBlend::Interpolated`] output (the cache primed by
     /// [`Self::ensure_heads`]): re-blends the next chunk of the cache,
     /// round-robin, at the tick's speed (a chunk shorter than a row ends
     /// at most at the row's end, so no step blends more than one run).
@@ -1803,7 +1643,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         found
     }
 
-    /// The full slot of [`SpeedBlend::LinearLowModes`] after the bracket
+    /// The full slot of [`SpeedBlend::Interpolated`] after the bracket
     /// moved to the tables in slots `found` (`held`: the tables before): the
     /// same while its table stays in the bracket, else a slot whose table
     /// stayed (its modes above the split start empty), else the lower one's.
@@ -1942,10 +1782,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         };
         let kernels: &'k [Kernel<'t>] = self.kernels;
         let (k_lo, k_hi) = (kernels.get(lo), kernels.get(hi));
-        let blend = matches!(self.blend, SpeedBlend::Linear | SpeedBlend::LinearCached)
-            && warm_lo
-            && warm_hi
-            && hi != lo;
+        let blend = self.blend == SpeedBlend::Reference && warm_lo && warm_hi && hi != lo;
         // One kernel's loop over the outputs, as the constant-speed step runs it.
         let first = if use_hi && !blend {
             k_hi.map(|k| (k, slot_hi))
@@ -1982,12 +1819,12 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         }
     }
 
-    /// The full slot of a [`SpeedBlend::LinearLowModes`] tick and the
+    /// The full slot of a [`SpeedBlend::Interpolated`] tick and the
     /// speed weight of its table's low modes (the other table's take the
     /// rest); `None` for any other blend.
     #[inline(always)]
     fn split_weight(&self, state: &SpeedStateView<'_>, plan: &Plan) -> Option<(usize, f32)> {
-        if self.blend != SpeedBlend::LinearLowModes {
+        if self.blend != SpeedBlend::Interpolated {
             return None;
         }
         let full = usize::from(state.cursor.full_slot).min(1);
@@ -2002,7 +1839,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         Some((full, w))
     }
 
-    /// The tables of a moving [`SpeedBlend::LinearLowModes`] output (`None`
+    /// The tables of a moving [`SpeedBlend::Interpolated`] output (`None`
     /// for any other blend): the full slot's and the other bracket table's
     /// with its modes below the split.
     #[inline(always)]
@@ -2025,7 +1862,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
         })
     }
 
-    /// The history under each load of a [`SpeedBlend::LinearLowModes`]
+    /// The history under each load of a [`SpeedBlend::Interpolated`]
     /// output at phase rows `rows` into `history` (N, m): the cached head
     /// and the full table's whole tail (its low modes weighted already),
     /// plus the other table's low modes at the nearer phase row.
@@ -2075,35 +1912,6 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             }
             return choice.step;
         }
-        if self.blend.uses_head_cache() {
-            // The head from the cache; the tail from the table Nearest would
-            // use, or (LinearCached, both warm) the two tails blended. (The
-            // same as `rail_terms`' cached branch; one helper with a closure
-            // for the head measured 59 instructions dearer for LinearHead and
-            // 381 for LinearCached on the M7, so each keeps its own loop.)
-            if let Some((kernel, slot)) = choice.first {
-                let parts = state.parts(slot);
-                let rows = kernel.phase_rows(parts.cursor.phase);
-                let heads = self.cached_heads(state, rows);
-                match choice.second {
-                    Some((other, slot_hi, g)) => {
-                        let (head, hi) = (parts.without_tails(), state.parts(slot_hi));
-                        let rows_hi = other.phase_rows(hi.cursor.phase);
-                        for (k, w_k) in out.iter_mut().enumerate() {
-                            *w_k = kernel.cached_response_at(&head, rows, heads, loads, k)
-                                + (1.0 - g) * kernel.tail_history_at(&parts, rows, k)
-                                + g * other.tail_history_at(&hi, rows_hi, k);
-                        }
-                    }
-                    None => {
-                        for (k, w_k) in out.iter_mut().enumerate() {
-                            *w_k = kernel.cached_response_at(&parts, rows, heads, loads, k);
-                        }
-                    }
-                }
-            }
-            return choice.step;
-        }
         if let Some((kernel, slot)) = choice.first {
             kernel.response_into(&state.parts(slot), loads, out);
         }
@@ -2131,7 +1939,7 @@ struct Plan {
     g: f32,
 }
 
-/// The two tables of a [`SpeedBlend::LinearLowModes`] output.
+/// The two tables of a [`SpeedBlend::Interpolated`] output.
 struct Split<'k, 't> {
     /// The table that runs its whole tail and its slot.
     full: &'k Kernel<'t>,
@@ -2147,38 +1955,23 @@ struct Choice<'k, 't> {
     step: SpeedStep,
 }
 
-/// [`SpeedKernel::step`] with array loads and outputs (the const-generic states' `step`).
-#[inline(always)]
-fn array_step<const N: usize>(
-    schedule: &SpeedKernel<'_, '_>,
-    view: &mut SpeedStateView<'_>,
-    loads: [f32; N],
-    travelled_m: f32,
-) -> Result<([f32; N], SpeedStep), KernelError> {
-    let mut out = [0.0; N];
-    let step = schedule.step(view, &loads, travelled_m, &mut out)?;
-    Ok((out, step))
-}
-
 /// [`SpeedKernel::with_tail_warmup`]'s whole memory, in 1/65536.
 const WARMUP_ONE: u32 = 1 << 16;
 
-/// The default period of a full re-blend of the [`SpeedBlend::LinearHead`]
+/// The default period of a full re-blend of the [`SpeedBlend::Interpolated`]
 /// cache, s: at 1.5 m/s² the weights' speed lags by ≤ 0.09 m/s (1.2 % of
-/// a 7.3 m/s bracket). Chosen with the step cost: at 40 ms a split blend
-/// (`LinearLowModes`) on i16 tables costs 1.20–1.21× the constant step on
-/// the M7, at 60 ms 1.18–1.20×, the steep ramps' errors a little higher
-/// (BENCHMARKS §11, stop 29).
+/// a 7.3 m/s bracket), and the re-blend keeps an interpolated step within
+/// 1.2× of a constant-speed one on the M7 (docs/PERFORMANCE.md).
 ///
 /// ```
 /// assert_eq!(railgreen_core::schedule::DEFAULT_HEAD_REFRESH_S, 0.06);
 /// ```
 pub const DEFAULT_HEAD_REFRESH_S: f64 = 0.06;
 
-/// The default split frequency of [`SpeedBlend::LinearLowModes`], Hz: above
+/// The default split frequency of [`SpeedBlend::Interpolated`], Hz: above
 /// the pinned-pinned lines and their Doppler pairs (± V/(2d), 75 Hz at
 /// 90 m/s), above which the tails of tables 15.6 m/s apart make the same
-/// response to 50–1200 Hz loads (BENCHMARKS §11).
+/// response to 50–1200 Hz loads.
 ///
 /// ```
 /// assert_eq!(railgreen_core::schedule::DEFAULT_TAIL_SPLIT_HZ, 1500.0);
@@ -2186,11 +1979,11 @@ pub const DEFAULT_HEAD_REFRESH_S: f64 = 0.06;
 pub const DEFAULT_TAIL_SPLIT_HZ: f32 = 1500.0;
 
 /// Tail modes decaying faster than this (1/s: gone within about a
-/// millisecond) are blended by [`SpeedBlend::LinearLowModes`] whatever their
+/// millisecond) are blended by [`SpeedBlend::Interpolated`] whatever their
 /// frequency: they shape the first lags after the head, and a fit may build
 /// that shape from terms of any frequency that cancel each other (a
-/// 17 kHz and a 0 Hz one of 0.19 of the response each in the 46.4 m/s
-/// table of BENCHMARKS §11), which only stay cancelled if blended together.
+/// 17 kHz and a 0 Hz one of 0.19 of the response each), which only stay
+/// cancelled if blended together.
 ///
 /// ```
 /// assert_eq!(railgreen_core::schedule::FAST_MODE_DECAY_PER_S, 2000.0);
@@ -2318,7 +2111,9 @@ mod tests {
         let bytes = three_tables();
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
-        let schedule = SpeedKernel::new(&kernels).unwrap();
+        let schedule = SpeedKernel::new(&kernels)
+            .unwrap()
+            .with_blend(SpeedBlend::Nearest);
         let wheel = Wheel {
             unsprung_mass_kg: 600.0,
             static_load_n: 75e3,
@@ -2328,7 +2123,7 @@ mod tests {
         for kernel in &kernels {
             let travelled = travelled_for(&schedule, kernel.table().phase_step());
             let mut fixed = State::<2, 12, 2>::new(kernel).unwrap();
-            let mut moving = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+            let mut moving = SpeedState::<2, 12, 2, C>::new(&schedule).unwrap();
             let mut c = Coupling::new(*kernel, fixed.view(), [wheel; 2], [0.0; 2]).unwrap();
             let mut sc =
                 SpeedCoupling::new(schedule, moving.view(), [wheel; 2], [0.0; 2], travelled)
@@ -2353,14 +2148,12 @@ mod tests {
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
         for blend in [
             SpeedBlend::Nearest,
-            SpeedBlend::Linear,
-            SpeedBlend::LinearHead,
-            SpeedBlend::LinearCached,
-            SpeedBlend::LinearLowModes,
+            SpeedBlend::Reference,
+            SpeedBlend::Interpolated,
         ] {
             let schedule = SpeedKernel::new(&kernels).unwrap().with_blend(blend);
-            let mut stepped = SpeedHeadState::<2, 12, 2, C>::new(&schedule).unwrap();
-            let mut split = SpeedHeadState::<2, 12, 2, C>::new(&schedule).unwrap();
+            let mut stepped = SpeedState::<2, 12, 2, C>::new(&schedule).unwrap();
+            let mut split = SpeedState::<2, 12, 2, C>::new(&schedule).unwrap();
             for n in 0..300 {
                 // 10 -> 30 m/s over the run, 0.1 ms ticks; a standstill tick at n = 50
                 let v = if n == 50 {
@@ -2393,7 +2186,7 @@ mod tests {
     }
 
     /// A prefilled state is the steady state: both bracket tails are warm
-    /// from the first step, so `Linear` blends at once, and the output of a
+    /// from the first step, so `Reference` blends at once, and the output of a
     /// constant load stays what it was.
     #[test]
     fn prefilled_tails_are_warm_from_the_first_step() {
@@ -2402,8 +2195,8 @@ mod tests {
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
         let schedule = SpeedKernel::new(&kernels)
             .unwrap()
-            .with_blend(SpeedBlend::Linear);
-        let mut state = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+            .with_blend(SpeedBlend::Reference);
+        let mut state = SpeedState::<2, 12, 2, C>::new(&schedule).unwrap();
         let loads = [1e4, 2e4];
         schedule.prefill(&mut state.view(), &loads, 1.5e-3).unwrap();
         let (w0, step) = state.step(&schedule, loads, 1.5e-3).unwrap();
@@ -2424,8 +2217,10 @@ mod tests {
         let bytes = three_tables();
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
-        let schedule = SpeedKernel::new(&kernels).unwrap();
-        let mut state = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+        let schedule = SpeedKernel::new(&kernels)
+            .unwrap()
+            .with_blend(SpeedBlend::Nearest);
+        let mut state = SpeedState::<2, 12, 2, C>::new(&schedule).unwrap();
         state.step(&schedule, [1e4, 1e4], 1.5e-3).unwrap();
         let before = state.clone();
         let mut view = state.view();
@@ -2444,11 +2239,13 @@ mod tests {
         let bytes = three_tables();
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
-        let schedule = SpeedKernel::new(&kernels).unwrap();
+        let schedule = SpeedKernel::new(&kernels)
+            .unwrap()
+            .with_blend(SpeedBlend::Nearest);
         for (s, kernel) in kernels.iter().enumerate() {
             let travelled = travelled_for(&schedule, kernel.table().phase_step());
             let mut fixed = State::<2, 12, 2>::new(kernel).unwrap();
-            let mut moving = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+            let mut moving = SpeedState::<2, 12, 2, C>::new(&schedule).unwrap();
             for n in 0..200 {
                 let loads = [
                     (n as f32 * 0.37).sin() * 1e4,
@@ -2467,10 +2264,12 @@ mod tests {
         let bytes = three_tables();
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
-        let schedule = SpeedKernel::new(&kernels).unwrap();
-        let linear = schedule.with_blend(SpeedBlend::Linear);
-        let mut s = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
-        let mut l = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+        let schedule = SpeedKernel::new(&kernels)
+            .unwrap()
+            .with_blend(SpeedBlend::Nearest);
+        let linear = schedule.with_blend(SpeedBlend::Reference);
+        let mut s = SpeedState::<2, 12, 2, C>::new(&schedule).unwrap();
+        let mut l = SpeedState::<2, 12, 2, C>::new(&schedule).unwrap();
         // 12 m/s: near 10; both bracket tables warm from the start
         let x12 = 1.2e-3;
         let memory = tables[2].memory_lags() - tables[2].n_lags();
@@ -2519,7 +2318,7 @@ mod tests {
     }
 
     /// With `with_tail_warmup(f)` a tail entering the bracket is used once
-    /// it has run ⌈f·memory⌉ steps, and `Linear` blends from then on.
+    /// it has run ⌈f·memory⌉ steps, and `Reference` blends from then on.
     #[test]
     fn a_shorter_warmup_uses_the_entering_tail_sooner() {
         let bytes = three_tables();
@@ -2531,7 +2330,7 @@ mod tests {
                 .unwrap()
                 .with_tail_warmup(fraction);
             let expected = (memory as f64 * f64::from(fraction)).ceil() as usize;
-            let mut s = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+            let mut s = SpeedState::<2, 12, 2, C>::new(&schedule).unwrap();
             for _ in 0..memory + 10 {
                 s.step(&schedule, [1e4, 2e4], 1.2e-3).unwrap();
             }
@@ -2558,8 +2357,10 @@ mod tests {
             .map(|t| Table::from_bytes(t.as_slice()).unwrap())
             .collect();
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
-        let schedule = SpeedKernel::new(&kernels).unwrap();
-        let mut s = SpeedState::<2, 12, 2>::new(&schedule).unwrap();
+        let schedule = SpeedKernel::new(&kernels)
+            .unwrap()
+            .with_blend(SpeedBlend::Nearest);
+        let mut s = SpeedState::<2, 12, 2, C>::new(&schedule).unwrap();
         for _ in 0..50 {
             s.step(&schedule, [1e4, 2e4], 1.5e-3).unwrap();
         }
@@ -2612,20 +2413,24 @@ mod tests {
         }
     }
 
-    /// At a table's own speed (g = 0 in the bracket above it; g = 1 at the
-    /// top table) the cached heads are that table's rows copied exactly and
-    /// the tail is the one `Nearest` uses: the same output bit for bit.
+    /// At a table's own speed in the bracket above it (g = 0, the table the
+    /// full one) the cached heads are that table's rows copied exactly, its
+    /// tail is the one `Nearest` uses and the other table's low modes hold
+    /// zeros: the same output bit for bit.
     #[test]
-    fn linear_head_at_a_table_speed_is_nearest_bit_for_bit() {
+    fn interpolated_at_a_table_speed_is_nearest_bit_for_bit() {
         let bytes = three_tables();
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
-        let nearest = SpeedKernel::new(&kernels).unwrap();
-        let head = nearest.with_blend(SpeedBlend::LinearHead);
-        for (s, kernel) in kernels.iter().enumerate() {
+        let nearest = SpeedKernel::new(&kernels)
+            .unwrap()
+            .with_blend(SpeedBlend::Nearest);
+        let head = nearest.with_blend(SpeedBlend::Interpolated);
+        // the top table (30 m/s) is the upper one of its bracket: not the full one
+        for (s, kernel) in kernels.iter().enumerate().take(2) {
             let travelled = travelled_for(&nearest, kernel.table().phase_step());
-            let mut a = SpeedState::<2, 12, 2>::new(&nearest).unwrap();
-            let mut b = SpeedHeadState::<2, 12, 2, C>::new(&head).unwrap();
+            let mut a = SpeedState::<2, 12, 2, C>::new(&nearest).unwrap();
+            let mut b = SpeedState::<2, 12, 2, C>::new(&head).unwrap();
             if s == 1 {
                 // also from a prefilled history (the cache is primed at the first step)
                 nearest
@@ -2645,58 +2450,6 @@ mod tests {
                 assert_eq!(step_b.table_index, s);
                 assert_eq!(w_a, w_b, "speed {s}, step {n}");
             }
-        }
-    }
-
-    /// At a constant speed between tables `LinearCached` is `Linear` to
-    /// rounding (the cache holds the heads blended at that speed, the tails
-    /// are blended as `Linear` blends them), and differs from `LinearHead`
-    /// by the tails' blend; while a bracket tail is cold it is `LinearHead`.
-    #[test]
-    fn linear_cached_is_linear_with_cached_heads() {
-        let bytes = three_tables();
-        let tables = views(&bytes);
-        let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
-        let linear = SpeedKernel::new(&kernels)
-            .unwrap()
-            .with_blend(SpeedBlend::Linear);
-        let cached = linear.with_blend(SpeedBlend::LinearCached);
-        let head = linear.with_blend(SpeedBlend::LinearHead);
-        let mut a = SpeedState::<2, 12, 2>::new(&linear).unwrap();
-        let mut b = SpeedHeadState::<2, 12, 2, C>::new(&cached).unwrap();
-        let mut c = SpeedHeadState::<2, 12, 2, C>::new(&head).unwrap();
-        // 14 m/s: bracket (10, 20), both warm from the start
-        let x14 = 1.4e-3;
-        // largest differences against the largest output (outputs cross zero)
-        let (mut worst, mut tails, mut size) = (0.0f32, 0.0f32, 0.0f32);
-        for n in 0..1200 {
-            let loads = [(n as f32 * 0.37).sin() * 1e4, 5e3];
-            let (w_a, step_a) = a.step(&linear, loads, x14).unwrap();
-            let (w_b, step_b) = b.step(&cached, loads, x14).unwrap();
-            let (w_c, _) = c.step(&head, loads, x14).unwrap();
-            assert_eq!(step_a, step_b, "step {n}");
-            for k in 0..2 {
-                size = size.max(w_a[k].abs());
-                worst = worst.max((w_a[k] - w_b[k]).abs());
-                tails = tails.max((w_c[k] - w_b[k]).abs());
-            }
-        }
-        assert!(
-            worst < 1e-5 * size,
-            "LinearCached vs Linear: {worst:e} of {size:e}"
-        );
-        assert!(
-            tails > 1e-3 * size,
-            "LinearCached vs LinearHead: {tails:e} of {size:e}"
-        );
-        // 28 m/s: table 2 enters cold; until it warms, LinearCached is LinearHead
-        let x28 = 2.8e-3;
-        for n in 0..5 {
-            let loads = [1e4, 2e4];
-            let (w_b, step) = b.step(&cached, loads, x28).unwrap();
-            let (w_c, _) = c.step(&head, loads, x28).unwrap();
-            assert_eq!((step.table_index, step.tail_warm), (1, true));
-            assert_eq!(w_b, w_c, "cold step {n}");
         }
     }
 
@@ -2741,23 +2494,24 @@ mod tests {
 
     /// Split between the second and third mode (800 Hz): the other table
     /// runs two modes; with the high mode the same in every table the split
-    /// output is `LinearCached`'s (to rounding), with it different it is
-    /// not; with the split at the Nyquist frequency it is `LinearCached`'s
-    /// whatever the high mode; at 0 Hz it is the full table's whole tail,
-    /// which at 14 m/s (the nearer table is the full one) is `LinearHead`.
+    /// output is `Reference`'s (to rounding), with it different it is
+    /// not; with the split at the Nyquist frequency it is `Reference`'s
+    /// whatever the high mode; at 0 Hz only the real mode is blended.
     #[test]
-    fn linear_low_modes_blends_the_modes_below_the_split() {
+    fn interpolated_blends_the_modes_below_the_split() {
         let run = |high_differs: bool, split_hz: f32, other: SpeedBlend| {
             let bytes = split_tables(high_differs);
             let tables = views(&bytes);
             let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
-            let base = SpeedKernel::new(&kernels).unwrap();
+            let base = SpeedKernel::new(&kernels)
+                .unwrap()
+                .with_blend(SpeedBlend::Nearest);
             let low = base
-                .with_blend(SpeedBlend::LinearLowModes)
+                .with_blend(SpeedBlend::Interpolated)
                 .with_tail_split_hz(split_hz);
             let reference = base.with_blend(other);
-            let mut a = SpeedHeadState::<2, 12, 3, C>::new(&low).unwrap();
-            let mut b = SpeedHeadState::<2, 12, 3, C>::new(&reference).unwrap();
+            let mut a = SpeedState::<2, 12, 3, C>::new(&low).unwrap();
+            let mut b = SpeedState::<2, 12, 3, C>::new(&reference).unwrap();
             let (mut worst, mut size) = (0.0f32, 0.0f32);
             for n in 0..600 {
                 let loads = [(n as f32 * 0.37).sin() * 1e4, 5e3];
@@ -2776,7 +2530,7 @@ mod tests {
                 "the lower table is the full one"
             );
             // the other table's modes above the split never ran
-            let (m, slot) = (3, &a.state.tails[other_slot]);
+            let (m, slot) = (3, &a.tails[other_slot]);
             let ran = |mode: usize| (0..2).any(|i| slot[i][0][mode] != 0.0);
             let low_modes = usize::from(c.low_modes[other_slot]);
             assert!(
@@ -2785,15 +2539,15 @@ mod tests {
             );
             (worst / size, low_modes)
         };
-        let (same, low) = run(false, 800.0, SpeedBlend::LinearCached);
+        let (same, low) = run(false, 800.0, SpeedBlend::Reference);
         assert_eq!(low, 2);
         assert!(same < 1e-5, "high mode shared: {same:e}");
-        let (differs, _) = run(true, 800.0, SpeedBlend::LinearCached);
+        let (differs, _) = run(true, 800.0, SpeedBlend::Reference);
         assert!(differs > 1e-4, "high mode differs: {differs:e}");
-        let (all, low) = run(true, 1e9, SpeedBlend::LinearCached);
+        let (all, low) = run(true, 1e9, SpeedBlend::Reference);
         assert_eq!(low, 3);
         assert!(all < 1e-5, "split at Nyquist: {all:e}");
-        let (none, low) = run(true, 0.0, SpeedBlend::LinearHead);
+        let (none, low) = run(true, 0.0, SpeedBlend::Interpolated);
         assert_eq!(low, 1, "arg z = 0 is at the split of 0 Hz");
         assert!(none > 0.0, "the real mode still blends");
     }
@@ -2803,7 +2557,7 @@ mod tests {
     fn split_at_800_hz<'k, 't>(kernels: &'k [Kernel<'t>]) -> SpeedKernel<'k, 't> {
         SpeedKernel::new(kernels)
             .unwrap()
-            .with_blend(SpeedBlend::LinearLowModes)
+            .with_blend(SpeedBlend::Interpolated)
             .with_tail_split_hz(800.0)
     }
 
@@ -2820,7 +2574,7 @@ mod tests {
     /// summed here directly, in f64. Weighting the outputs instead, or
     /// interpolating the other table's rows in phase, is measurably different.
     #[test]
-    fn linear_low_modes_weights_each_sample_by_the_speed_it_entered_at() {
+    fn interpolated_weights_each_sample_by_the_speed_it_entered_at() {
         let poles = [[0.5f32, 0.0], [0.9, 0.2], [0.6, 0.7]];
         let (n, h, p) = (2usize, 6usize, 4usize);
         // column c of row (ph, k, i): a_0, a_1, a_2, b_0, b_1, b_2; mode 2 the same in both
@@ -2855,7 +2609,7 @@ mod tests {
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
         let schedule = split_at_800_hz(&kernels);
-        let mut split = SpeedHeadState::<2, 12, 3, C>::new(&schedule).unwrap();
+        let mut split = SpeedState::<2, 12, 3, C>::new(&schedule).unwrap();
         let mut constant = State::<2, 12, 3>::new(&kernels[0]).unwrap();
         let steps = 300;
         let loads = |t: usize| {
@@ -2948,17 +2702,17 @@ mod tests {
     /// A prefill puts the split blend's low modes in their steady state
     /// times their table's speed weight (the full table's w, the other's
     /// 1 − w; the other's high modes empty): with the high mode shared by
-    /// the tables its steady output is `LinearCached`'s.
+    /// the tables its steady output is `Reference`'s.
     #[test]
     fn prefilled_split_tails_carry_their_speed_weights() {
         let bytes = split_tables(false);
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
         let split = split_at_800_hz(&kernels);
-        let cached = split.with_blend(SpeedBlend::LinearCached);
+        let cached = split.with_blend(SpeedBlend::Reference);
         let (loads, x14) = ([1e4, 2e4], 1.4e-3); // 14 m/s: g = 0.4 in (10, 20)
-        let mut a = SpeedHeadState::<2, 12, 3, C>::new(&split).unwrap();
-        let mut b = SpeedHeadState::<2, 12, 3, C>::new(&cached).unwrap();
+        let mut a = SpeedState::<2, 12, 3, C>::new(&split).unwrap();
+        let mut b = SpeedState::<2, 12, 3, C>::new(&cached).unwrap();
         split.prefill(&mut a.view(), &loads, x14).unwrap();
         cached.prefill(&mut b.view(), &loads, x14).unwrap();
         let c = a.cursor();
@@ -2969,7 +2723,7 @@ mod tests {
             kernels[table].prefill_tails(&mut steady, 3, &loads);
             let low = usize::from(c.low_modes[slot]);
             assert_eq!(low, 2);
-            for (load, steady) in a.state.tails[slot].iter().zip(steady.chunks_exact(6)) {
+            for (load, steady) in a.tails[slot].iter().zip(steady.chunks_exact(6)) {
                 for (part, steady) in load.iter().zip(steady.chunks_exact(3)) {
                     for (m, (&s, &e)) in part.iter().zip(steady).enumerate() {
                         let expected = match (m < low, slot == full) {
@@ -3002,13 +2756,13 @@ mod tests {
     /// the bracket moves past it the other table becomes the full one, its
     /// modes above the split empty at that step.
     #[test]
-    fn linear_low_modes_hands_the_full_tail_on_at_a_node() {
+    fn interpolated_hands_the_full_tail_on_at_a_node() {
         let bytes = split_tables(true);
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
         let schedule = split_at_800_hz(&kernels);
-        let mut state = SpeedHeadState::<2, 12, 3, C>::new(&schedule).unwrap();
-        let full_table = |s: &SpeedHeadState<2, 12, 3, C>| {
+        let mut state = SpeedState::<2, 12, 3, C>::new(&schedule).unwrap();
+        let full_table = |s: &SpeedState<2, 12, 3, C>| {
             let c = s.cursor();
             c.slot_tables()[usize::from(c.full_slot)]
         };
@@ -3034,7 +2788,7 @@ mod tests {
                 if before != now {
                     handed += 1;
                     // handed on: table 1 ran its low modes only until now
-                    let slot = &state.state.tails[full];
+                    let slot = &state.tails[full];
                     assert!((0..2).all(|i| slot[i][0][2] == 0.0 && slot[i][1][2] == 0.0));
                     assert!((0..2).any(|i| slot[i][0][0] != 0.0));
                 }
@@ -3046,21 +2800,21 @@ mod tests {
         assert_eq!(handed, 1, "one hand-over at 20 m/s");
     }
 
-    /// Without tails (M = 0) `LinearHead` differs from `Linear` only by the
+    /// Without tails (M = 0) `Interpolated` differs from `Reference` only by the
     /// age of its cached weights and by rounding. Each weight is re-blended
     /// once every `head_refresh_steps` steps, so it is at most that (+ 1 step)
     /// old; along a ramp of a m/s per step its speed lags by at most a·age,
     /// and each weight is off by at most that times its slope
     /// |W_{s+1} − W_s| / (V_{s+1} − V_s).
     #[test]
-    fn linear_head_follows_linear_within_the_freshness_of_its_rows() {
+    fn interpolated_follows_linear_within_the_freshness_of_its_rows() {
         let bytes = tables_without_tails([10.0, 20.0, 30.0]);
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
         let linear = SpeedKernel::new(&kernels)
             .unwrap()
-            .with_blend(SpeedBlend::Linear);
-        let head = linear.with_blend(SpeedBlend::LinearHead);
+            .with_blend(SpeedBlend::Reference);
+        let head = linear.with_blend(SpeedBlend::Interpolated);
         let (n_steps, v0, v1) = (3000, 10.0f64, 30.0f64);
         let accel_per_step = (v1 - v0) / n_steps as f64;
         let chunk = head.head_weights_per_step();
@@ -3081,8 +2835,8 @@ mod tests {
         let slope: Vec<f64> = (0..w[0].len())
             .map(|j| ((w[1][j] - w[0][j]).abs().max((w[2][j] - w[1][j]).abs())) / 10.0)
             .collect();
-        let mut a = SpeedState::<2, 12, 0>::new(&linear).unwrap();
-        let mut b = SpeedHeadState::<2, 12, 0, C>::new(&head).unwrap();
+        let mut a = SpeedState::<2, 12, 0, C>::new(&linear).unwrap();
+        let mut b = SpeedState::<2, 12, 0, C>::new(&head).unwrap();
         let mut past: Vec<[f32; 2]> = Vec::new(); // newest first
         let (mut worst, mut seen) = (0.0f64, 0.0f64);
         for n in 0..n_steps {
@@ -3118,30 +2872,30 @@ mod tests {
         }
         // the rows do lag: far above rounding, yet inside the bound
         assert!(seen > 1e-9, "largest difference {seen:e}");
-        std::println!("LinearHead vs Linear: worst err/bound {worst:.3}, largest {seen:e} m");
+        std::println!("Interpolated vs Reference: worst err/bound {worst:.3}, largest {seen:e} m");
     }
 
     /// Every moving step re-blends exactly `head_weights_per_step` weights
     /// (the offset moves on by that, mod P·N·N·H), through jumps of speed
     /// within the set; a first step (fresh, after `reset`, or after another
     /// blend ran on the same storage) blends the whole cache once, after
-    /// which the output is `Linear`'s to rounding (M = 0: no tail to differ);
+    /// which the output is `Reference`'s to rounding (M = 0: no tail to differ);
     /// a standstill blends nothing and moving off does not prime again.
     #[test]
-    fn linear_head_blends_a_fixed_chunk_per_step_and_primes_once() {
+    fn interpolated_blends_a_fixed_chunk_per_step_and_primes_once() {
         let bytes = tables_without_tails([100.0, 200.0, 300.0]);
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
         let linear = SpeedKernel::new(&kernels)
             .unwrap()
-            .with_blend(SpeedBlend::Linear);
+            .with_blend(SpeedBlend::Reference);
         let head = linear
-            .with_blend(SpeedBlend::LinearHead)
+            .with_blend(SpeedBlend::Interpolated)
             .with_head_refresh_steps(16);
         let chunk = head.head_weights_per_step();
         assert_eq!(chunk, 6); // ⌈96 / 16⌉
-        let mut b = SpeedHeadState::<2, 12, 0, C>::new(&head).unwrap();
-        let mut a = SpeedState::<2, 12, 0>::new(&linear).unwrap();
+        let mut b = SpeedState::<2, 12, 0, C>::new(&head).unwrap();
+        let mut a = SpeedState::<2, 12, 0, C>::new(&linear).unwrap();
         // left at an arbitrary phase by another blend on the same storage
         for n in 0..37 {
             let loads = [(n as f32).sin() * 1e4, 5e3];
@@ -3229,11 +2983,11 @@ mod tests {
         let rows = p * n * n;
         let head = SpeedKernel::new(&kernels)
             .unwrap()
-            .with_blend(SpeedBlend::LinearHead)
+            .with_blend(SpeedBlend::Interpolated)
             .with_head_refresh_steps(2 * rows as u32);
         assert_eq!(head.head_weights_per_step(), 4);
         assert_eq!(head.head_refresh_steps(), 2 * rows);
-        let mut state = SpeedHeadState::<2, 14, 0, 56>::new(&head).unwrap();
+        let mut state = SpeedState::<2, 14, 0, 56>::new(&head).unwrap();
         state.step(&head, [1e4, 5e3], 1.5e-3).unwrap(); // primes, then one chunk
         let mut offset = 4;
         assert_eq!(state.cursor().head_offset(), offset);
@@ -3248,17 +3002,19 @@ mod tests {
         }
     }
 
-    /// `LinearHead` without a head cache (or with one of another length) is
+    /// `Interpolated` without a head cache (or with one of another length) is
     /// refused and the state kept.
     #[test]
-    fn linear_head_refuses_a_missing_cache() {
+    fn interpolated_refuses_a_missing_cache() {
         let bytes = three_tables();
         let tables = views(&bytes);
         let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
         let head = SpeedKernel::new(&kernels)
             .unwrap()
-            .with_blend(SpeedBlend::LinearHead);
-        let mut s = SpeedState::<2, 12, 2>::new(&head).unwrap();
+            .with_blend(SpeedBlend::Interpolated);
+        // storage without a cache (sized for a blend that needs none)
+        let nearest = head.with_blend(SpeedBlend::Nearest);
+        let mut s = SpeedState::<2, 12, 2, 0>::new(&nearest).unwrap();
         let before = s.clone();
         let missing = Some(KernelError::HeadCacheMismatch { needed: C, len: 0 });
         let mut out = [0.0f32; 2];
@@ -3288,9 +3044,9 @@ mod tests {
         assert!(s.view().with_head_cache(&mut [0.0; 95]).is_none());
         assert!(s.view().with_head_cache(&mut []).is_none());
         assert_eq!(s.cursor(), before.cursor());
-        // Nearest and Linear need no cache
+        // Nearest and Reference need no cache
         let mut view = s.view();
-        head.with_blend(SpeedBlend::Nearest)
+        nearest
             .step(&mut view, &[1e4, 0.0], 1.5e-3, &mut out)
             .unwrap();
     }

@@ -17,6 +17,11 @@
 //! `step <n> <a0> .. <P0> .. <w0> .. <r0> ..` (accelerations m/s², estimated
 //! contact forces N, rail displacements m, roughness m).
 //!
+//! A table set (`.rgs`, from `railgreen precompute --speeds`) embedded
+//! instead runs the speed-scheduled kernel (`railgreen_core::SpeedKernel`,
+//! blend `RAILGREEN_BLEND`: `interpolated` or `nearest`) midway between the
+//! set's first two speeds; `build.rs` sets the cfg `railgreen_set` for it.
+//!
 //! Exit status: semihosting `EXIT_SUCCESS`, or `EXIT_FAILURE` on any error.
 #![no_std]
 #![no_main]
@@ -28,15 +33,13 @@ use cortex_m_semihosting::{debug, hprintln};
 use railgreen_core::Kernel;
 #[cfg(not(feature = "estimator"))]
 use railgreen_core::KernelError;
-#[cfg(feature = "linear-head")]
-use railgreen_core::SpeedHeadState;
-#[cfg(all(feature = "speed", not(feature = "linear-head")))]
+#[cfg(railgreen_set)]
 use railgreen_core::SpeedState;
 #[cfg(feature = "estimator")]
 use railgreen_core::{EstimateError, EstimateStep, Estimator};
-#[cfg(feature = "speed")]
-use railgreen_core::{SpeedBlend, SpeedKernel, SpeedStep, TableSet};
-#[cfg(not(feature = "speed"))]
+#[cfg(railgreen_set)]
+use railgreen_core::{SpeedKernel, SpeedStep, TableSet};
+#[cfg(not(railgreen_set))]
 use railgreen_core::{State, Table};
 
 // The estimator's wheels and accelerations are used only with the feature.
@@ -44,7 +47,8 @@ use railgreen_core::{State, Table};
 mod scenario;
 
 /// Shape of the embedded table and step count, written by `build.rs`
-/// (`S`, the speed count, is read by the feature `speed` only).
+/// (`S`, the speed count, `C`, the head cache, and `BLEND` are read for a
+/// table set only).
 #[allow(dead_code)]
 mod shape {
     include!(concat!(env!("OUT_DIR"), "/shape.rs"));
@@ -58,43 +62,23 @@ struct Aligned<T: ?Sized>(T);
 
 static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(env!("OUT_DIR"), "/table.rgt")));
 
-#[cfg(not(feature = "speed"))]
+#[cfg(not(railgreen_set))]
 type S = State<N, R, M>;
 
 /// One kernel step, kept out of line so that its instructions can be counted
 /// (QEMU `-d exec` filtered to this function's address range).
-#[cfg(not(any(feature = "estimator", feature = "speed")))]
+#[cfg(not(any(feature = "estimator", railgreen_set)))]
 #[inline(never)]
 #[unsafe(no_mangle)]
 fn railgreen_step(k: &Kernel<'static>, s: &mut S, p: [f32; N]) -> Result<[f32; N], KernelError> {
     s.step(k, p)
 }
 
-#[cfg(all(feature = "speed", not(feature = "linear-head")))]
-type SS = SpeedState<N, R, M>;
+/// The speed-scheduled state with room for its blend's head cache.
+#[cfg(railgreen_set)]
+type SS = SpeedState<N, R, M, { shape::C }>;
 
-/// With `linear-head`: the state with its head cache of P·N·N·H values.
-#[cfg(feature = "linear-head")]
-type SS = SpeedHeadState<N, R, M, { shape::P * N * N * (R / 2) }>;
-
-/// The speed kernel's output: linear in speed with the feature `linear`,
-/// linear heads from the state's cache with `linear-head`, and both tails
-/// blended too with `linear-cached`, their modes below 1.5 kHz with
-/// `linear-low-modes`.
-#[cfg(feature = "speed")]
-const BLEND: SpeedBlend = if cfg!(feature = "linear-low-modes") {
-    SpeedBlend::LinearLowModes
-} else if cfg!(feature = "linear-cached") {
-    SpeedBlend::LinearCached
-} else if cfg!(feature = "linear-head") {
-    SpeedBlend::LinearHead
-} else if cfg!(feature = "linear") {
-    SpeedBlend::Linear
-} else {
-    SpeedBlend::Nearest
-};
-
-#[cfg(feature = "speed")]
+#[cfg(railgreen_set)]
 #[inline(never)]
 #[unsafe(no_mangle)]
 fn railgreen_step(
@@ -133,7 +117,7 @@ fn fail() -> ! {
     }
 }
 
-#[cfg(feature = "speed")]
+#[cfg(railgreen_set)]
 fn run_speed() -> ! {
     let set = match TableSet::from_bytes(&TABLE.0) {
         Ok(s) => s,
@@ -149,7 +133,7 @@ fn run_speed() -> ! {
             fail()
         }
     }
-    let schedule = match SpeedKernel::new(&kernels).map(|k| k.with_blend(BLEND)) {
+    let schedule = match SpeedKernel::new(&kernels).map(|k| k.with_blend(shape::BLEND)) {
         Ok(k) => match shape::HEAD_REFRESH_S {
             Some(t) => k.with_head_refresh_s(t),
             None => k,
@@ -176,7 +160,7 @@ fn run_speed() -> ! {
     hprintln!(
         "railgreen-firmware speeds={} blend={:?} head_weights_per_step={} n={} m={} travelled_bits={:08x} state_bytes={}",
         set.n_speeds(),
-        BLEND,
+        shape::BLEND,
         schedule.head_weights_per_step(),
         set.n_loads(),
         M,
@@ -184,14 +168,13 @@ fn run_speed() -> ! {
         core::mem::size_of::<SS>()
     );
     // One step outside the counted function: the two bracket tables enter
-    // their tail slots (a one-off zeroing of N·2·M values per slot, counted
-    // as 14,540 instead of 13,701 instructions on the paper set), so that the
-    // counted steps are the steady ones.
+    // their tail slots (a one-off zeroing of N·2·M values per slot), so that
+    // the counted steps are the steady ones.
     if let Err(e) = state.step(&schedule, [0.0; N], travelled) {
         hprintln!("error step {}", e);
         fail()
     }
-    // LinearHead: the head cache blended in full here (P·N·N·H weights),
+    // Interpolated: the head cache blended in full here (P·N·N·H weights),
     // outside the loop; each counted step then re-blends a fixed chunk.
     // (The step above primed it already; a real-time loop calls this.)
     if let Err(e) = schedule.prime_heads(&mut state.view(), travelled) {
@@ -218,13 +201,13 @@ fn run_speed() -> ! {
 
 #[entry]
 fn main() -> ! {
-    #[cfg(feature = "speed")]
+    #[cfg(railgreen_set)]
     run_speed();
-    #[cfg(not(feature = "speed"))]
+    #[cfg(not(railgreen_set))]
     run_table()
 }
 
-#[cfg(not(feature = "speed"))]
+#[cfg(not(railgreen_set))]
 fn run_table() -> ! {
     let table = match Table::from_bytes(&TABLE.0) {
         Ok(t) => t,
@@ -253,7 +236,7 @@ fn run_table() -> ! {
         core::mem::size_of::<S>()
     );
     let dt = table.dt_s();
-    #[cfg(not(any(feature = "estimator", feature = "speed")))]
+    #[cfg(not(any(feature = "estimator", railgreen_set)))]
     {
         if let Err(e) = state.prefill(&kernel, [scenario::STATIC_N; N]) {
             hprintln!("error prefill {}", e);

@@ -1195,7 +1195,9 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         "{report}"
     );
     assert!(
-        report.contains("20.00..25.00") && report.contains("nearest") && report.contains("linear"),
+        report.contains("20.00..25.00")
+            && report.contains("nearest")
+            && report.contains("interpolated"),
         "{report}"
     );
     // the same steps judged for broadband loads
@@ -1219,11 +1221,7 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         .as_f64()
         .unwrap();
     assert!(nearest > 0.0 && nearest.is_finite());
-    let linear_head = json["speed_steps"][0]["linear_head_error_midway"]
-        .as_f64()
-        .unwrap();
-    assert!(linear_head > 0.0 && linear_head.is_finite());
-    let low_modes = json["speed_steps"][0]["linear_low_modes_error"]
+    let low_modes = json["speed_steps"][0]["interpolated_error_midway"]
         .as_f64()
         .unwrap();
     assert!(low_modes >= 0.0 && low_modes.is_finite());
@@ -1243,7 +1241,7 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
             "--load",
             "constant:1000",
         ])
-        .args(["--duration", "0.3", "--blend", "linear", "--out"])
+        .args(["--duration", "0.3", "--out"])
         .arg(&csv)
         .output()
         .unwrap();
@@ -1274,15 +1272,7 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         .arg(&set)
         .arg("--speed-profile")
         .arg(format!("csv:{}", profile.display()))
-        .args([
-            "--load",
-            "constant:1000",
-            "--duration",
-            "0.3",
-            "--blend",
-            "linear",
-            "--out",
-        ])
+        .args(["--load", "constant:1000", "--duration", "0.3", "--out"])
         .arg(&csv2)
         .output()
         .unwrap();
@@ -1302,7 +1292,7 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
             "{a:?} vs {b:?}"
         );
     }
-    // heads linear in speed from the state's cache, the nearer table's tail
+    // the interpolated blend (the default): heads linear in speed from the state's cache
     let ramp_with = |flags: &[&str], out: &std::path::Path| {
         railgreen()
             .args(["simulate", "--table"])
@@ -1323,13 +1313,13 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
             .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
             .collect()
     };
-    let csv3 = tmp("set_ramp_linear_head.csv");
-    let o = ramp_with(&["--blend", "linear-head"], &csv3);
+    let csv3 = tmp("set_ramp_interpolated.csv");
+    let o = ramp_with(&["--blend", "interpolated"], &csv3);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // the default refresh: the whole cache in at most 60 ms
     let head_note = |o: &std::process::Output| {
         let err = String::from_utf8_lossy(&o.stderr);
-        let note = err.lines().find(|l| l.contains("linear-head: head cache"));
+        let note = err.lines().find(|l| l.contains("interpolated: head cache"));
         note.unwrap().to_string()
     };
     let note = head_note(&o);
@@ -1343,21 +1333,13 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
     // (a small cache, one weight a step, is renewed sooner)
     assert!(every_ms > 0.0 && every_ms <= 60.1, "{note}");
     let rows3 = read_rows(&csv3);
-    assert_eq!(rows3.len(), rows.len());
-    for (a, b) in rows.iter().zip(&rows3) {
-        // same positions and speeds; the deflection within a few % of linear's
-        assert!(close(a[1], b[1]) && a[2] == b[2], "{a:?} vs {b:?}");
-        assert!((a[6] - b[6]).abs() <= 5e-2 * a[6].abs(), "{a:?} vs {b:?}");
-    }
+    assert_eq!(rows3, rows, "the default blend is interpolated");
     // --head-refresh-ms: a re-blend of the whole cache every step follows the
     // ramp more closely than every 60 ms: the outputs differ, within 1 %
-    let csv4 = tmp("set_ramp_linear_head_fast.csv");
+    let csv4 = tmp("set_ramp_interpolated_fast.csv");
     let dt_ms = rows3.iter().find(|r| r[0] > 0.0).unwrap()[0] * 1e3; // time_s of step 1
     let every_step = format!("{dt_ms}");
-    let o = ramp_with(
-        &["--blend", "linear-head", "--head-refresh-ms", &every_step],
-        &csv4,
-    );
+    let o = ramp_with(&["--head-refresh-ms", &every_step], &csv4);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let note = head_note(&o);
     let len: usize = note
@@ -1387,85 +1369,73 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
     for (a, b) in rows3.iter().zip(&rows4) {
         assert!((a[6] - b[6]).abs() <= 1e-2 * a[6].abs(), "{a:?} vs {b:?}");
     }
-    // linear-cached: the same cached heads, both tails blended (takes a refresh period too)
-    let csv5 = tmp("set_ramp_linear_cached.csv");
-    let o = ramp_with(
-        &["--blend", "linear-cached", "--head-refresh-ms", "40"],
-        &csv5,
-    );
+    // the tiny tables have no tail (memory 2 ms < H): no mode to split
+    let csv7 = tmp("set_ramp_split.csv");
+    let o = ramp_with(&["--tail-split-hz", "1500"], &csv7);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(read_rows(&csv7), rows3);
+    // nearest: the same positions and speeds, the table of the nearer speed
+    let csv5 = tmp("set_ramp_nearest.csv");
+    let o = ramp_with(&["--blend", "nearest"], &csv5);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("linear-cached: head cache"), "{err}");
+    assert!(!err.contains("head cache"), "{err}");
     let rows5 = read_rows(&csv5);
     assert_eq!(rows5.len(), rows.len());
     for (a, b) in rows.iter().zip(&rows5) {
         assert!(close(a[1], b[1]) && a[2] == b[2], "{a:?} vs {b:?}");
         assert!((a[6] - b[6]).abs() <= 5e-2 * a[6].abs(), "{a:?} vs {b:?}");
     }
-    // the tiny tables have no tail (memory 2 ms < H): nothing to blend beyond linear-head
-    assert_eq!(rows5, rows3);
-    // linear-low-modes: the cached heads again; without tails no mode to split
-    let csv7 = tmp("set_ramp_linear_low_modes.csv");
-    let o = ramp_with(
-        &["--blend", "linear-low-modes", "--tail-split-hz", "1500"],
-        &csv7,
-    );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("linear-low-modes: head cache"), "{err}");
-    assert_eq!(read_rows(&csv7), rows3);
+    assert!(rows5.iter().zip(&rows).any(|(a, b)| a[6] != b[6]));
     // --tail-warmup: a share of the memory, 0..=1; without tails it changes nothing
-    let csv6 = tmp("set_ramp_linear_warmup.csv");
-    let o = ramp_with(&["--blend", "linear", "--tail-warmup", "0.25"], &csv6);
+    let csv6 = tmp("set_ramp_nearest_warmup.csv");
+    let o = ramp_with(&["--blend", "nearest", "--tail-warmup", "0.25"], &csv6);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(read_rows(&csv6), rows);
+    assert_eq!(read_rows(&csv6), rows5);
     // refused, nothing written: (flags, the flag named, what the error says)
     for (flags, flag, says) in [
         (
-            &["--blend", "linear", "--head-refresh-ms", "40"][..],
+            &["--blend", "nearest", "--head-refresh-ms", "40"][..],
             "--head-refresh-ms",
-            "only for --blend linear-head, linear-cached or linear-low-modes",
+            "only for --blend interpolated",
         ),
         (
-            &["--blend", "linear-head", "--head-refresh-ms", "0"],
-            "--head-refresh-ms",
-            "at least one time step",
-        ),
-        (
-            &["--blend", "linear-head", "--head-refresh-ms", "NaN"],
+            &["--head-refresh-ms", "0"],
             "--head-refresh-ms",
             "at least one time step",
         ),
         (
-            &["--blend", "linear", "--tail-warmup=1.5"],
+            &["--head-refresh-ms", "NaN"],
+            "--head-refresh-ms",
+            "at least one time step",
+        ),
+        (
+            &["--blend", "nearest", "--tail-warmup=1.5"],
             "--tail-warmup",
             "0 to 1",
         ),
         (
-            &["--blend", "linear", "--tail-warmup=-0.1"],
+            &["--blend", "nearest", "--tail-warmup=-0.1"],
             "--tail-warmup",
             "0 to 1",
         ),
         (
-            &["--blend", "linear", "--tail-warmup=NaN"],
+            &["--blend", "nearest", "--tail-warmup=NaN"],
             "--tail-warmup",
             "0 to 1",
         ),
         (
-            &["--blend", "linear-cached", "--tail-split-hz", "1500"],
-            "--tail-split-hz",
-            "only for --blend linear-low-modes",
+            &["--tail-warmup", "0.5"],
+            "--tail-warmup",
+            "only for --blend nearest",
         ),
         (
-            &["--blend", "linear-low-modes", "--tail-split-hz=-1"],
+            &["--blend", "nearest", "--tail-split-hz", "1500"],
             "--tail-split-hz",
-            "0 Hz or more",
+            "only for --blend interpolated",
         ),
-        (
-            &["--blend", "linear-low-modes", "--tail-split-hz=NaN"],
-            "--tail-split-hz",
-            "0 Hz or more",
-        ),
+        (&["--tail-split-hz=-1"], "--tail-split-hz", "0 Hz or more"),
+        (&["--tail-split-hz=NaN"], "--tail-split-hz", "0 Hz or more"),
     ] {
         let o = ramp_with(flags, &tmp("never.csv"));
         assert_eq!(o.status.code(), Some(2), "{o:?}");
@@ -1477,7 +1447,7 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
     assert_eq!(o.status.code(), Some(2), "{o:?}");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("--blend: `cubic`") && err.contains("linear-head"),
+        err.contains("--blend: `cubic`") && err.contains("interpolated"),
         "{err}"
     );
     assert!(!tmp("never.csv").exists());
@@ -1635,41 +1605,59 @@ fn interact_runs_a_table_set_along_a_speed_profile() {
         &[
             "--speed-profile".into(),
             "ramp:from=20,to=30,accel=50".into(),
-            "--blend".into(),
-            "linear".into(),
         ],
         &ramp,
     );
     let last = rows.iter().rev().find(|r| r[1] == 0.0).unwrap();
     assert!((last[2] - 5.0).abs() < 0.01, "{last:?}");
     assert!(rows.iter().all(|r| force(r).is_finite() && force(r) > 0.0));
-    // linear-head with its cache renewed every millisecond: close to linear
-    let rows_head = run(
+    let nearest = run(
         &set,
         &[
             "--speed-profile".into(),
             "ramp:from=20,to=30,accel=50".into(),
             "--blend".into(),
-            "linear-head".into(),
+            "nearest".into(),
+        ],
+        &tmp("interact_ramp_nearest.csv"),
+    );
+    assert_eq!(nearest.len(), rows.len());
+    assert!(
+        nearest
+            .iter()
+            .all(|r| force(r).is_finite() && force(r) > 0.0)
+    );
+    // the head cache renewed every millisecond: close to the default 60 ms
+    let rows_head = run(
+        &set,
+        &[
+            "--speed-profile".into(),
+            "ramp:from=20,to=30,accel=50".into(),
             "--head-refresh-ms".into(),
             "1".into(),
         ],
         &tmp("interact_ramp_head.csv"),
     );
+    // (on this 50 m/s² ramp a 60 ms refresh lags the speed by 3 m/s of a
+    // 5 m/s bracket: the refresh period reaches the forces)
     assert_eq!(rows_head.len(), rows.len());
-    for (a, b) in rows.iter().zip(&rows_head) {
-        assert!(
-            (force(a) - force(b)).abs() <= 5e-2 * dynamic,
-            "{a:?} vs {b:?}"
-        );
-    }
+    assert!(
+        rows_head
+            .iter()
+            .all(|r| force(r).is_finite() && force(r) > 0.0)
+    );
+    let differ = rows
+        .iter()
+        .zip(&rows_head)
+        .filter(|(a, b)| force(a) != force(b));
+    assert!(differ.count() > rows.len() / 4);
     let (s, o) = (set.display(), tmp("interact_never.csv"));
     let o = o.display();
     fails_with(
         &format!(
-            "interact --table {s} --roughness {rough} --duration 0.2 --speed-profile ramp:from=20,to=30,accel=50 --head-refresh-ms 40 --out {o}"
+            "interact --table {s} --roughness {rough} --duration 0.2 --speed-profile ramp:from=20,to=30,accel=50 --blend nearest --head-refresh-ms 40 --out {o}"
         ),
-        "--head-refresh-ms: only for --blend linear-head, linear-cached or linear-low-modes",
+        "--head-refresh-ms: only for --blend interpolated",
     );
     fails_with(
         &format!(

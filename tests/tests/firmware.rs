@@ -140,27 +140,19 @@ fn build_firmware() -> PathBuf {
 /// What the firmware's step runs.
 #[derive(Clone, Copy, PartialEq)]
 enum Variant {
-    /// The bare kernel.
+    /// The bare kernel: on a table, or on a table set the speed-scheduled
+    /// kernel with this blend.
     Kernel,
     /// The onboard estimator (feature `estimator`).
     Estimator,
-    /// The speed-scheduled kernel on a table set (feature `speed`), nearest output.
-    Speed,
-    /// The same, linear in speed (feature `linear`).
-    SpeedLinear,
-    /// The same, heads linear in speed from the state's cache (feature `linear-head`).
-    SpeedLinearHead,
-    /// Those cached heads with both tails blended (feature `linear-cached`).
-    SpeedLinearCached,
-    /// Those cached heads with the tails' modes below 1.5 kHz blended (feature `linear-low-modes`).
-    SpeedLinearLowModes,
+    /// The speed-scheduled kernel on a table set with this blend.
+    Set(SpeedBlend),
 }
 
 /// Builds the firmware around `table` (default `tables/small.rgt`) running `steps` steps and
 /// returns a copy of its ELF that no later build overwrites.
 ///
-/// Every variant builds in `firmware/target`, so the dependencies are compiled once (each
-/// variant used to have its own target directory, and its own fat-LTO build of them); builds
+/// Every variant builds in `firmware/target`, so the dependencies are compiled once; builds
 /// are serialised by a lock, since parallel tests would otherwise replace each other's ELF
 /// between build and run.
 fn build_firmware_with(table: Option<&Path>, steps: u64, variant: Variant) -> PathBuf {
@@ -179,14 +171,16 @@ fn build_firmware_with(table: Option<&Path>, steps: u64, variant: Variant) -> Pa
         .args(["build", "--release", "--target", TARGET, "--target-dir"])
         .arg(&target_dir)
         .args(match variant {
-            Variant::Kernel => &[][..],
+            Variant::Kernel | Variant::Set(_) => &[][..],
             Variant::Estimator => &["--features", "estimator"][..],
-            Variant::Speed => &["--features", "speed"][..],
-            Variant::SpeedLinear => &["--features", "linear"][..],
-            Variant::SpeedLinearHead => &["--features", "linear-head"][..],
-            Variant::SpeedLinearCached => &["--features", "linear-cached"][..],
-            Variant::SpeedLinearLowModes => &["--features", "linear-low-modes"][..],
         })
+        .env(
+            "RAILGREEN_BLEND",
+            match variant {
+                Variant::Set(SpeedBlend::Nearest) => "nearest",
+                _ => "interpolated",
+            },
+        )
         // Settings of the enclosing host build must not leak into the
         // cross build (firmware/.cargo/config.toml has its own).
         .env_remove("RUSTFLAGS")
@@ -588,19 +582,13 @@ fn firmware_estimator_matches_host_bit_for_bit() {
     }
 }
 
-/// Issue 14's budget for a speed step: 1.2× the constant-speed step
-/// (BENCHMARKS §11 for the measured ratios).
+/// The budget of a speed-scheduled step: 1.2× the constant-speed step.
 const SPEED_STEP_BUDGET: f64 = 1.2;
 
 /// The speed-scheduled kernel on the M7: a set of the two paper tables
 /// (20 and 80 m/s) in flash, stepped at 50 m/s (both bracket tails live),
-/// bit for bit with the host's `SpeedKernel` for every blend, and the
-/// instruction count of each against the constant-speed step on the 20 m/s
-/// table: the nearest output, linear heads from the cache (`LinearHead`)
-/// and those heads with the tails' modes below 1.5 kHz blended
-/// (`LinearLowModes`) within issue 14's 1.2×; the linear one (two tables'
-/// dot products) bounded by 2.2× and the cached heads with both tails
-/// (`LinearCached`) by 1.6× as regression guards.
+/// bit for bit with the host's `SpeedKernel` for both blends, each within
+/// 1.2× the instructions of the constant-speed step on the 20 m/s table.
 #[test]
 #[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test --workspace --test integration -- --ignored firmware::`"]
 fn firmware_speed_kernel_matches_host_within_the_step_budget() {
@@ -610,29 +598,16 @@ fn firmware_speed_kernel_matches_host_within_the_step_budget() {
         &[slow.clone(), fast],
         &slow,
         &[
-            (Variant::Speed, SpeedBlend::Nearest, SPEED_STEP_BUDGET),
-            (Variant::SpeedLinear, SpeedBlend::Linear, 2.2),
-            (
-                Variant::SpeedLinearHead,
-                SpeedBlend::LinearHead,
-                SPEED_STEP_BUDGET,
-            ),
-            (Variant::SpeedLinearCached, SpeedBlend::LinearCached, 1.6),
-            (
-                Variant::SpeedLinearLowModes,
-                SpeedBlend::LinearLowModes,
-                SPEED_STEP_BUDGET,
-            ),
+            (SpeedBlend::Nearest, SPEED_STEP_BUDGET),
+            (SpeedBlend::Interpolated, SPEED_STEP_BUDGET),
         ],
     );
 }
 
-/// A bracket of like (62- and 61-mode) i16 tables of stop 26's 12-node set
-/// for random loads (7.3 m/s apart, BENCHMARKS §11), 60.9 and 68.2 m/s,
-/// stepped midway: `LinearLowModes` and `LinearHead` bit
-/// for bit with the host and within 1.2× the constant-speed step of the
-/// 60.9 m/s table stored as f32 (the cheaper storage's step: the i16
-/// table's own is dearer).
+/// A bracket of like (62- and 61-mode) i16 tables 7.3 m/s apart, 60.9 and
+/// 68.2 m/s, stepped midway: `Interpolated` bit for bit with the host and
+/// within 1.2× the constant-speed step of the 60.9 m/s table stored as f32
+/// (the cheaper storage's step: the i16 table's own is dearer).
 #[test]
 #[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test --workspace --test integration -- --ignored firmware::`"]
 fn firmware_speed_kernel_on_an_i16_bracket_within_the_step_budget() {
@@ -647,31 +622,16 @@ fn firmware_speed_kernel_on_an_i16_bracket_within_the_step_budget() {
     speed_steps_within(
         &[i16_table(60.9), i16_table(68.2)],
         &constant,
-        &[
-            (
-                Variant::SpeedLinearHead,
-                SpeedBlend::LinearHead,
-                SPEED_STEP_BUDGET,
-            ),
-            (
-                Variant::SpeedLinearLowModes,
-                SpeedBlend::LinearLowModes,
-                SPEED_STEP_BUDGET,
-            ),
-        ],
+        &[(SpeedBlend::Interpolated, SPEED_STEP_BUDGET)],
     );
 }
 
 /// The firmware around the set of `tables` stepped midway between its
-/// first two speeds, for each `(variant, blend, bound)`: bit for bit with
+/// first two speeds, for each `(blend, bound)`: bit for bit with
 /// the host's `SpeedKernel`, and its step (the largest count; a blend with
 /// the head cache may vary by a few instructions of bookkeeping) within
 /// `bound` × the constant-speed step on `constant`.
-fn speed_steps_within(
-    tables: &[Vec<u8>],
-    constant: &[u8],
-    variants: &[(Variant, SpeedBlend, f64)],
-) {
+fn speed_steps_within(tables: &[Vec<u8>], constant: &[u8], blends: &[(SpeedBlend, f64)]) {
     use railgreen_core::{HeapSpeedState, SpeedKernel, TableSet};
     let set = railgreen_precompute::table::set::encode_table_set(tables).expect("table set");
     let dir = tempfile::tempdir().expect("temp dir");
@@ -688,8 +648,8 @@ fn speed_steps_within(
     let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
     let (dt, speeds): (f64, Vec<f64>) = (set.dt_s(), set.speeds_m_per_s().collect());
     let midway = 0.5 * (speeds[0] + speeds[1]);
-    for &(variant, blend, bound) in variants {
-        let elf = build_firmware_with(Some(&set_path), steps, variant);
+    for &(blend, bound) in blends {
+        let elf = build_firmware_with(Some(&set_path), steps, Variant::Set(blend));
         let out = run_qemu(&elf, &[]);
         assert!(out.contains(&format!("blend={blend:?}")), "{out}");
         let travelled = out

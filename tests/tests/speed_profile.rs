@@ -5,7 +5,8 @@
 //! a fine grid of source positions, a memory longer than the tables') move
 //! the loads by the profile's exact travelled distance; the kernel gets the
 //! same distance per tick (odometry) and takes its output from the set's
-//! tables around the current speed (nearest, or linear in speed). The
+//! tables around the current speed (interpolated, nearest, and the full
+//! linear reference blend). The
 //! difference measures the quasi-static use of nearby speeds' tables plus
 //! the tables' own errors (and the FE's mesh error against FE), which the
 //! constant-speed comparison at the first speed shows alone.
@@ -97,13 +98,12 @@ fn random_band(dt_s: f64, seed: u64) -> impl Fn(usize, usize) -> f64 {
     }
 }
 
-/// Every output of the speed-scheduled kernel, as the comparisons run them.
-const BLENDS: [SpeedBlend; 5] = [
+/// Every output of the speed-scheduled kernel, as the comparisons run them:
+/// the two a user chooses from and the tests' reference.
+const BLENDS: [SpeedBlend; 3] = [
+    SpeedBlend::Interpolated,
     SpeedBlend::Nearest,
-    SpeedBlend::Linear,
-    SpeedBlend::LinearHead,
-    SpeedBlend::LinearCached,
-    SpeedBlend::LinearLowModes,
+    SpeedBlend::Reference,
 ];
 
 /// Relative RMS error of the kernel (blend) against FE (`epb` elements per
@@ -313,7 +313,7 @@ fn ramp_20_to_30_in_half_a_second_500hz_n2_against_fe() {
     for ((_, base), (blend, e)) in constant.iter().zip(&ramped) {
         for k in 0..2 {
             assert!(base[k] < 5e-3, "constant speed: {base:?}");
-            // the target of issue 14: 1 % along the ramp
+            // 1 % along the ramp
             assert!(e[k] < 1e-2, "{blend:?}: {e:?}");
         }
     }
@@ -352,16 +352,12 @@ fn ramp_20_to_30_in_half_a_second_500hz_n2_against_fe() {
 /// 20, 25, 30 m/s, 16 steps per period; reference memory 0.25 s, 32 grid
 /// sources per bay), harmonic and seeded random loads (50..1200 Hz). The
 /// direct convolution has no mesh error, so unlike the FE comparisons this
-/// one reaches the random loads: measured linear 3.43e-3 / 6.67e-3 (harmonic)
-/// and 6.81e-3 / 7.17e-3 (random), nearest 4.91e-3 / 9.91e-3 and 9.72e-3 /
-/// 1.024e-2 (with 64 sources per bay: 3.5e-3 / 6.8e-3, 6.8e-3 / 7.2e-3,
-/// 4.9e-3 / 1.00e-2, 9.7e-3 / 1.02e-2: the grid's share is below 1.5e-4,
-/// while the reference's cost grows with the sources); at a constant
-/// 20 m/s the same comparison gives 2.0e-3 / 2.3e-3 and 1.3e-3 / 1.5e-3
-/// (the full-size test repeats it), so the ramp adds the quasi-static use of
-/// the nearby speeds' tables. Linear blending meets
-/// the 1 % target; nearest misses it by 2 % of itself on the trailing load
-/// (guarded at 1.2 % against regressions).
+/// one reaches the random loads (with 64 sources per bay the errors move by
+/// less than 1.5e-4: the grid's share is small). At a constant 20 m/s the
+/// same comparison is within 2.3e-3, so the ramp adds the quasi-static use
+/// of the nearby speeds' tables. The interpolated and reference blends meet
+/// 1 %; nearest misses it by about 2 % of itself on the trailing load and
+/// is held to 1.2 %.
 #[test]
 fn steep_ramp_20_to_30_1067hz_n2_against_direct() {
     let set = set_of(&[20.0, 25.0, 30.0], 1067.0, 16.0);
@@ -384,8 +380,8 @@ fn steep_ramp_20_to_30_1067hz_n2_against_direct() {
         );
         for (blend, e) in errors {
             let bound = match blend {
-                SpeedBlend::Linear => 1e-2,
-                _ => 1.2e-2,
+                SpeedBlend::Nearest => 1.2e-2,
+                _ => 1e-2,
             };
             assert!(e.iter().all(|&x| x < bound), "{name}, {blend:?}: {e:?}");
         }
@@ -429,7 +425,7 @@ fn full_size_ramps_1067hz_n2_against_fe() {
 
 /// Braking at the paper's frequency: 80 m/s at 1.5 m/s² (realistic) and
 /// 80 → 60 m/s in 0.5 s (steep), a set of 60, 70, 80 m/s, 20 elements per
-/// bay, dt/2. `--ignored` (97 s here on 2026-12-17: the FE rail is 100 m long).
+/// bay, dt/2. `--ignored` (about 100 s: the FE rail is 100 m long).
 #[test]
 #[ignore]
 fn full_size_braking_1067hz_n2_against_fe() {
@@ -463,19 +459,14 @@ fn full_size_braking_1067hz_n2_against_fe() {
     }
 }
 
-/// Issue 14's four ramps: from, to (m/s), |acceleration| (m/s²), end of the
-/// compared window (s), name.
+/// Four ramps, realistic and steep, accelerating and braking: from, to
+/// (m/s), |acceleration| (m/s²), end of the compared window (s), name.
 const FOUR_RAMPS: [(f64, f64, f64, f64, &str); 4] = [
     (20.0, 30.0, 1.0, 1.2, "20 m/s + 1 m/s^2"),
     (20.0, 30.0, 20.0, 0.6, "20 -> 30 m/s in 0.5 s"),
     (80.0, 60.0, 1.5, 1.2, "80 m/s - 1.5 m/s^2"),
     (80.0, 60.0, 40.0, 0.6, "80 -> 60 m/s in 0.5 s"),
 ];
-
-/// Nodes of a 10..90 m/s set that fits the M7's 2 MiB of flash with f32
-/// heads (10 tables, 2,009,060 bytes; chosen for the smallest estimated
-/// `LinearHead` error midway, 1.05e-2, BENCHMARKS §11).
-const FLASH_NODES_F32: [f64; 10] = [10.0, 14.4, 20.6, 28.0, 37.3, 47.2, 55.7, 64.7, 74.4, 90.0];
 
 /// The nodes of `nodes` whose tables a run over `lo..=hi` m/s uses: from
 /// the last node ≤ `lo` to the first ≥ `hi`.
@@ -488,40 +479,21 @@ fn bracketing(nodes: &[f64], lo: f64, hi: f64) -> Vec<f64> {
     nodes[first..=last].to_vec()
 }
 
-/// The four ramps of issue 14 against the FE model (20 elements per bay,
-/// dt/2) on the tables of a 10..90 m/s set that fits 2 MiB, for each blend:
-/// the quasi-static use of the set's node spacing (5-16 m/s) rather than the
-/// 5 and 10 m/s of the tests above. The sets are built from the nodes the
-/// ramps need (`bracketing`), which is what the kernel reads of the whole
-/// set. `--ignored` (minutes).
+/// The [`FOUR_RAMPS`] against the FE model (20 elements per bay, dt/2) on
+/// the tables of the [`SET_NODES_I16`] set each ramp needs (`bracketing`,
+/// which is what the kernel reads of the whole set), with entering tails
+/// used after a quarter of their memory (for `Nearest` and `Reference`),
+/// harmonic 1067 Hz and seeded random 50–1200 Hz loads: the quasi-static
+/// use of the set's node spacing. `Interpolated` held to 1 % (the FE
+/// model's own error at constant speed is 4–5e-3 at 1067 Hz). `--ignored`
+/// (minutes).
 #[test]
 #[ignore]
-fn flash_set_ramps_1067hz_n2_against_fe() {
-    let dt = 1.0 / (32.0 * 1067.0);
-    let h = harmonic(1067.0, dt);
-    for (from, to, accel, t1, tag) in FOUR_RAMPS {
-        let nodes = bracketing(&FLASH_NODES_F32, from.min(to), from.max(to));
-        let set = set_stored(&nodes, 1067.0, 32.0, Storage::F32);
-        let e = against_fe(&set, &ramp(from, to, accel), &h, 20, 2, (0.2, t1));
-        report(&format!("flash set {nodes:?}, 1067 Hz {tag} vs FE"), &e);
-        for (_, x) in &e {
-            assert!(x.iter().all(|v| v.is_finite()));
-        }
-    }
-}
-
-/// [`flash_set_ramps_1067hz_n2_against_fe`] on the set of
-/// [`LINEAR_NODES_I16`] with entering tails used after a quarter of their
-/// memory (as [`linear_set_ramps_1067hz_n2_against_direct`]), harmonic
-/// 1067 Hz and seeded random 50–1200 Hz loads; reported (the FE model's own
-/// error at constant speed is 4–5e-3 at 1067 Hz). `--ignored` (minutes).
-#[test]
-#[ignore]
-fn linear_set_ramps_1067hz_n2_against_fe() {
+fn set_ramps_1067hz_n2_against_fe() {
     let dt = 1.0 / (32.0 * 1067.0);
     let (h, random) = (harmonic(1067.0, dt), random_band(dt, 7));
     for (from, to, accel, t1, tag) in FOUR_RAMPS {
-        let nodes = bracketing(&LINEAR_NODES_I16, from.min(to), from.max(to));
+        let nodes = bracketing(&SET_NODES_I16, from.min(to), from.max(to));
         let set = set_stored(&nodes, 1067.0, 32.0, Storage::I16);
         let profile = ramp(from, to, accel);
         for (name, load) in [
@@ -530,72 +502,46 @@ fn linear_set_ramps_1067hz_n2_against_fe() {
         ] {
             let e = against_fe_warming(&set, &profile, load, (20, 2), (0.2, t1), Some(0.25));
             report(&format!("set {nodes:?} (I16), {name}, {tag} vs FE"), &e);
-            for (_, x) in &e {
+            for (blend, x) in &e {
                 assert!(x.iter().all(|v| v.is_finite()));
+                if *blend == SpeedBlend::Interpolated {
+                    assert!(x.iter().all(|&v| v < 1e-2), "{tag} {name}: {x:?}");
+                }
             }
         }
     }
 }
 
-/// The four ramps of issue 14 on the tables of the 2 MiB set (the nodes each
-/// needs, as in [`flash_set_ramps_1067hz_n2_against_fe`]) against the direct
-/// convolution along the same V(t), harmonic 1067 Hz and seeded random
-/// 50–1200 Hz loads (32 steps per period, reference memory 0.25 s, 32 sources
-/// per bay, as the midway test); `LinearHead` held to 1 %. `--ignored`
-/// (16 minutes). Fails as of stop 25 (BENCHMARKS §11): the random loads are
-/// over 1 % on the steep 20 → 30 m/s (1.32e-2) and at 80 m/s, between the
-/// set's 74.4 and 90 m/s nodes (1.55e-2 braking at 1.5 m/s², 2.1e-2 steep; linear
-/// 1.2e-2 / 1.35e-2 there too): the nodes were chosen for in-phase loads at
-/// 1067 Hz, and independent random loads see the tails' speed dependence
-/// (the speed-step report's broadband estimate, stop 26: linear-head needs
-/// steps ≤ 2.9 m/s for them).
-#[test]
-#[ignore]
-fn flash_set_ramps_1067hz_n2_against_direct() {
-    let over = ramps_against_direct(
-        &FLASH_NODES_F32,
-        Storage::F32,
-        &[SpeedBlend::LinearHead],
-        None,
-    );
-    assert!(over.is_empty(), "LinearHead over 1 %: {over:?}");
-}
-
-/// Nodes of a 10..90 m/s set for `SpeedBlend::Linear` and `LinearLowModes`
-/// under independent random loads at `--accuracy 1e-2`: ≤ 7.13 m/s apart,
-/// where the speed-step report's broadband estimate for independent loads is
-/// ≤ 5.7e-3 (linear) and 8.9e-3 (linear-low-modes) midway; 13 tables with
-/// i16 heads, 1,687,524 bytes. Chosen so that every table's tail fit has 61
-/// or 62 modes (the fit's count is erratic in speed: 24.5 m/s fits with 82,
-/// 46.4 m/s with 124, BENCHMARKS §11 stop 29), so that every bracket costs
-/// the same.
-const LINEAR_NODES_I16: [f64; 13] = [
+/// Nodes of a 10..90 m/s set for `SpeedBlend::Interpolated` under
+/// independent random loads at `--accuracy 1e-2`: ≤ 7.13 m/s apart, where
+/// the speed-step report's broadband estimate for independent loads is
+/// ≤ 8.9e-3 midway; 13 tables with i16 heads, 1,687,524 bytes. Chosen so
+/// that every table's tail fit has 61 or 62 modes (the fit's count is
+/// erratic in speed: 24.5 m/s fits with 82, 46.4 m/s with 124), so that
+/// every bracket costs the same.
+const SET_NODES_I16: [f64; 13] = [
     10.0, 16.67, 23.8, 30.0, 36.67, 43.0, 50.0, 56.67, 63.33, 70.0, 76.67, 83.33, 90.0,
 ];
 
-/// [`flash_set_ramps_1067hz_n2_against_direct`] on the set of
-/// [`LINEAR_NODES_I16`], `LinearCached` (the blend for it: `Linear`'s output
-/// at 1.5× rather than 2.9× the step with i16 heads) with entering tails used
-/// after a quarter of their memory, held to 1 %. `--ignored` (about 25 minutes).
-/// On stop 26's 12 nodes (BENCHMARKS §11): harmonic ≤ 5.38e-3, random ≤ 7.15e-3
-/// on all four ramps; with the whole memory as warm-up the steep braking's
-/// random loads were 1.25e-2 (a node crossed every 0.18 s at 40 m/s², about
-/// one memory: the entering tail was never used). `LinearLowModes`
-/// (`LinearCached`'s output with the modes above 1.5 kHz from one table, at
-/// ≤ 1.2× the constant step on the M7) is held to the same.
+/// The [`FOUR_RAMPS`] on the tables of the [`SET_NODES_I16`] set each needs
+/// against the direct convolution along the same V(t), harmonic 1067 Hz and
+/// seeded random 50–1200 Hz loads; `Interpolated` and `Reference` (entering
+/// tails used after a quarter of their memory: with the whole memory a node
+/// crossed about once a memory, as on the steep braking, would never be
+/// used) held to 1 %. `--ignored` (about 25 minutes).
 #[test]
 #[ignore]
-fn linear_set_ramps_1067hz_n2_against_direct() {
+fn set_ramps_1067hz_n2_against_direct() {
     let over = ramps_against_direct(
-        &LINEAR_NODES_I16,
+        &SET_NODES_I16,
         Storage::I16,
-        &[SpeedBlend::LinearCached, SpeedBlend::LinearLowModes],
+        &[SpeedBlend::Reference, SpeedBlend::Interpolated],
         Some(0.25),
     );
     assert!(over.is_empty(), "over 1 %: {over:?}");
 }
 
-/// The four ramps of issue 14 on the tables of a set of `nodes` (those each
+/// The [`FOUR_RAMPS`] on the tables of a set of `nodes` (those each
 /// ramp needs, `bracketing`) against the direct convolution along the same
 /// V(t), harmonic 1067 Hz and seeded random 50–1200 Hz loads (32 steps per
 /// period, reference memory 0.25 s, 32 sources per bay); every case reported,
@@ -633,21 +579,6 @@ fn ramps_against_direct(
     over
 }
 
-/// The reference of [`flash_set_ramps_1067hz_n2_against_direct`] checked at
-/// a node: constant 74.4 m/s on the 74.4/90 m/s tables with random
-/// 50–1200 Hz loads, where every blend is that table, against the direct
-/// convolution with its 32 sources per bay (the tables' and the reference's
-/// error together). `--ignored` (minutes).
-#[test]
-#[ignore]
-fn flash_set_node_random_loads_against_direct() {
-    let set = set_stored(&[74.4, 90.0], 1067.0, 32.0, Storage::F32);
-    let e = random_loads_at(&set, 74.4, (0.2, 0.6), "(a node)");
-    for (_, x) in &e {
-        assert!(x.iter().all(|v| v.is_finite()));
-    }
-}
-
 /// Every blend on `set` at a constant `v` m/s under the seeded random
 /// 50–1200 Hz loads against the direct convolution (reference memory
 /// 0.25 s, 32 sources per bay) over `window` s, reported with `tag`.
@@ -669,17 +600,17 @@ fn random_loads_at(
     e
 }
 
-/// `LinearLowModes`' worst place for its nearer-phase reading: a ramp
-/// through the 60.9 / 68.2 m/s bracket of stop 26's 12-node set (20 m/s²
+/// `Interpolated`'s worst place for its nearer-phase reading: a ramp
+/// through a 60.9 / 68.2 m/s bracket (20 m/s²
 /// from 61.2 m/s) that holds at 67.9 m/s, near the upper node, where the
 /// lower table still runs its whole tail and the upper one carries almost
 /// all of the low modes, read at the nearer stored phase (the speed-step
 /// report's `low_phase_error`, 2.5e-3 for random loads, is this share's
 /// bound). Random 50–1200 Hz loads, measured over the hold, against the
-/// direct convolution; `LinearLowModes` held to 1 %. `--ignored` (minutes).
+/// direct convolution; `Interpolated` held to 1 %. `--ignored` (minutes).
 #[test]
 #[ignore]
-fn linear_low_modes_near_a_node_with_the_farther_table_full_against_direct() {
+fn interpolated_near_a_node_with_the_farther_table_full_against_direct() {
     let set = set_stored(&[60.9, 68.2], 1067.0, 32.0, Storage::I16);
     let random = random_band(1.0 / (32.0 * 1067.0), 7);
     let loads: [&dyn Fn(usize, usize) -> f64; 1] = [&random];
@@ -692,48 +623,8 @@ fn linear_low_modes_near_a_node_with_the_farther_table_full_against_direct() {
     );
     for (blend, x) in &e {
         assert!(x.iter().all(|v| v.is_finite()), "{blend:?}: {x:?}");
-        if *blend == SpeedBlend::LinearLowModes {
+        if *blend == SpeedBlend::Interpolated {
             assert!(x.iter().all(|&v| v < 1e-2), "{blend:?}: {x:?}");
-        }
-    }
-}
-
-/// Constant speeds midway between every pair of neighbouring nodes of the
-/// 2 MiB set, where the speed-step report's estimate of `LinearHead` is
-/// largest (up to 1.05e-2, the linear estimate plus half the tails'
-/// difference, an upper bound): each blend against the direct convolution at
-/// that speed (harmonic 1067 Hz, 32 steps per period, reference memory
-/// 0.25 s, 32 sources per bay), and the nearer table alone at its own speed
-/// for the tables' own error; `Linear` and `LinearHead` held to issue 14's
-/// 1 %. `--ignored` (about 30 minutes).
-#[test]
-#[ignore]
-fn flash_set_midway_constant_speeds_1067hz_n2_against_direct() {
-    let dt = 1.0 / (32.0 * 1067.0);
-    let h = harmonic(1067.0, dt);
-    let loads: [&dyn Fn(usize, usize) -> f64; 1] = [&h];
-    for pair in FLASH_NODES_F32.windows(2) {
-        let v = 0.5 * (pair[0] + pair[1]);
-        let set = set_stored(pair, 1067.0, 32.0, Storage::F32);
-        let midway = SpeedProfile::Points(vec![(0.0, v)]);
-        let e = against_direct(&set, &midway, &loads, 0.25, 32, (0.3, 0.6));
-        report(
-            &format!("constant {v} m/s between {pair:?}, vs direct"),
-            &e[0],
-        );
-        let own = SpeedProfile::Points(vec![(0.0, pair[0])]);
-        let e0 = against_direct(&set, &own, &loads, 0.25, 32, (0.3, 0.6));
-        report(
-            &format!("constant {} m/s (a node), vs direct", pair[0]),
-            &e0[0],
-        );
-        for (_, x) in e.iter().chain(&e0).flatten() {
-            assert!(x.iter().all(|v| v.is_finite()));
-        }
-        for (blend, x) in &e[0] {
-            if matches!(blend, SpeedBlend::Linear | SpeedBlend::LinearHead) {
-                assert!(x.iter().all(|&v| v <= 1e-2), "{v} m/s {blend:?}: {x:?}");
-            }
         }
     }
 }
@@ -824,58 +715,23 @@ fn full_size_braking_1067hz_n2_against_direct() {
     ]);
 }
 
-/// Independent random loads midway in the 2 MiB set's widest gap (82.2 m/s
-/// between its 74.4 and 90 m/s tables) against the direct convolution, and
-/// the speed-step report's broadband estimates for independent loads
-/// (`speed_errors_over`, curvature from the 64.7 m/s table): each blend's
-/// measured error within 0.4–1.5× of its estimate. Measured (stop 26):
-/// nearest 3.08e-2, linear 1.83e-2, linear-head 3.01e-2 against estimates
-/// 4.42e-2, 1.71e-2 and 5.69e-2 (an upper bound) — where the 1067 Hz
-/// estimates were 3.13e-2, 1.16e-3 and 9.68e-3: at 1067 Hz the two wheels'
-/// responses to each other's loads partly cancel their own, independent
-/// loads see them. `--ignored` (6 minutes).
-#[test]
-#[ignore]
-fn flash_set_widest_gap_random_loads_against_direct() {
-    use railgreen_precompute::table::set::random_load_speed_errors;
-    let set = set_stored(&[64.7, 74.4, 90.0], 1067.0, 32.0, Storage::F32);
-    let table_set = TableSet::from_bytes(set.bytes()).expect("set reads back");
-    let estimate = random_load_speed_errors(&table_set)[1];
-    assert_eq!(estimate.speeds_m_per_s, (74.4, 90.0));
-    let e = random_loads_at(&set, 82.2, (0.3, 0.6), "between 74.4 and 90");
-    for (blend, x) in &e {
-        let expected = match blend {
-            SpeedBlend::Nearest => estimate.nearest,
-            SpeedBlend::Linear | SpeedBlend::LinearCached => estimate.linear,
-            _ => estimate.linear_head,
-        };
-        let measured = x.iter().copied().fold(0.0, f64::max);
-        eprintln!("{blend:?}: measured {measured:.3e}, estimated {expected:.3e}");
-        assert!(
-            (0.4 * expected..=1.5 * expected).contains(&measured),
-            "{blend:?}: measured {measured:.3e} against the estimate {expected:.3e}"
-        );
-    }
-}
-
-/// The brackets of stop 26's 12-node set (7.3 m/s apart) around its
-/// 124-mode 46.4 m/s table,
-/// at their midway speeds 42.75 and 50 m/s, random 50–1200 Hz loads against
-/// the direct convolution: `LinearLowModes` held to 1 %. That table's tail
+/// The brackets (7.3 m/s apart) around a 124-mode 46.4 m/s table, at their
+/// midway speeds 42.75 and 50 m/s, random 50–1200 Hz loads against the
+/// direct convolution: `Interpolated` held to 1 %. That table's tail
 /// has a 17 kHz and a 0 Hz mode of 0.19 of the response each that cancel;
 /// split by frequency alone the blend broke them apart (the speed-step
 /// report's estimate 1.9e-1; with the fast modes blended as low ones,
 /// 6.5e-3). `--ignored` (minutes).
 #[test]
 #[ignore]
-fn linear_set_brackets_of_its_many_mode_table_random_loads_against_direct() {
+fn brackets_of_a_many_mode_table_random_loads_against_direct() {
     for (lo, hi) in [(39.1, 46.4), (46.4, 53.6)] {
         let set = set_stored(&[lo, hi], 1067.0, 32.0, Storage::I16);
         let v = 0.5 * (lo + hi);
         let e = random_loads_at(&set, v, (0.2, 0.6), &format!("(midway {lo}/{hi})"));
         for (blend, x) in &e {
             assert!(x.iter().all(|v| v.is_finite()), "{blend:?}: {x:?}");
-            if *blend == SpeedBlend::LinearLowModes {
+            if *blend == SpeedBlend::Interpolated {
                 assert!(x.iter().all(|&v| v < 1e-2), "{v} m/s, {blend:?}: {x:?}");
             }
         }

@@ -94,10 +94,9 @@ fn pairs_json(pairs: &[PairError]) -> Vec<serde_json::Value> {
                 "static_difference": p.static_difference,
                 "nearest_error_midway": p.nearest,
                 "linear_error_midway": p.linear,
-                "linear_head_error_midway": p.linear_head,
                 "high_tail_difference": p.high_tail_difference,
                 "low_phase_error": p.low_phase,
-                "linear_low_modes_error": p.linear_low_modes,
+                "interpolated_error_midway": p.interpolated,
             })
         })
         .collect()

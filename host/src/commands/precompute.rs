@@ -347,7 +347,7 @@ pub fn speed_report(pairs: &[PairError], loads: &str, accuracy: f64) -> String {
     );
     for p in pairs {
         text += &format!(
-            "\n  {:>6.2}..{:<6.2} m/s: differ {:.2e} (head {:.2e}, tail {:.2e}; static {:.2e}); nearest {:.2e}, linear {:.2e}, linear-head {:.2e}, linear-low-modes {:.2e}",
+            "\n  {:>6.2}..{:<6.2} m/s: differ {:.2e} (head {:.2e}, tail {:.2e}; static {:.2e}); nearest {:.2e}, interpolated {:.2e}",
             p.speeds_m_per_s.0,
             p.speeds_m_per_s.1,
             p.harmonic_difference,
@@ -355,57 +355,43 @@ pub fn speed_report(pairs: &[PairError], loads: &str, accuracy: f64) -> String {
             p.tail_difference,
             p.static_difference,
             p.nearest,
-            p.linear,
-            p.linear_head,
-            p.linear_low_modes
+            p.interpolated
         );
     }
     let worst = |f: fn(&PairError) -> f64| pairs.iter().map(f).fold(0.0, f64::max);
     let (nearest, linear) = (worst(|p| p.nearest), worst(|p| p.linear));
-    let linear_head = worst(|p| p.linear_head);
     let step = pairs
         .iter()
         .map(|p| p.speeds_m_per_s.1 - p.speeds_m_per_s.0)
         .fold(0.0, f64::max);
     if !pairs.is_empty() {
-        // nearest error ∝ step, linear ∝ step²: the step that would meet the accuracy
+        // nearest error ∝ step: the step that would meet the accuracy
         let nearest_step = if nearest > 0.0 {
             step * accuracy / nearest
         } else {
             f64::INFINITY
         };
-        let linear_step = if linear > 0.0 {
-            step * (accuracy / linear).sqrt()
-        } else {
-            f64::INFINITY
-        };
-        // linear-head (linear-low-modes): the tails' half difference (the
-        // high modes' whole one) a grows ∝ step, the linear part b ∝ step²,
-        // and linear-low-modes' nearer-phase part c not at all: the step
-        // ratio x with c + a·x + b·x² = accuracy (none if c alone exceeds it)
-        let step_for = |a: f64, c: f64| {
-            let target = accuracy - c;
-            match (target > 0.0, a > 0.0, linear > 0.0) {
-                (false, _, _) => 0.0,
-                (true, _, true) => {
-                    step * (-a + (a * a + 4.0 * linear * target).sqrt()) / (2.0 * linear)
-                }
-                (true, true, false) => step * target / a,
-                (true, false, false) => f64::INFINITY,
-            }
-        };
-        let linear_head_step = step_for(worst(|p| p.linear_head - p.linear), 0.0);
-        let low_modes = worst(|p| p.linear_low_modes);
-        let low_phase = worst(|p| p.low_phase);
-        let low_modes_step = step_for(
-            worst(|p| p.linear_low_modes - p.linear - p.low_phase),
-            low_phase,
+        // interpolated: the high modes' whole difference a grows ∝ step,
+        // the linear part b ∝ step², the nearer-phase part c not at all:
+        // the step ratio x with c + a·x + b·x² = accuracy (none if c alone
+        // exceeds it)
+        let (a, c) = (
+            worst(|p| p.interpolated - p.linear - p.low_phase),
+            worst(|p| p.low_phase),
         );
+        let target = accuracy - c;
+        let x = match (target > 0.0, a > 0.0, linear > 0.0) {
+            (false, _, _) => 0.0,
+            (true, _, true) => (-a + (a * a + 4.0 * linear * target).sqrt()) / (2.0 * linear),
+            (true, true, false) => target / a,
+            (true, false, false) => f64::INFINITY,
+        };
+        let interpolated = worst(|p| p.interpolated);
+        let interpolated_step = step * x;
         text += &format!(
-            "\n  worst: nearest {nearest:.2e}, linear {linear:.2e}, linear-head {linear_head:.2e}, \
-             linear-low-modes {low_modes:.2e} at steps ≤ {step:.2} m/s; for --accuracy {accuracy:.0e} \
-             the step should be ≤ {nearest_step:.2} m/s (nearest), ≤ {linear_step:.2} m/s (linear), \
-             ≤ {linear_head_step:.2} m/s (linear-head) or ≤ {low_modes_step:.2} m/s (linear-low-modes)"
+            "\n  worst: nearest {nearest:.2e}, interpolated {interpolated:.2e} at steps ≤ {step:.2} m/s; \
+             for --accuracy {accuracy:.0e} the step should be ≤ {nearest_step:.2} m/s (nearest) \
+             or ≤ {interpolated_step:.2} m/s (interpolated)"
         );
     }
     text
@@ -426,41 +412,35 @@ mod tests {
             static_difference: 0.0,
             nearest,
             linear,
-            linear_head: linear + 0.5 * tail,
             high_tail_difference: 0.25 * tail,
             low_phase: 0.0,
-            linear_low_modes: linear + 0.25 * tail,
+            interpolated: linear + 0.25 * tail,
         }
     }
 
-    /// The suggested steps: nearest ∝ step, linear ∝ step², linear-head
-    /// and linear-low-modes the root of a·x + b·x² = accuracy (x the step ratio).
+    /// The suggested steps: nearest ∝ step, interpolated the root of
+    /// c + a·x + b·x² = accuracy (x the step ratio).
     #[test]
     fn the_report_scales_each_output_by_its_own_law() {
-        // nearest 2e-2 → 5 m/s; linear 4e-3 → 10·√(1e-2/4e-3) = 15.81 m/s;
-        // linear-head: a = 6e-3, b = 4e-3: x = (−6e-3 + √(3.6e-5 + 1.6e-4))/8e-3 = 1.0000 → 10 m/s
+        // nearest 2e-2 → 5 m/s; interpolated: a = 3e-3 (the high modes'
+        // difference), b = 4e-3: x = 1.25
         let text = speed_report(&[pair(2e-2, 4e-3, 1.2e-2)], "1067 Hz", 1e-2);
         assert!(text.contains("≤ 5.00 m/s (nearest)"), "{text}");
-        assert!(text.contains("≤ 15.81 m/s (linear)"), "{text}");
-        assert!(text.contains("≤ 10.00 m/s (linear-head)"), "{text}");
-        // linear-low-modes: a = 3e-3 (the high modes' difference), b = 4e-3: x = 1.25
-        assert!(text.contains("≤ 12.50 m/s (linear-low-modes)"), "{text}");
-        // no curvature (two speeds): linear-head ∝ step
+        assert!(text.contains("≤ 12.50 m/s (interpolated)"), "{text}");
+        // no curvature (two speeds): interpolated ∝ step
         let text = speed_report(&[pair(2e-2, 0.0, 1e-2)], "1067 Hz", 1e-2);
-        assert!(text.contains("≤ 20.00 m/s (linear-head)"), "{text}");
-        assert!(text.contains("≤ 40.00 m/s (linear-low-modes)"), "{text}");
-        assert!(text.contains("≤ inf m/s (linear)"), "{text}");
-        // linear-low-modes' nearer-phase part c = 1e-3 does not scale:
+        assert!(text.contains("≤ 40.00 m/s (interpolated)"), "{text}");
+        // the nearer-phase part c = 1e-3 does not scale:
         // c + a·x + b·x² = 1e-2 with a = 3e-3, b = 4e-3: x = 1.1712
         let phased = |c: f64| PairError {
             low_phase: c,
-            linear_low_modes: 4e-3 + 3e-3 + c,
+            interpolated: 4e-3 + 3e-3 + c,
             ..pair(2e-2, 4e-3, 1.2e-2)
         };
         let text = speed_report(&[phased(1e-3)], "1067 Hz", 1e-2);
-        assert!(text.contains("≤ 11.71 m/s (linear-low-modes)"), "{text}");
+        assert!(text.contains("≤ 11.71 m/s (interpolated)"), "{text}");
         // c alone over the accuracy: no step meets it
         let text = speed_report(&[phased(1.2e-2)], "1067 Hz", 1e-2);
-        assert!(text.contains("≤ 0.00 m/s (linear-low-modes)"), "{text}");
+        assert!(text.contains("≤ 0.00 m/s (interpolated)"), "{text}");
     }
 }

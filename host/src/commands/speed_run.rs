@@ -17,36 +17,27 @@ pub struct SpeedArgs {
     #[arg(long)]
     pub speed_profile: Option<String>,
     /// How a table set's kernel takes the output from the two tables around
-    /// the current speed: `nearest` (cost of a constant-speed step plus a
-    /// second tail update), `linear` (in speed; twice the dot products) or
-    /// `linear-head` (heads linear in speed from a cache in the state,
-    /// re-blended round-robin, with the nearer table's tail: one dot product)
-    /// or `linear-cached` (those cached heads with both tables' tails blended
-    /// linearly: one head dot and two tail dots; for independent random loads)
-    /// or `linear-low-modes` (linear-cached's output from less work: the
-    /// tails' modes below --tail-split-hz blended, each sample weighted by
-    /// the speed at which it entered the tail, those above from one table).
-    #[arg(long, default_value = "nearest")]
+    /// the current speed: `interpolated` (linear in speed, about the cost of
+    /// a constant-speed step) or `nearest` (the nearer table; the cheapest).
+    #[arg(long, default_value = "interpolated")]
     pub blend: String,
-    /// With `--blend linear-head`, `linear-cached` or `linear-low-modes`: the
-    /// longest period (ms) of a full re-blend of the head cache at the current
-    /// speed [default: 60]. A shorter one follows a steeper change of speed
-    /// and costs more per step (about P·N·N·H·dt/T weights, each step's within
-    /// one row).
+    /// With `--blend interpolated`: the longest period (ms) of a full
+    /// re-blend of the head cache at the current speed [default: 60]. A
+    /// shorter one follows a steeper change of speed and costs more per step
+    /// (about P·N·N·H·dt/T weights, each step's within one row).
     #[arg(long)]
     pub head_refresh_ms: Option<f64>,
-    /// The share (0..1) of a table's memory that its tail, entering the
-    /// bracket with no history, runs before it is used [default: 1, the
-    /// exact tail]. 0.25 keeps linear and linear-cached blending through
-    /// steep ramps whose nodes pass about once a memory (BENCHMARKS.md §11);
-    /// linear-low-modes blends an entering table at once and needs none.
+    /// With `--blend nearest`: the share (0..1) of a table's memory that its
+    /// tail, entering the bracket with no history, runs before it is used
+    /// [default: 1, the exact tail]. A smaller share uses an entering table
+    /// sooner on steep ramps; `interpolated` blends an entering table at
+    /// once and needs none.
     #[arg(long)]
     pub tail_warmup: Option<f32>,
-    /// With `--blend linear-low-modes`: the frequency (Hz) at or below which
+    /// With `--blend interpolated`: the frequency (Hz) at or below which
     /// the tails' modes are blended in speed from both tables [default:
     /// 1500]; the modes above it come from one table. 0 blends none; the
-    /// Nyquist frequency or more blends all (at a constant speed
-    /// linear-cached's output).
+    /// Nyquist frequency or more blends all.
     #[arg(long)]
     pub tail_split_hz: Option<f32>,
 }
@@ -73,8 +64,7 @@ impl SpeedArgs {
             None => None,
             Some(_) if !blend.uses_head_cache() => {
                 return Err(CliError::input(format!(
-                    "--head-refresh-ms: only for --blend linear-head, linear-cached or \
-                     linear-low-modes (the blend is `{}`)",
+                    "--head-refresh-ms: only for --blend interpolated (the blend is `{}`)",
                     self.blend
                 )));
             }
@@ -90,6 +80,12 @@ impl SpeedArgs {
             }
         };
         if let Some(f) = self.tail_warmup {
+            if blend != SpeedBlend::Nearest {
+                return Err(CliError::input(format!(
+                    "--tail-warmup: only for --blend nearest (the blend is `{}`)",
+                    self.blend
+                )));
+            }
             if !(0.0..=1.0).contains(&f) {
                 return Err(CliError::input(format!(
                     "--tail-warmup {f}: expected a share of the memory from 0 to 1"
@@ -97,9 +93,9 @@ impl SpeedArgs {
             }
         }
         if let Some(f) = self.tail_split_hz {
-            if blend != SpeedBlend::LinearLowModes {
+            if blend != SpeedBlend::Interpolated {
                 return Err(CliError::input(format!(
-                    "--tail-split-hz: only for --blend linear-low-modes (the blend is `{}`)",
+                    "--tail-split-hz: only for --blend interpolated (the blend is `{}`)",
                     self.blend
                 )));
             }
@@ -179,12 +175,9 @@ pub fn parse_speed_profile(spec: &str) -> Result<SpeedProfile, CliError> {
 /// The `--blend` name of `blend`.
 pub fn blend_name(blend: SpeedBlend) -> &'static str {
     match blend {
-        SpeedBlend::Linear => "linear",
-        SpeedBlend::LinearHead => "linear-head",
-        SpeedBlend::LinearCached => "linear-cached",
-        SpeedBlend::LinearLowModes => "linear-low-modes",
+        SpeedBlend::Interpolated => "interpolated",
         SpeedBlend::Nearest => "nearest",
-        // a blend added to core but not to `--blend`
+        // the tests' reference, or a blend added to core but not to `--blend`
         _ => "(unnamed)",
     }
 }
@@ -192,14 +185,10 @@ pub fn blend_name(blend: SpeedBlend) -> &'static str {
 /// Parses `--blend`.
 pub fn parse_blend(text: &str) -> Result<SpeedBlend, CliError> {
     match text {
+        "interpolated" => Ok(SpeedBlend::Interpolated),
         "nearest" => Ok(SpeedBlend::Nearest),
-        "linear" => Ok(SpeedBlend::Linear),
-        "linear-head" => Ok(SpeedBlend::LinearHead),
-        "linear-cached" => Ok(SpeedBlend::LinearCached),
-        "linear-low-modes" => Ok(SpeedBlend::LinearLowModes),
         other => Err(CliError::input(format!(
-            "--blend: `{other}` is not `nearest`, `linear`, `linear-head`, `linear-cached` or \
-             `linear-low-modes`"
+            "--blend: `{other}` is not `interpolated` or `nearest`"
         ))),
     }
 }
@@ -224,7 +213,7 @@ pub struct SetRun<'a> {
     pub options: SpeedOptions,
     /// Steps of the run.
     pub steps: usize,
-    /// What the run's head cache (`--blend linear-head`, `linear-cached`) does (for the user), if it has one.
+    /// What the run's head cache (`--blend interpolated`) does (for the user), if it has one.
     pub head_note: Option<String>,
 }
 
@@ -275,7 +264,7 @@ pub fn open_set_run<'a>(
     })
 }
 
-/// For `--blend linear-head` and `linear-cached`: the cache's size, the
+/// For `--blend interpolated`: the head cache's size, the
 /// weights re-blended a step and the period of a full re-blend that gives
 /// (steps of dt).
 fn head_note(set: &TableSet<'_>, options: &SpeedOptions) -> Result<Option<String>, CliError> {

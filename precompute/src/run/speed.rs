@@ -180,7 +180,7 @@ pub struct SpeedRun {
 }
 
 /// How a speed-scheduled run takes its output from a set's tables: the
-/// blend, the [`SpeedBlend::LinearHead`] cache's refresh period, the speed
+/// blend, the [`SpeedBlend::Interpolated`] head cache's refresh period, the speed
 /// below which a step is a standstill, the warm-up of entering tails.
 ///
 /// ```
@@ -188,7 +188,7 @@ pub struct SpeedRun {
 /// use railgreen_precompute::run::speed::SpeedOptions;
 /// let options = SpeedOptions {
 ///     head_refresh_s: Some(0.08),
-///     ..SpeedOptions::new(SpeedBlend::LinearHead)
+///     ..SpeedOptions::new(SpeedBlend::Interpolated)
 /// };
 /// assert_eq!(options.standstill_below_m_per_s, None);
 /// ```
@@ -197,14 +197,14 @@ pub struct SpeedOptions {
     /// How the output is taken from the two tables around the current speed.
     pub blend: SpeedBlend,
     /// Period of a full re-blend of the head cache (s) with
-    /// [`SpeedBlend::LinearHead`]; `None`: core's default, 60 ms.
+    /// [`SpeedBlend::Interpolated`]; `None`: core's default, 60 ms.
     pub head_refresh_s: Option<f64>,
     /// Speeds below this (m/s) are a standstill; `None`: only exact zero.
     pub standstill_below_m_per_s: Option<f32>,
     /// Share of its memory a tail entering the bracket runs before it is
     /// used (`SpeedKernel::with_tail_warmup`); `None`: all of it.
     pub tail_warmup: Option<f32>,
-    /// [`SpeedBlend::LinearLowModes`]' split frequency (Hz,
+    /// [`SpeedBlend::Interpolated`]' split frequency (Hz,
     /// `SpeedKernel::with_tail_split_hz`); `None`: core's default, 1.5 kHz.
     pub tail_split_hz: Option<f32>,
 }
@@ -240,7 +240,7 @@ impl SpeedOptions {
     /// use railgreen_precompute::run::speed::SpeedOptions;
     /// let set = TableSet::from_bytes(&SET.0)?; // P·N·N·H = 4, dt = 0.1 ms
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let options = SpeedOptions { head_refresh_s: Some(0.2e-3), ..SpeedOptions::new(SpeedBlend::LinearHead) };
+    /// let options = SpeedOptions { head_refresh_s: Some(0.2e-3), ..SpeedOptions::new(SpeedBlend::Interpolated) };
     /// assert_eq!(options.schedule(&kernels)?.head_weights_per_step(), 2);
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```

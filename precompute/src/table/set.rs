@@ -146,7 +146,7 @@ pub struct ResponseParts {
     /// The part of `tail` in the modes after the leading run at or below
     /// the speed kernel's default split frequency
     /// (`railgreen_core::schedule::DEFAULT_TAIL_SPLIT_HZ`): what
-    /// `SpeedBlend::LinearLowModes` takes from one table, m/N.
+    /// `SpeedBlend::Interpolated` takes from one table, m/N.
     pub tail_high: Vec<Complex64>,
 }
 
@@ -252,25 +252,21 @@ pub struct PairError {
     /// second difference of the responses over this pair and a neighbour (0
     /// for a set of two speeds: no curvature can be measured).
     pub linear: f64,
-    /// Estimated error of heads linear in speed with the nearer table's
-    /// tail (`SpeedBlend::LinearHead`) midway: the linear estimate plus half
-    /// the tails' difference (an upper bound of the two added).
-    pub linear_head: f64,
     /// The part of `tail_difference` in the tails' modes above the split
     /// frequency ([`ResponseParts::tail_high`]).
     pub high_tail_difference: f64,
-    /// The part of `linear_low_modes` from reading the other table's low
+    /// The part of `interpolated` from reading the other table's low
     /// modes at the nearer stored phase instead of between two: 1/√12 of
     /// their change from one stored phase to the next (the RMS over a bay of
     /// the nearer phase's error), the larger of the pair's two tables. It
     /// does not shrink with the speed step.
     pub low_phase: f64,
-    /// Estimated error of `SpeedBlend::LinearLowModes` (the tails' modes
+    /// Estimated error of `SpeedBlend::Interpolated` (the tails' modes
     /// below the split blended, those above from one table): the linear
     /// estimate plus the high modes' whole difference (an upper bound over
     /// the bracket: the table that runs its whole tail may be the farther
     /// one) plus `low_phase`.
-    pub linear_low_modes: f64,
+    pub interpolated: f64,
 }
 
 /// Per receiver k, RMS of `num` against RMS of `den` over every value of
@@ -459,10 +455,9 @@ pub fn speed_errors_over(
                 static_difference: relative(&stat[b], &stat[b + 1], n, 1),
                 nearest: 0.5 * difference,
                 linear,
-                linear_head: linear + 0.5 * part_difference(b, |r| &r.tail),
                 high_tail_difference: high,
                 low_phase: phase,
-                linear_low_modes: linear + high + phase,
+                interpolated: linear + high + phase,
             }
         })
         .collect()
@@ -522,7 +517,7 @@ mod tests {
         encode_table_with_tail(&spec, &weights, &tail).unwrap()
     }
 
-    /// The nearer phase's part of linear-low-modes' estimate is the low
+    /// The nearer phase's part of interpolated' estimate is the low
     /// modes' change from one stored phase to the next: none when they do
     /// not change, else 1/√12 of that change against the response (worst
     /// receiver), computed here from the response parts directly.
@@ -634,17 +629,15 @@ mod tests {
         assert!((tails.nearest - 0.5 * tails.harmonic_difference).abs() < 1e-15);
         // linear heads leave the tails' half difference (no curvature with two speeds)
         assert_eq!(tails.linear, 0.0);
-        assert!((tails.linear_head - 0.5 * tails.tail_difference).abs() < 1e-15);
-        assert_eq!(heads.linear_head, 0.0);
         // mode 0 (700 Hz) is below the 1.5 kHz split, mode 1 (3.0 kHz) above:
-        // linear-low-modes keeps the high one's whole difference
+        // the interpolated blend keeps the high one's whole difference
         let high = tails.high_tail_difference;
         assert!(high > 1e-4 && high < tails.tail_difference, "{tails:?}");
         // the tail's coefficients vary with the phase: the nearer phase costs
         // the same in both pairs, whose tails share their low modes' phase change
         assert!(tails.low_phase > 0.0 && heads.low_phase > 0.0, "{tails:?}");
-        assert!((tails.linear_low_modes - high - tails.low_phase).abs() < 1e-15);
-        assert_eq!(heads.linear_low_modes, heads.low_phase);
+        assert!((tails.interpolated - high - tails.low_phase).abs() < 1e-15);
+        assert_eq!(heads.interpolated, heads.low_phase);
     }
 
     /// Heads that differ by +δ from the own load and −δ from the other:

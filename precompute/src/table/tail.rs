@@ -125,7 +125,7 @@ fn esprit(
 /// first those decaying faster than the speed kernel's
 /// `FAST_MODE_DECAY_PER_S` at `dt_s`, then the others, each in increasing
 /// frequency arg z (then modulus), so that the modes a split blend
-/// (`SpeedBlend::LinearLowModes`) takes as low lead.
+/// (`SpeedBlend::Interpolated`) takes as low lead.
 fn kernel_poles(z: &[Complex64], dt_s: f64) -> Vec<[f32; 2]> {
     let mut out: Vec<[f32; 2]> = z
         .iter()
