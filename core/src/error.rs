@@ -311,7 +311,7 @@ pub enum KernelError {
         /// Index of the first kernel that does not fit (0 when there are none).
         index: usize,
     },
-    /// A [`SpeedBlend::LinearHead`](crate::SpeedBlend::LinearHead) step
+    /// A [`SpeedBlend::Interpolated`](crate::SpeedBlend::Interpolated) step
     /// needs a head cache of P·N·N·H values in its state
     /// ([`SpeedStateView::with_head_cache`](crate::SpeedStateView::with_head_cache)),
     /// and the state has none or one of another length.

@@ -1,0 +1,455 @@
+//! A tick's output from its bracket: the nearer table's, both tables'
+//! blended (the reference), or the interpolated blend (cached heads, the
+//! full table's tail and the other table's low modes), then the push.
+
+use super::bracket::Plan;
+use super::state::SpeedStateView;
+use super::{STANDSTILL, SpeedBlend, SpeedKernel, SpeedStep};
+use crate::error::KernelError;
+use crate::kernel::Kernel;
+
+/// The two tables of a [`SpeedBlend::Interpolated`] output.
+pub(super) struct Split<'k, 't> {
+    /// The table that runs its whole tail and its slot.
+    pub(super) full: &'k Kernel<'t>,
+    pub(super) full_slot: usize,
+    /// The other bracket table, its slot and its modes below the split.
+    pub(super) other: Option<(&'k Kernel<'t>, usize, usize)>,
+}
+
+impl<'k, 't> SpeedKernel<'k, 't> {
+    /// One tick: the displacement under each load (m) into `out` (N), with
+    /// the loads `loads` (N) of this tick acting now and the train having
+    /// moved `travelled_m` (m, ≥ 0) during it. Then pushes the loads and
+    /// advances the phase by `travelled_m`. Fixed cost: one (or, blended,
+    /// two) constant-speed dot products, two tail updates, a binary search
+    /// over the S speeds.
+    ///
+    /// [`SpeedBlend::Interpolated`]: one dot product on the cached head rows
+    /// plus a fixed-size blend ahead (the first moving step after a reset
+    /// or prefill also blends the whole cache, once).
+    ///
+    /// Errors (state unchanged): [`KernelError::ShapeMismatch`],
+    /// [`KernelError::NonFiniteLoad`], [`KernelError::BadTravelledDistance`],
+    /// [`KernelError::SpeedOutOfRange`], and for [`SpeedBlend::Interpolated`]
+    /// [`KernelError::HeadCacheMismatch`].
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, KernelError, SpeedKernel, SpeedState, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// let mut state = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
+    /// // a standing load: the static response, the whole memory summed:
+    /// // 10 m/s table, 2e-9 + 1e-9 + 1e-9/(1 − 0.5) = 5e-9 m/N
+    /// let (w, step) = state.step(&schedule, [1e5], 0.0)?;
+    /// assert!(step.standstill && (w[0] - 5e-4).abs() < 1e-9);
+    /// let e = state.step(&schedule, [1e5], f32::NAN).err();
+    /// assert_eq!(e, Some(KernelError::BadTravelledDistance));
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    // Inlined (with its parts) into the const-generic states' `step`, where
+    // the shapes N, R, M are constants: about 140 instructions fewer a step
+    // on the M7.
+    #[inline(always)]
+    pub fn step(
+        &self,
+        state: &mut SpeedStateView<'_>,
+        loads: &[f32],
+        travelled_m: f32,
+        out: &mut [f32],
+    ) -> Result<SpeedStep, KernelError> {
+        self.shape(state.loads, state.ring_len, state.mode_capacity)?;
+        // the loads and outputs N each (the error names the length that does not fit)
+        for len in [loads.len(), out.len()] {
+            if len != state.loads {
+                self.shape(len, state.ring_len, state.mode_capacity)?;
+            }
+        }
+        self.check_heads(state)?;
+        Kernel::check(loads)?;
+        let plan = self.plan(state, travelled_m)?;
+        self.ensure_heads(state, &plan);
+        let step = self.output(state, loads, &plan, out);
+        self.advance_with(state, loads, &plan);
+        Ok(step)
+    }
+
+    /// The two parts of the output of a tick in which the train moves
+    /// `travelled_m` (m): into `history` (N, m) the displacement under each
+    /// load due to the past loads, into `instant` (N·N, row-major, m/N) the
+    /// weights of the current loads, from the table(s) [`Self::step`] would
+    /// use, so that its output is `history + instant · loads` (up to
+    /// rounding; at standstill the history is 0 and `instant` the static
+    /// compliance). For a coupled step ([`SpeedCoupling`](crate::SpeedCoupling)):
+    /// solve for the loads, then [`Self::advance`] with them. Like a step it
+    /// may put the bracket's tables in the tail slots; the history and phase
+    /// are unchanged.
+    ///
+    /// Errors (state unchanged): [`KernelError::ShapeMismatch`] (also for
+    /// `history.len() ≠ N` or `instant.len() ≠ N²`),
+    /// [`KernelError::BadTravelledDistance`], [`KernelError::SpeedOutOfRange`],
+    /// and those of the head cache ([`Self::step`]).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, SpeedState, TableSet};
+    /// // tests/data/speeds_f32.rgs: N = 1, H = 2, M = 1 at 10 and 20 m/s, dt = 0.1 ms
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// let mut state = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
+    /// let mut view = state.view();
+    /// let (mut h, mut a) = ([0.0f32; 1], [0.0f32; 1]);
+    /// schedule.rail_terms(&mut view, 1.2e-3, &mut h, &mut a)?; // 12 m/s
+    /// // unloaded; lag 0 interpolated between 2e-9 (10 m/s) and 4e-9 m/N (20 m/s)
+    /// assert_eq!(h[0], 0.0);
+    /// assert!((a[0] - 2.4e-9).abs() < 1e-15);
+    /// schedule.advance(&mut view, &[1e5], 1.2e-3)?;
+    /// schedule.rail_terms(&mut view, 1.2e-3, &mut h, &mut a)?;
+    /// let w = h[0] + a[0] * 5e4; // what a step with 50 kN outputs:
+    /// let (w_step, _) = state.clone().step(&schedule, [5e4], 1.2e-3)?;
+    /// assert!((w - w_step[0]).abs() <= 1e-6 * w_step[0].abs());
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn rail_terms(
+        &self,
+        state: &mut SpeedStateView<'_>,
+        travelled_m: f32,
+        history: &mut [f32],
+        instant: &mut [f32],
+    ) -> Result<SpeedStep, KernelError> {
+        self.shape(state.loads, state.ring_len, state.mode_capacity)?;
+        self.shape(history.len(), state.ring_len, state.mode_capacity)?;
+        if instant.len() != self.n * self.n {
+            return Err(KernelError::ShapeMismatch {
+                table_loads: self.n,
+                table_lags: self.lags,
+                table_modes: self.max_modes,
+                state_loads: instant.len(),
+                ring_len: state.ring_len,
+                mode_capacity: state.mode_capacity,
+            });
+        }
+        self.check_heads(state)?;
+        let plan = self.plan(state, travelled_m)?;
+        self.ensure_heads(state, &plan);
+        if plan.standstill {
+            history.fill(0.0);
+            if let Some(k0) = self.kernels.first() {
+                k0.static_instant_into(state.cursor.cursor.phase, instant);
+            }
+            return Ok(STANDSTILL);
+        }
+        let choice = self.choose(state, &plan);
+        if let Some(split) = self.split_choice(state, &plan) {
+            let rows = split.full.phase_rows(state.cursor.cursor.phase);
+            self.split_history_into(state, &split, rows, history);
+            self.cached_instant_into(self.cached_heads(state, rows), rows, instant);
+            return Ok(choice.step);
+        }
+        if let Some((kernel, slot)) = choice.first {
+            let parts = state.parts(slot);
+            kernel.history_into(&parts, history);
+            kernel.instant_into(&parts.cursor, instant);
+        }
+        if let Some((kernel, slot, g)) = choice.second {
+            let parts = state.parts(slot);
+            let rows = kernel.phase_rows(parts.cursor.phase);
+            for (k, h) in history.iter_mut().enumerate() {
+                *h = (1.0 - g) * *h + g * kernel.history_at(&parts, rows, k);
+            }
+            let (p0, p1, f) = rows;
+            for (r, a) in instant.iter_mut().enumerate() {
+                let (k, i) = (r / self.n.max(1), r % self.n.max(1));
+                let a2 = (1.0 - f) * kernel.lag0(p0, k, i) + f * kernel.lag0(p1, k, i);
+                *a = (1.0 - g) * *a + g * a2;
+            }
+        }
+        Ok(choice.step)
+    }
+
+    /// The second half of a coupled tick (after [`Self::rail_terms`] with the
+    /// same `travelled_m`): pushes the tick's `loads` (N), feeds the bracket
+    /// tables' tails, advances the phase by `travelled_m` (m).
+    ///
+    /// Errors (state unchanged): those of [`Self::step`].
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, KernelError, SpeedKernel, SpeedState, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// let mut state = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
+    /// let mut view = state.view();
+    /// schedule.advance(&mut view, &[1e5], 1.2e-3)?;
+    /// assert_eq!(view.cursor().cursor().steps(), 1);
+    /// let e = schedule.advance(&mut view, &[f32::NAN], 1.2e-3).err();
+    /// assert_eq!(e, Some(KernelError::NonFiniteLoad { load: 0 }));
+    /// assert_eq!(view.cursor().cursor().steps(), 1);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn advance(
+        &self,
+        state: &mut SpeedStateView<'_>,
+        loads: &[f32],
+        travelled_m: f32,
+    ) -> Result<(), KernelError> {
+        self.shape(state.loads, state.ring_len, state.mode_capacity)?;
+        self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
+        self.check_heads(state)?;
+        Kernel::check(loads)?;
+        let plan = self.plan(state, travelled_m)?;
+        self.ensure_heads(state, &plan);
+        self.advance_with(state, loads, &plan);
+        Ok(())
+    }
+
+    /// Resets `state` to the steady state of the constant `loads` (N) acting
+    /// forever at the speed of `travelled_m` (m per tick): every ring sample
+    /// is `loads`, and the tails of the bracket's two tables are in their
+    /// steady state (warm). Step count and phase start at 0; the head cache
+    /// of [`SpeedBlend::Interpolated`] is emptied (the next moving step, or
+    /// [`Self::prime_heads`], blends it in full).
+    ///
+    /// Errors (state unchanged): those of [`Self::step`].
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+    /// use railgreen_core::{Kernel, SpeedKernel, SpeedState, TableSet};
+    /// let set = TableSet::from_bytes(&SET.0)?;
+    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+    /// let schedule = SpeedKernel::new(&kernels)?;
+    /// let mut state = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
+    /// let mut view = state.view();
+    /// schedule.prefill(&mut view, &[1e5], 1.0e-3)?; // 100 kN forever at 10 m/s
+    /// let (mut h, mut a) = ([0.0f32; 1], [0.0f32; 1]);
+    /// schedule.rail_terms(&mut view, 1.0e-3, &mut h, &mut a)?;
+    /// // lags ≥ 1 of the 10 m/s table: 1e-9 + 1e-9/(1 − 0.5) m/N, times 100 kN
+    /// assert!((h[0] - 3e-4).abs() < 1e-10);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn prefill(
+        &self,
+        state: &mut SpeedStateView<'_>,
+        loads: &[f32],
+        travelled_m: f32,
+    ) -> Result<(), KernelError> {
+        self.shape(state.loads, state.ring_len, state.mode_capacity)?;
+        self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
+        self.check_heads(state)?;
+        Kernel::check(loads)?;
+        // Checked on a fresh cursor first, so that a refusal leaves the state as it was.
+        self.check_speed(travelled_m)?;
+        state.reset();
+        state.cursor.prefilled = true;
+        let plan = self.plan(state, travelled_m)?;
+        for (i, &x) in loads.iter().enumerate() {
+            if let Some(ring) = state
+                .ring
+                .get_mut(i * state.ring_len..(i + 1) * state.ring_len)
+            {
+                ring.fill(x);
+            }
+        }
+        let len = state.slot_len();
+        for (&j, t) in plan.slots.iter().zip([plan.lo, plan.hi]) {
+            if let (Some(kernel), Some(slot)) = (
+                self.kernels.get(t),
+                state.tails.get_mut(j * len..(j + 1) * len),
+            ) {
+                kernel.prefill_tails(slot, state.mode_capacity, loads);
+            }
+            // a steady-state tail has seen its whole memory
+            if let Some(cold) = state.cursor.cold_steps.get_mut(j) {
+                *cold = 0;
+            }
+        }
+        // the split blend's low modes carry their table's speed weight
+        if let Some((full, w)) = self.split_weight(state, &plan) {
+            self.scale_modes(state, full, w, 1.0);
+            self.scale_modes(state, 1 - full, 1.0 - w, 0.0);
+        }
+        Ok(())
+    }
+
+    /// Pushes the loads once, feeds both slots' tails, advances by odometry.
+    #[inline(always)]
+    pub(super) fn advance_with(&self, state: &mut SpeedStateView<'_>, loads: &[f32], plan: &Plan) {
+        let pos = Kernel::push_ring(
+            self.lags,
+            state.ring,
+            state.ring_len,
+            &mut state.cursor.cursor.pos,
+            loads,
+        );
+        let len = state.slot_len();
+        let split = self.split_weight(state, plan);
+        for (j, chunk) in state.tails.chunks_exact_mut(len.max(1)).enumerate().take(2) {
+            let table = state.cursor.tables.get(j).copied().flatten();
+            let low = state
+                .cursor
+                .low_modes
+                .get(j)
+                .copied()
+                .map_or(0, usize::from);
+            if let Some(k) = table.and_then(|t| self.kernels.get(usize::from(t))) {
+                let (ring, ring_len, cap) = (&*state.ring, state.ring_len, state.mode_capacity);
+                // The split blend: the low modes take the sample times their
+                // table's speed weight; the second table runs no others.
+                // (One call per case, so that each range's start is a constant.)
+                match split {
+                    Some((full, w)) if j == full => {
+                        k.push_tails(ring, ring_len, pos, (&mut *chunk, cap), 0..low, w);
+                        let high = low..usize::MAX;
+                        k.push_tails(ring, ring_len, pos, (&mut *chunk, cap), high, 1.0);
+                    }
+                    Some((_, w)) => {
+                        k.push_tails(ring, ring_len, pos, (&mut *chunk, cap), 0..low, 1.0 - w);
+                    }
+                    None => {
+                        let all = 0..usize::MAX;
+                        k.push_tails(ring, ring_len, pos, (&mut *chunk, cap), all, 1.0);
+                    }
+                }
+            }
+            if let Some(w) = state.cursor.cold_steps.get_mut(j) {
+                *w = w.saturating_sub(1);
+            }
+        }
+        if self.blend.uses_head_cache() && !plan.standstill {
+            self.blend_ahead(state, plan);
+        }
+        let c = &mut state.cursor.cursor;
+        c.phase = c.phase.wrapping_add(plan.q);
+        c.steps = c.steps.wrapping_add(1);
+    }
+
+    /// The full slot of a [`SpeedBlend::Interpolated`] tick and the
+    /// speed weight of its table's low modes (the other table's take the
+    /// rest); `None` for any other blend.
+    #[inline(always)]
+    pub(super) fn split_weight(
+        &self,
+        state: &SpeedStateView<'_>,
+        plan: &Plan,
+    ) -> Option<(usize, f32)> {
+        if self.blend != SpeedBlend::Interpolated {
+            return None;
+        }
+        let full = usize::from(state.cursor.full_slot).min(1);
+        let table = state.cursor.tables.get(full).copied().flatten();
+        let w = if plan.lo == plan.hi {
+            1.0
+        } else if table.map(usize::from) == Some(plan.hi) {
+            plan.g
+        } else {
+            1.0 - plan.g
+        };
+        Some((full, w))
+    }
+
+    /// The tables of a moving [`SpeedBlend::Interpolated`] output (`None`
+    /// for any other blend): the full slot's and the other bracket table's
+    /// with its modes below the split.
+    #[inline(always)]
+    pub(super) fn split_choice(
+        &self,
+        state: &SpeedStateView<'_>,
+        plan: &Plan,
+    ) -> Option<Split<'k, 't>> {
+        let (jf, _) = self.split_weight(state, plan)?;
+        let c = &state.cursor;
+        let slot_of = |j: usize| c.tables.get(j).copied().flatten().map(usize::from);
+        let tf = slot_of(jf)?;
+        let full = self.kernels.get(tf)?;
+        let jo = 1 - jf;
+        let low = c.low_modes.get(jo).copied().map_or(0, usize::from);
+        let other = slot_of(jo)
+            .filter(|&t| t != tf && (t == plan.lo || t == plan.hi))
+            .and_then(|t| self.kernels.get(t))
+            .map(|k| (k, jo, low));
+        Some(Split {
+            full,
+            full_slot: jf,
+            other,
+        })
+    }
+
+    /// The history under each load of a [`SpeedBlend::Interpolated`]
+    /// output at phase rows `rows` into `history` (N, m): the cached head
+    /// and the full table's whole tail (its low modes weighted already),
+    /// plus the other table's low modes at the nearer phase row.
+    #[inline(always)]
+    pub(super) fn split_history_into(
+        &self,
+        state: &SpeedStateView<'_>,
+        split: &Split<'_, '_>,
+        rows: (usize, usize, f32),
+        history: &mut [f32],
+    ) {
+        let parts = state.parts(split.full_slot);
+        let heads = self.cached_heads(state, rows);
+        for (k, h) in history.iter_mut().enumerate() {
+            *h = split.full.cached_history_at(&parts, rows, heads, k);
+        }
+        if let Some((kernel, slot, low)) = split.other {
+            let (p0, p1, f) = rows;
+            let nearer = if f < 0.5 { p0 } else { p1 };
+            kernel.add_low_tail_history(&state.parts(slot), nearer, low, history);
+        }
+    }
+
+    #[inline(always)]
+    pub(super) fn output(
+        &self,
+        state: &SpeedStateView<'_>,
+        loads: &[f32],
+        plan: &Plan,
+        out: &mut [f32],
+    ) -> SpeedStep {
+        if plan.standstill {
+            if let Some(k0) = self.kernels.first() {
+                for (k, w_k) in out.iter_mut().enumerate() {
+                    *w_k = k0.static_response_at(state.cursor.cursor.phase, loads, k);
+                }
+            }
+            return STANDSTILL;
+        }
+        let choice = self.choose(state, plan);
+        if let Some(split) = self.split_choice(state, plan) {
+            let rows = split.full.phase_rows(state.cursor.cursor.phase);
+            self.split_history_into(state, &split, rows, out);
+            let heads = self.cached_heads(state, rows);
+            for (k, w_k) in out.iter_mut().enumerate() {
+                *w_k += split.full.cached_instant_at(rows, heads, loads, k);
+            }
+            return choice.step;
+        }
+        if let Some((kernel, slot)) = choice.first {
+            kernel.response_into(&state.parts(slot), loads, out);
+        }
+        if let Some((kernel, slot, g)) = choice.second {
+            let parts = state.parts(slot);
+            let rows = kernel.phase_rows(parts.cursor.phase);
+            for (k, w_k) in out.iter_mut().enumerate() {
+                *w_k = (1.0 - g) * *w_k + g * kernel.response_at(&parts, rows, loads, k);
+            }
+        }
+        choice.step
+    }
+}
