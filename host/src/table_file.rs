@@ -24,6 +24,12 @@ impl TableFile {
         self.bytes.bytes()
     }
 
+    /// Whether the file is a table set (by its magic).
+    pub fn is_set(&self) -> bool {
+        self.bytes()
+            .starts_with(&railgreen_core::table_set::SET_MAGIC)
+    }
+
     /// The validated table, or an error that says what is wrong with the file.
     pub fn table(&self, path: &Path) -> Result<Table<'_>, CliError> {
         Table::from_bytes(self.bytes()).map_err(|e| {

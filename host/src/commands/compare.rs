@@ -1,9 +1,10 @@
 //! `railgreen compare`: the table kernel against the full solvers (direct convolution, FE) on one scenario.
 
-use super::load_track;
-use super::precompute::{ScenarioArgs, build_with_progress};
+use super::precompute::build_with_progress;
 use super::simulate::{LoadSpec, parse_loads, steps_for};
 use crate::CliError;
+use crate::cli::CompareArgs as Args;
+use crate::cli::values::{Against, LoadArg};
 use crate::output::{Csv, Staged, check_outputs, write_json};
 use railgreen_precompute::green::matrix::{choose_memory, load_distances};
 use railgreen_precompute::receptance::PeriodicTrack;
@@ -16,45 +17,7 @@ use railgreen_precompute::verify::convolution::{
 use railgreen_precompute::verify::fe::{FeConfig, FeModel};
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::path::PathBuf;
 use std::time::Instant;
-
-/// Arguments of `compare`.
-#[derive(clap::Args)]
-pub struct Args {
-    /// Built-in preset (paper, pad-sleeper-ballast, one-layer) or a TOML file.
-    #[arg(long, default_value = "paper")]
-    track: String,
-    #[command(flatten)]
-    scenario: ScenarioArgs,
-    /// Full solvers to run: direct, fe or all.
-    #[arg(long, default_value = "all")]
-    method: String,
-    /// Load history (as for `simulate`); default a unit sine at the scenario's reference frequency.
-    /// All solvers start from the track at rest; the FE starts in static equilibrium with the loads at t = 0.
-    #[arg(long)]
-    load: Vec<String>,
-    /// Simulated time, s (default: the table memory plus three bays of travel).
-    #[arg(long)]
-    duration: Option<f64>,
-    /// FE elements per sleeper bay.
-    #[arg(long, default_value_t = 20)]
-    fe_elements_per_bay: usize,
-    /// FE time steps per table time step.
-    #[arg(long, default_value_t = 2)]
-    fe_substeps: usize,
-    /// Memory of the direct convolution (the reference), s; default: the
-    /// memory after which the track's responses keep less than 1e-3 of their
-    /// RMS, so the reference includes what the table's memory cuts off.
-    #[arg(long)]
-    reference_memory: Option<f64>,
-    /// Output folder: `compare.csv` and `metrics.json`.
-    #[arg(long)]
-    out: PathBuf,
-    /// No progress bar.
-    #[arg(long)]
-    quiet: bool,
-}
 
 /// Error of one solver against a reference, per load.
 #[derive(Serialize)]
@@ -86,7 +49,6 @@ fn metric(w: &[Vec<f64>], reference: &[Vec<f64>]) -> Metric {
     m
 }
 
-/// Run and report.
 /// The memory of a 1e-3 tail of the track's responses at the loads' distances (s).
 fn reference_memory(
     track: &railgreen_precompute::Track,
@@ -105,33 +67,30 @@ fn reference_memory(
     Ok(m.memory_s)
 }
 
+/// Run and report.
 pub fn run(a: &Args) -> Result<(), CliError> {
     let (csv_name, json_name) = ("compare.csv", "metrics.json");
+    let (out, quiet, given_duration) = (&a.output.out, a.progress.quiet, a.duration.duration);
     let mut inputs = a.scenario.inputs(&a.track);
-    inputs.extend(super::load_files(&a.load));
+    inputs.extend(super::load_files(&a.loads.load));
     check_outputs(
         &[
-            ("--out", &a.out.join(csv_name)),
-            ("--out", &a.out.join(json_name)),
+            ("--out", &out.join(csv_name)),
+            ("--out", &out.join(json_name)),
         ],
         &inputs,
     )?;
-    let track = load_track(&a.track)?;
+    let track = a.track.load()?;
     let mut scenario = a.scenario.scenario(&track)?;
     // A whole number of steps per bay: the direct solver then needs the Green's
     // matrices of only that many phases, however long the run.
     let dt0 = scenario.dt_s()?;
     let (dt_c, per_bay) = commensurate_dt(scenario.speed_m_per_s, dt0, track.support.d);
     scenario.dt_s = Some(dt_c);
-    let (direct_on, fe_on) = match a.method.as_str() {
-        "direct" => (true, false),
-        "fe" => (false, true),
-        "all" => (true, true),
-        m => {
-            return Err(CliError::input(format!(
-                "--method: `{m}` is not direct, fe or all"
-            )));
-        }
+    let (direct_on, fe_on) = match a.against {
+        Against::Direct => (true, false),
+        Against::Fe => (false, true),
+        Against::All => (true, true),
     };
     super::require(a.fe_elements_per_bay >= 2 && a.fe_substeps >= 1, || {
         "--fe-elements-per-bay must be >= 2 and --fe-substeps >= 1".into()
@@ -145,12 +104,12 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     let n = scenario.load_positions_m.len();
     let d = track.support.d;
     let v = scenario.speed_m_per_s;
-    if let Some(t) = a.duration {
+    if let Some(t) = given_duration {
         steps_for(t, dt_c, n)?;
     }
     if fe_on {
         // The run the FE will need (the memory is not known yet: 0.2 s).
-        let t = a.duration.unwrap_or(0.2 + 3.0 * d / v);
+        let t = given_duration.unwrap_or(0.2 + 3.0 * d / v);
         let span = railgreen_precompute::green::matrix::load_span_m(&scenario.load_positions_m);
         let bays = FeConfig::bays_for_run(v * t + 2.0 * span, d) as f64;
         let elements = bays * a.fe_elements_per_bay as f64;
@@ -165,7 +124,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         "compare: dt {dt0:.6e} s -> {dt_c:.6e} s ({per_bay} steps per bay, relative change {:.1e})",
         (dt_c - dt0).abs() / dt0
     );
-    let (bytes, report) = build_with_progress(&track, &scenario, a.quiet)?;
+    let (bytes, report) = build_with_progress(&track, &scenario, quiet)?;
     let reference_memory_s = match a.reference_memory {
         Some(t) => t,
         None => reference_memory(&track, &scenario.load_positions_m, report.dt_s)?,
@@ -173,7 +132,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     let aligned = AlignedBytes::new(&bytes);
     let table = aligned.table().map_err(CliError::internal)?;
     let dt = table.dt_s();
-    let duration = a.duration.unwrap_or(report.memory_s + 3.0 * d / v);
+    let duration = given_duration.unwrap_or(report.memory_s + 3.0 * d / v);
     let steps = steps_for(duration, dt, n)?;
     if direct_on {
         let span = scenario
@@ -191,16 +150,16 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             "give a shorter --reference-memory or --duration, or raise --max-time",
         )?;
     }
-    let specs = if a.load.is_empty() {
+    let specs = if a.loads.load.is_empty() {
         // A sine starts at zero, so every solver starts from the unloaded track at rest
         // (the FE starts in static equilibrium with the loads at t = 0).
-        let f = report.reference_frequency_hz;
-        vec![format!(
-            "harmonic:freq={f},amp=1,phase={}",
-            -std::f64::consts::FRAC_PI_2
-        )]
+        vec![LoadArg::Harmonic(railgreen_core::Harmonic {
+            amplitude_n: 1.0,
+            frequency_hz: report.reference_frequency_hz,
+            phase_rad: -std::f64::consts::FRAC_PI_2,
+        })]
     } else {
-        a.load.clone()
+        a.loads.load.clone()
     };
     let loads: Vec<LoadSpec> = parse_loads(&specs, n, duration)?;
     let load = |k: usize, step: usize| loads[k].at(step as f64 * dt);
@@ -285,7 +244,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         }
     }
     // Both files are written into a temporary folder and moved in together.
-    let staged = Staged::new(&a.out, &[csv_name.into(), json_name.into()])?;
+    let staged = Staged::new(out, &[csv_name.into(), json_name.into()])?;
     csv.save(&staged.path(csv_name))?;
     let times: BTreeMap<&str, f64> = results.iter().map(|(k, (_, t))| (*k, *t)).collect();
     #[derive(Serialize)]

@@ -1,39 +1,21 @@
 //! `railgreen decay-rate`: one-third-octave track decay rates to CSV (and a plot).
 
-use super::{load_track, track_file};
 use crate::CliError;
+use crate::cli::DecayRateArgs as Args;
 use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
 use railgreen_precompute::model::track_info::{
     DECAY_POSITIONS_BAYS, THIRD_OCTAVE_CENTRES_HZ, decay_rates,
 };
 use railgreen_precompute::table::cost;
-use std::path::PathBuf;
-
-/// Arguments of `decay-rate`.
-#[derive(clap::Args)]
-pub struct Args {
-    /// Built-in preset (paper, pad-sleeper-ballast, one-layer) or a TOML file.
-    #[arg(long, default_value = "paper")]
-    track: String,
-    /// Frequencies averaged per band.
-    #[arg(long, default_value_t = 16)]
-    lines_per_band: usize,
-    /// CSV output `band_centre_hz,decay_rate_db_per_m`.
-    #[arg(long)]
-    out: PathBuf,
-    /// Optional PNG plot.
-    #[arg(long)]
-    plot: Option<PathBuf>,
-}
 
 /// Compute and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
-    let mut outputs = vec![("--out", a.out.as_path())];
-    outputs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
-    let inputs: Vec<_> = track_file(&a.track).into_iter().collect();
+    let mut outputs = vec![("--out", a.output.out.as_path())];
+    outputs.extend(a.plot.plot.as_deref().map(|p| ("--plot", p)));
+    let inputs: Vec<_> = a.track.file().into_iter().collect();
     check_outputs(&outputs, &inputs)?;
-    let track = load_track(&a.track)?;
+    let track = a.track.load()?;
     super::require(a.lines_per_band > 0, || {
         "--lines-per-band: must be > 0".to_string()
     })?;
@@ -51,7 +33,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             format!("{:.6}", b.decay_rate_db_per_m),
         ])?;
     }
-    if let Some(p) = &a.plot {
+    if let Some(p) = &a.plot.plot {
         let series = [Series {
             label: format!("track `{}`", track.name),
             points: bands
@@ -67,5 +49,5 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         };
         line_plot(p, &axes, &series)?;
     }
-    csv.save(&a.out)
+    csv.save(&a.output.out)
 }

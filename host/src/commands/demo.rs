@@ -2,6 +2,7 @@
 
 use super::precompute::build_with_progress;
 use crate::CliError;
+use crate::cli::DemoArgs as Args;
 use crate::output::{Csv, Staged, write_atomic, write_json};
 use crate::plot::{Axes, Series, line_plot};
 use railgreen_precompute::Track;
@@ -13,20 +14,6 @@ use railgreen_precompute::table::scenario::Scenario;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-
-/// Arguments of `demo`.
-#[derive(clap::Args)]
-pub struct Args {
-    /// Output folder.
-    #[arg(long, default_value = "out/demo")]
-    out: PathBuf,
-    /// Coarser table (16 steps per period, 16 phases, 3 % accuracy target) for CI; errors are still reported.
-    #[arg(long)]
-    quick: bool,
-    /// No progress bar.
-    #[arg(long)]
-    quiet: bool,
-}
 
 /// Frequency of the unit harmonic loads, Hz (inside the pinned-pinned range).
 pub const LOAD_HZ: f64 = 1067.0;
@@ -158,8 +145,9 @@ fn envelope_outputs(
 pub fn run(a: &Args) -> Result<(), CliError> {
     let track = Track::paper();
     let d = track.support.d;
+    let dest = a.out.clone().unwrap_or_else(|| PathBuf::from("out/demo"));
     // Everything is written into a temporary folder and moved in at the end.
-    let out = Staged::new(&a.out, &output_names())?;
+    let out = Staged::new(&dest, &output_names())?;
     fig_3_1(&track, a, &out)?;
     let mut summary = BTreeMap::new();
     for speed in SPEEDS {
@@ -173,7 +161,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         } else {
             s.accuracy = 1e-2;
         }
-        let (bytes, report) = build_with_progress(&track, &s, a.quiet)?;
+        let (bytes, report) = build_with_progress(&track, &s, a.progress.quiet)?;
         write_atomic(&out.path(&format!("table_{tag}.rgt")), &bytes)?;
         crate::out!("table {tag}: {report}");
         let aligned = AlignedBytes::new(&bytes);
@@ -233,6 +221,6 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     }
     write_json(&out.path("summary.json"), &summary)?;
     out.commit()?;
-    crate::out!("wrote {}", a.out.display());
+    crate::out!("wrote {}", dest.display());
     Ok(())
 }

@@ -1,36 +1,13 @@
 //! `railgreen estimate`: the onboard estimator over recorded axle-box accelerations: contact force, rail displacement and roughness per wheel.
 
 use crate::CliError;
+use crate::cli::EstimateArgs as Args;
 use crate::output::{Csv, check_outputs};
 use crate::table_file::TableFile;
 use railgreen_core::EstimatorConfig;
 use railgreen_precompute::model::wheel::load_wheels;
 use railgreen_precompute::run::estimate::run_estimator;
-use std::path::{Path, PathBuf};
-
-/// Arguments of `estimate`.
-#[derive(clap::Args)]
-pub struct Args {
-    /// The table (.rgt) of the track and the wheels' positions and speed.
-    #[arg(long)]
-    table: PathBuf,
-    /// Wheels: a TOML file with one `[[wheel]]` per table load, or `default` (as `interact`).
-    #[arg(long, default_value = "default")]
-    wheels: String,
-    /// Measurements CSV: `time_s,accel_0_m_per_s2[,accel_1_m_per_s2..][,force_0_n..]`, one
-    /// row per table time step (the first row at the table's load positions), vertical
-    /// axle-box accelerations positive downward, optional primary-suspension forces (all
-    /// wheels or none; else the static loads).
-    #[arg(long)]
-    measurements: PathBuf,
-    /// High-pass (drift-free integration) wavelength, m: the roughness is estimated for
-    /// wavelengths below about a third of it.
-    #[arg(long, default_value_t = 1.0)]
-    highpass_wavelength: f64,
-    /// CSV output `time_s,wheel,position_m,contact_force_n,rail_displacement_m,roughness_m`.
-    #[arg(long)]
-    out: PathBuf,
-}
+use std::path::Path;
 
 /// The measurement columns: time, accelerations per wheel, optional forces per wheel.
 struct Measurements {
@@ -120,25 +97,32 @@ fn read_measurements(path: &Path, n: usize, dt: f64) -> Result<Measurements, Cli
 
 /// Run and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
+    let (path, out) = (&a.table.table, &a.output.out);
     let mut inputs = vec![
-        ("--table", a.table.as_path()),
+        ("--table", path.as_path()),
         ("--measurements", a.measurements.as_path()),
     ];
-    if a.wheels != "default" {
-        inputs.push(("--wheels", Path::new(&a.wheels)));
+    if a.wheels.wheels != "default" {
+        inputs.push(("--wheels", Path::new(&a.wheels.wheels)));
     }
-    check_outputs(&[("--out", a.out.as_path())], &inputs)?;
+    check_outputs(&[("--out", out.as_path())], &inputs)?;
     if !(a.highpass_wavelength.is_finite() && a.highpass_wavelength > 0.0) {
         return Err(CliError::input(format!(
             "--highpass-wavelength: must be finite and > 0, got {}",
             a.highpass_wavelength
         )));
     }
-    let file = TableFile::read(&a.table)?;
-    let table = file.table(&a.table)?;
+    let file = TableFile::read(path)?;
+    if file.is_set() {
+        return Err(CliError::input(format!(
+            "--table {}: a table set; the estimator runs on one table (.rgt) of the train's speed",
+            path.display()
+        )));
+    }
+    let table = file.table(path)?;
     let (dt, v, n) = (table.dt_s(), table.speed_m_per_s(), table.n_loads());
     let wheels =
-        load_wheels(&a.wheels, n).map_err(|e| CliError::input(format!("--wheels: {e}")))?;
+        load_wheels(&a.wheels.wheels, n).map_err(|e| CliError::input(format!("--wheels: {e}")))?;
     let size = std::fs::metadata(&a.measurements)
         .map_err(|e| CliError::io(&a.measurements, e))?
         .len();
@@ -186,7 +170,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             ])?;
         }
     }
-    csv.save(&a.out)?;
+    csv.save(out)?;
     let steps = m.times_s.len();
     for (k, w) in wheels.iter().enumerate() {
         let p: Vec<f64> = run.contact_force_n.iter().map(|r| r[k]).collect();

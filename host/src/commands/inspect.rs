@@ -1,6 +1,7 @@
 //! `railgreen inspect`: every header field of a table, its payload size, CRC status and tail modes, as JSON.
 
 use crate::CliError;
+use crate::cli::InspectArgs as Args;
 use crate::table_file::TableFile;
 use railgreen_core::TableSet;
 use railgreen_precompute::table::describe::table_json;
@@ -8,31 +9,20 @@ use railgreen_precompute::table::set::{
     LOAD_BAND_HZ, PairError, random_load_speed_errors, speed_errors,
 };
 use serde_json::json;
-use std::path::PathBuf;
 
-/// Arguments of `inspect`.
-#[derive(clap::Args)]
-pub struct Args {
-    /// The table file (.rgt) or table set (.rgs).
-    file: PathBuf,
-    /// With a table set: the reference frequency of the speed-step errors, Hz.
-    #[arg(long, default_value_t = 1067.0)]
-    frequency: f64,
-}
+/// The reference frequency of a set's speed-step errors unless `--frequency` is given, Hz.
+const DEFAULT_FREQUENCY_HZ: f64 = 1067.0;
 
 /// Print the JSON, or fail with exit code 2 on a corrupt file.
 pub fn run(a: &Args) -> Result<(), CliError> {
-    let file = TableFile::read(&a.file)?;
-    if file
-        .bytes()
-        .starts_with(&railgreen_core::table_set::SET_MAGIC)
-    {
+    let path = &a.table.table;
+    let file = TableFile::read(path)?;
+    if file.is_set() {
         return inspect_set(a, &file);
     }
-    let table = file.table(&a.file)?;
-    let value = table_json(&table, file.bytes().len());
-    let mut value = value;
-    value["file"] = json!(a.file.display().to_string());
+    let table = file.table(path)?;
+    let mut value = table_json(&table, file.bytes().len());
+    value["file"] = json!(path.display().to_string());
     crate::out!(
         "{}",
         serde_json::to_string_pretty(&value).map_err(CliError::internal)?
@@ -42,25 +32,26 @@ pub fn run(a: &Args) -> Result<(), CliError> {
 
 /// A table set: its speeds, each table's header and the speed-step errors of every neighbouring pair.
 fn inspect_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
+    let path = &a.table.table;
     let set = TableSet::from_bytes(file.bytes()).map_err(|e| {
         CliError::input(format!(
             "{}: not a valid railgreen table set: {e}",
-            a.file.display()
+            path.display()
         ))
     })?;
-    if !(a.frequency.is_finite() && a.frequency >= 0.0) {
+    let frequency = a.frequency.frequency.unwrap_or(DEFAULT_FREQUENCY_HZ);
+    if !(frequency.is_finite() && frequency >= 0.0) {
         return Err(CliError::input(format!(
-            "--frequency: must be finite and ≥ 0, got {}",
-            a.frequency
+            "--frequency: must be finite and ≥ 0, got {frequency}"
         )));
     }
     let tables: Vec<serde_json::Value> = (0..set.n_speeds())
         .filter_map(|s| Some(table_json(&set.table(s)?, set.table_len_bytes(s)?)))
         .collect();
-    let pairs = pairs_json(&speed_errors(&set, a.frequency));
+    let pairs = pairs_json(&speed_errors(&set, frequency));
     let band_pairs = pairs_json(&random_load_speed_errors(&set));
     let value = json!({
-        "file": a.file.display().to_string(),
+        "file": path.display().to_string(),
         "bytes": file.bytes().len(),
         "crc": "ok",
         "format": "table set",
@@ -68,7 +59,7 @@ fn inspect_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
         "n_speeds": set.n_speeds(),
         "speeds_m_per_s": set.speeds_m_per_s().collect::<Vec<_>>(),
         "dt_s": set.dt_s(),
-        "reference_frequency_hz": a.frequency,
+        "reference_frequency_hz": frequency,
         "speed_steps": pairs,
         "band_hz": [LOAD_BAND_HZ.0, LOAD_BAND_HZ.1],
         "speed_steps_band": band_pairs,

@@ -1,7 +1,7 @@
 //! `railgreen interact`: wheels on Hertz springs riding the table kernel over a roughness (the coupled wheel–rail run).
 
-use super::speed_run::SpeedArgs;
 use crate::CliError;
+use crate::cli::InteractArgs as Args;
 use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
 use crate::table_file::TableFile;
@@ -10,82 +10,30 @@ use railgreen_precompute::model::wheel::load_wheels;
 use railgreen_precompute::run::interact::{
     CoupledRun, prepare_roughness, prepare_roughness_for, run_coupled, run_coupled_along,
 };
-use std::path::{Path, PathBuf};
-
-/// Arguments of `interact`.
-#[derive(clap::Args)]
-pub struct Args {
-    /// The table (.rgt), or a speed-scheduled table set (.rgs, from
-    /// `precompute --speeds`) run along --speed-profile; its loads are the wheels.
-    #[arg(long)]
-    table: PathBuf,
-    #[command(flatten)]
-    speed: SpeedArgs,
-    /// Wheels: a TOML file with one `[[wheel]]` per table load (`unsprung_mass_kg`,
-    /// `static_load_n`, and `hertz_n_per_m1_5` or `wheel_radius_m` + `rail_head_radius_m`),
-    /// or `default` (600 kg, 75 kN, 0.46 m wheel on a 0.3 m rail head: C = 9.43e10 N/m^1.5).
-    #[arg(long, default_value = "default")]
-    wheels: String,
-    /// Roughness under the wheels (m, positive = dip), by track position:
-    /// `harmonic:wavelength=M,amplitude=M`, `dip:depth=M,length=M,at=M`, `csv:FILE`
-    /// (`position_m,roughness_m`) or `random:spectrum=iso3095|FILE,seed=N[,offset_db=DB]`.
-    #[arg(long)]
-    roughness: String,
-    /// Simulated time, s.
-    #[arg(long)]
-    duration: f64,
-    /// CSV output, one row per step and wheel (position along the speed
-    /// profile for a table set): `time_s,wheel,position_m,roughness_m,
-    /// contact_force_n,wheel_displacement_m,wheel_acceleration_m_per_s2,rail_displacement_m,
-    /// in_contact` (displacements, accelerations and roughness positive downward; in_contact 1/0).
-    #[arg(long)]
-    out: PathBuf,
-    /// Optional PNG: the contact force of every wheel against its track position.
-    #[arg(long)]
-    plot: Option<PathBuf>,
-}
-
-/// Files the roughness spec reads.
-fn roughness_files(spec: &str) -> Vec<&Path> {
-    if let Some(f) = spec.strip_prefix("csv:") {
-        return vec![Path::new(f)];
-    }
-    spec.strip_prefix("random:")
-        .into_iter()
-        .flat_map(|b| b.split(','))
-        .filter_map(|kv| kv.trim().strip_prefix("spectrum="))
-        .filter(|v| *v != "iso3095")
-        .map(Path::new)
-        .collect()
-}
+use std::path::Path;
 
 /// Run and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
-    let mut outputs = vec![("--out", a.out.as_path())];
-    outputs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
-    let mut inputs = vec![("--table", a.table.as_path())];
-    if a.wheels != "default" {
-        inputs.push(("--wheels", Path::new(&a.wheels)));
+    let (path, out) = (&a.table.table, &a.output.out);
+    let mut outputs = vec![("--out", out.as_path())];
+    outputs.extend(a.plot.plot.as_deref().map(|p| ("--plot", p)));
+    let mut inputs = vec![("--table", path.as_path())];
+    if a.wheels.wheels != "default" {
+        inputs.push(("--wheels", Path::new(&a.wheels.wheels)));
     }
-    inputs.extend(
-        roughness_files(&a.roughness)
-            .into_iter()
-            .map(|p| ("--roughness", p)),
-    );
+    inputs.extend(a.roughness.files().into_iter().map(|p| ("--roughness", p)));
     inputs.extend(a.speed.input_file());
     check_outputs(&outputs, &inputs)?;
-    let file = TableFile::read(&a.table)?;
-    let is_set = file
-        .bytes()
-        .starts_with(&railgreen_core::table_set::SET_MAGIC);
-    let (run, wheels, notes) = if is_set {
+    let file = TableFile::read(path)?;
+    let (run, wheels, notes) = if file.is_set() {
         run_along(a, &file)?
     } else {
         if a.speed.speed_profile.is_some() {
-            return Err(super::speed_run::profile_needs_a_set(&a.table));
+            return Err(super::speed_run::profile_needs_a_set(path));
         }
-        let table = file.table(&a.table)?;
-        let steps = super::simulate::steps_for(a.duration, table.dt_s(), table.n_loads())?;
+        let table = file.table(path)?;
+        let duration = super::simulate::duration_on(&table, a.duration.duration)?;
+        let steps = super::simulate::steps_for(duration, table.dt_s(), table.n_loads())?;
         let (wheels, mut roughness) = wheels_and_roughness(a, table.n_loads())?;
         let notes = prepare_roughness(&mut roughness, &table, steps)
             .map_err(|e| CliError::input(format!("--roughness: {e}")))?;
@@ -94,7 +42,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         (run, wheels, notes)
     };
     let dt = run.dt_s;
-    if let Some(p) = &a.plot {
+    if let Some(p) = &a.plot.plot {
         plot(p, &run)?;
     }
     let mut csv = Csv::new(&[
@@ -124,8 +72,9 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             ])?;
         }
     }
-    csv.save(&a.out)?;
-    print!("{}", summary(&run, &wheels, &notes));
+    csv.save(out)?;
+    let notes: &[String] = if a.progress.quiet { &[] } else { &notes };
+    crate::out!("{}", summary(&run, &wheels, notes).trim_end());
     Ok(())
 }
 
@@ -135,10 +84,8 @@ fn wheels_and_roughness(
     n: usize,
 ) -> Result<(Vec<railgreen_core::Wheel>, Roughness), CliError> {
     let wheels =
-        load_wheels(&a.wheels, n).map_err(|e| CliError::input(format!("--wheels: {e}")))?;
-    let roughness =
-        Roughness::parse(&a.roughness).map_err(|e| CliError::input(format!("--roughness: {e}")))?;
-    Ok((wheels, roughness))
+        load_wheels(&a.wheels.wheels, n).map_err(|e| CliError::input(format!("--wheels: {e}")))?;
+    Ok((wheels, a.roughness.roughness.clone()))
 }
 
 /// The coupled run on a table set along `--speed-profile`: the run, the wheels, notes.
@@ -146,7 +93,7 @@ fn run_along(
     a: &Args,
     file: &TableFile,
 ) -> Result<(CoupledRun, Vec<railgreen_core::Wheel>, Vec<String>), CliError> {
-    let sr = super::speed_run::open_set_run(file, &a.table, &a.speed, None, a.duration)?;
+    let sr = super::speed_run::open_set_run(file, &a.table.table, &a.speed, a.duration.duration)?;
     let (n, dt) = (sr.set.n_loads(), sr.set.dt_s());
     let (wheels, mut roughness) = wheels_and_roughness(a, n)?;
     let positions: Vec<f64> = sr

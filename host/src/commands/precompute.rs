@@ -1,66 +1,24 @@
 //! `railgreen precompute`: build the Green's-matrix table of a scenario and write it atomically.
 
-use super::{load_track, parse_list, track_file};
 use crate::CliError;
+use crate::cli::values::Blend;
+use crate::cli::{PrecomputeArgs as Args, ScenarioArgs, TrackArgs};
 use crate::output::{check_outputs, write_atomic};
 use indicatif::{ProgressBar, ProgressStyle};
 use railgreen_precompute::Track;
 use railgreen_precompute::table::build::{BuildReport, build_table_within};
-use railgreen_precompute::table::scenario::{Scenario, Storage, TailKind};
+use railgreen_precompute::table::scenario::Scenario;
 use railgreen_precompute::table::set::{
-    LOAD_BAND_HZ, PairError, encode_table_set, parse_speeds, random_load_speed_errors, speed_errors,
+    LOAD_BAND_HZ, PairError, encode_table_set, random_load_speed_errors, speed_errors,
 };
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Mutex;
-
-/// Scenario flags shared by the commands that build tables.
-#[derive(clap::Args, Clone)]
-pub struct ScenarioArgs {
-    /// Scenario TOML file (instead of the flags below).
-    #[arg(long, conflicts_with_all = ["speed", "loads", "dt"])]
-    pub scenario: Option<PathBuf>,
-    /// Speed V, m/s.
-    #[arg(long)]
-    pub speed: Option<f64>,
-    /// Initial load positions a_i, m, comma separated.
-    #[arg(long)]
-    pub loads: Option<String>,
-    /// Time step, s (default: 1 / (--samples-per-period x --frequency); not together with --samples-per-period).
-    #[arg(long)]
-    pub dt: Option<f64>,
-    /// Reference frequency, Hz (sets dt with --samples-per-period; accuracy is measured there)
-    /// [default: 1067, or the scenario file's `frequency_hz`, else the pinned-pinned frequency].
-    #[arg(long)]
-    pub frequency: Option<f64>,
-    /// Steps per period of --frequency [default: 32, or the scenario file's].
-    #[arg(long)]
-    pub samples_per_period: Option<f64>,
-    /// Accuracy target (relative) for the memory length and the phase count
-    /// [default: 1e-3, or the scenario file's].
-    #[arg(long)]
-    pub accuracy: Option<f64>,
-    /// Stored phases per bay [default: the fewest (4, 8, .. 256) that reach --accuracy].
-    #[arg(long)]
-    pub phases: Option<usize>,
-    /// Memory length T, s [default: the shortest that reaches --accuracy, at most 1 s].
-    #[arg(long)]
-    pub memory: Option<f64>,
-    /// Storage precision: f32 or i16 [default: f32, or the scenario file's].
-    #[arg(long)]
-    pub storage: Option<String>,
-    /// Green's-function receiver points per bay [default: 64, or the scenario file's].
-    #[arg(long)]
-    pub points_per_bay: Option<usize>,
-    /// Memory beyond the full-rate head: `modal` (recursive tail, default) or `none` (all lags at full rate).
-    #[arg(long)]
-    pub tail: Option<String>,
-}
 
 impl ScenarioArgs {
     /// The files the scenario is read from (with the `--track` spec): `(flag, path)`.
-    pub fn inputs<'a>(&'a self, track: &'a str) -> Vec<(&'static str, &'a Path)> {
-        let mut v: Vec<_> = track_file(track).into_iter().collect();
+    pub fn inputs<'a>(&'a self, track: &'a TrackArgs) -> Vec<(&'static str, &'a Path)> {
+        let mut v: Vec<_> = track.file().into_iter().collect();
         v.extend(self.scenario.as_deref().map(|p| ("--scenario", p)));
         v
     }
@@ -84,12 +42,9 @@ impl ScenarioArgs {
                 let speed = self.speed.ok_or_else(|| {
                     CliError::input("give --scenario FILE or --speed, --loads and --dt".into())
                 })?;
-                let loads = parse_list(
-                    "loads",
-                    self.loads.as_deref().ok_or_else(|| {
-                        CliError::input("--loads: missing (e.g. --loads 0,1.8)".into())
-                    })?,
-                )?;
+                let loads = self.loads.clone().map(|l| l.0).ok_or_else(|| {
+                    CliError::input("--loads: missing (e.g. --loads 0,1.8)".into())
+                })?;
                 let mut s = Scenario::paper(speed);
                 s.load_positions_m = loads;
                 if self.dt.is_some() {
@@ -99,7 +54,7 @@ impl ScenarioArgs {
                 s
             }
         };
-        if let Some(f) = self.frequency {
+        if let Some(f) = self.frequency.frequency {
             s.frequency_hz = Some(f);
         }
         if let Some(n) = self.samples_per_period {
@@ -115,30 +70,14 @@ impl ScenarioArgs {
         if self.memory.is_some() {
             s.memory_s = self.memory;
         }
-        if let Some(t) = &self.tail {
-            s.tail = match t.as_str() {
-                "modal" => TailKind::Modal,
-                "none" => TailKind::None,
-                other => {
-                    return Err(CliError::input(format!(
-                        "--tail: expected modal or none, got {other:?}"
-                    )));
-                }
-            };
+        if let Some(t) = self.tail {
+            s.tail = t.into();
         }
         if let Some(p) = self.points_per_bay {
             s.points_per_bay = p;
         }
-        if let Some(st) = &self.storage {
-            s.storage = match st.as_str() {
-                "f32" => Storage::F32,
-                "i16" => Storage::I16,
-                _ => {
-                    return Err(CliError::input(format!(
-                        "--storage: `{st}` is not f32 or i16"
-                    )));
-                }
-            };
+        if let Some(st) = self.storage {
+            s.storage = st.into();
         }
         let from_file = self.scenario.as_deref();
         let warnings = s.validate_for(track).map_err(|e| match from_file {
@@ -190,37 +129,6 @@ fn flag_names(e: &railgreen_precompute::ConfigError) -> String {
     } else {
         format!("{flag}: {message}")
     }
-}
-
-/// Arguments of `precompute`.
-#[derive(clap::Args)]
-pub struct Args {
-    /// Built-in preset (paper, pad-sleeper-ballast, one-layer) or a TOML file.
-    #[arg(long, default_value = "paper")]
-    track: String,
-    #[command(flatten)]
-    scenario: ScenarioArgs,
-    /// Batch file of many scenarios (`[defaults]`, `[[scenario]]`, `[sweep]`;
-    /// README): builds one table per scenario into the folder --out, with an
-    /// `index.json`, all or none; `--track` is the default track of its scenarios.
-    #[arg(long, conflicts_with_all = [
-        "scenario", "speed", "loads", "dt", "frequency", "samples_per_period", "accuracy",
-        "phases", "memory", "storage", "points_per_bay", "tail",
-    ])]
-    batch: Option<PathBuf>,
-    /// Build a speed-scheduled table set (.rgs) of the scenario at these
-    /// speeds (m/s): `MIN:MAX:STEP` or a list `10,20,30`. The report gives,
-    /// for every neighbouring pair, how much the responses differ and the
-    /// estimated error of the kernel's nearest and linear outputs midway.
-    #[arg(long, conflicts_with_all = ["speed", "batch"])]
-    speeds: Option<String>,
-    /// Output table file (.rgt), written atomically; with --batch, the output
-    /// folder; with --speeds, the table set (.rgs).
-    #[arg(long)]
-    out: PathBuf,
-    /// No progress bar.
-    #[arg(long)]
-    quiet: bool,
 }
 
 /// Build a table with a progress bar on a terminal; returns its bytes and report.
@@ -277,24 +185,25 @@ pub fn accuracy_warning(scenario: &Scenario, report: &BuildReport) -> Option<Str
 
 /// Build and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
+    let (out, quiet) = (&a.output.out, a.progress.quiet);
     if let Some(batch) = &a.batch {
-        return super::batch::run(batch, &a.track, &a.out, a.quiet);
+        return super::batch::run(batch, &a.track.track, out, quiet);
     }
-    check_outputs(&[("--out", &a.out)], &a.scenario.inputs(&a.track))?;
-    let track = load_track(&a.track)?;
+    check_outputs(&[("--out", out)], &a.scenario.inputs(&a.track))?;
+    let track = a.track.load()?;
     if let Some(speeds) = &a.speeds {
-        return run_set(a, &track, speeds);
+        return run_set(a, &track, &speeds.0);
     }
     let scenario = a.scenario.scenario(&track)?;
-    let (bytes, report) = build_with_progress(&track, &scenario, a.quiet)?;
-    write_atomic(&a.out, &bytes)?;
-    crate::out!("{}: {report}", a.out.display());
+    let (bytes, report) = build_with_progress(&track, &scenario, quiet)?;
+    write_atomic(out, &bytes)?;
+    crate::out!("{}: {report}", out.display());
     Ok(())
 }
 
 /// `--speeds`: one table per speed, assembled into a set, with the speed-step report.
-fn run_set(a: &Args, track: &Track, speeds: &str) -> Result<(), CliError> {
-    let speeds = parse_speeds(speeds).map_err(|e| CliError::input(format!("--speeds: {e}")))?;
+fn run_set(a: &Args, track: &Track, speeds: &[f64]) -> Result<(), CliError> {
+    let (out, quiet) = (&a.output.out, a.progress.quiet);
     let mut flags = a.scenario.clone();
     if flags.scenario.is_none() {
         flags.speed = speeds.first().copied();
@@ -302,12 +211,12 @@ fn run_set(a: &Args, track: &Track, speeds: &str) -> Result<(), CliError> {
     let base = flags.scenario(track)?;
     let mut tables = Vec::with_capacity(speeds.len());
     let mut worst_table = 0.0f64;
-    for &v in &speeds {
+    for &v in speeds {
         let mut scenario = base.clone();
         scenario.speed_m_per_s = v;
-        let (bytes, report) = build_with_progress(track, &scenario, a.quiet)
+        let (bytes, report) = build_with_progress(track, &scenario, quiet)
             .map_err(|e| CliError::input(format!("speed {v} m/s: {e}")))?;
-        if !a.quiet {
+        if !quiet {
             eprintln!("railgreen: {v} m/s: {report}");
         }
         worst_table = worst_table.max(report.estimated_error);
@@ -320,10 +229,10 @@ fn run_set(a: &Args, track: &Track, speeds: &str) -> Result<(), CliError> {
     let frequency = base.reference_frequency_hz(track);
     let pairs = speed_errors(&set, frequency);
     let band_pairs = random_load_speed_errors(&set);
-    write_atomic(&a.out, &set_bytes)?;
+    write_atomic(out, &set_bytes)?;
     crate::out!(
         "{}: {} speeds {:?} m/s, {} bytes, worst table error {worst_table:.2e}",
-        a.out.display(),
+        out.display(),
         speeds.len(),
         speeds,
         set_bytes.len()
@@ -340,14 +249,17 @@ fn run_set(a: &Args, track: &Track, speeds: &str) -> Result<(), CliError> {
 }
 
 /// The speed-step report of a set for the loads `loads` describes: one line
-/// per neighbouring pair, and whether the step fits the accuracy.
+/// per neighbouring pair with the error of each `--blend` midway, and the
+/// step that would meet the accuracy.
 pub fn speed_report(pairs: &[PairError], loads: &str, accuracy: f64) -> String {
+    let (nearest_name, interpolated_name) = (Blend::Nearest.name(), Blend::Interpolated.name());
     let mut text = format!(
         "speed steps ({loads}; error of the kernel midway between them, on top of each table's own):"
     );
     for p in pairs {
         text += &format!(
-            "\n  {:>6.2}..{:<6.2} m/s: differ {:.2e} (head {:.2e}, tail {:.2e}; static {:.2e}); nearest {:.2e}, interpolated {:.2e}",
+            "\n  {:>6.2}..{:<6.2} m/s: differ {:.2e} (head {:.2e}, tail {:.2e}; static {:.2e}); \
+             {nearest_name} {:.2e}, {interpolated_name} {:.2e}",
             p.speeds_m_per_s.0,
             p.speeds_m_per_s.1,
             p.harmonic_difference,
@@ -365,33 +277,38 @@ pub fn speed_report(pairs: &[PairError], loads: &str, accuracy: f64) -> String {
         .map(|p| p.speeds_m_per_s.1 - p.speeds_m_per_s.0)
         .fold(0.0, f64::max);
     if !pairs.is_empty() {
-        // nearest error ∝ step: the step that would meet the accuracy
+        // nearest: the error grows ∝ step, so the step that would meet the accuracy
         let nearest_step = if nearest > 0.0 {
             step * accuracy / nearest
         } else {
             f64::INFINITY
         };
-        // interpolated: the high modes' whole difference a grows ∝ step,
-        // the linear part b ∝ step², the nearer-phase part c not at all:
-        // the step ratio x with c + a·x + b·x² = accuracy (none if c alone
-        // exceeds it)
-        let (a, c) = (
-            worst(|p| p.interpolated - p.linear - p.low_phase),
-            worst(|p| p.low_phase),
-        );
-        let target = accuracy - c;
-        let x = match (target > 0.0, a > 0.0, linear > 0.0) {
-            (false, _, _) => 0.0,
-            (true, _, true) => (-a + (a * a + 4.0 * linear * target).sqrt()) / (2.0 * linear),
-            (true, true, false) => target / a,
-            (true, false, false) => f64::INFINITY,
+        // interpolated: the high modes' difference a grows ∝ step, the
+        // curvature of linear interpolation b ∝ step², the nearer-phase part
+        // c not at all: the step ratio x with c + a·x + b·x² = accuracy
+        // (none if c alone exceeds it)
+        let step_for = |a: f64, c: f64| {
+            let target = accuracy - c;
+            match (target > 0.0, a > 0.0, linear > 0.0) {
+                (false, _, _) => 0.0,
+                (true, _, true) => {
+                    step * (-a + (a * a + 4.0 * linear * target).sqrt()) / (2.0 * linear)
+                }
+                (true, true, false) => step * target / a,
+                (true, false, false) => f64::INFINITY,
+            }
         };
         let interpolated = worst(|p| p.interpolated);
-        let interpolated_step = step * x;
+        let low_phase = worst(|p| p.low_phase);
+        let interpolated_step = step_for(
+            worst(|p| p.interpolated - p.linear - p.low_phase),
+            low_phase,
+        );
         text += &format!(
-            "\n  worst: nearest {nearest:.2e}, interpolated {interpolated:.2e} at steps ≤ {step:.2} m/s; \
-             for --accuracy {accuracy:.0e} the step should be ≤ {nearest_step:.2} m/s (nearest) \
-             or ≤ {interpolated_step:.2} m/s (interpolated)"
+            "\n  worst: {nearest_name} {nearest:.2e}, {interpolated_name} {interpolated:.2e} at steps \
+             ≤ {step:.2} m/s; for --accuracy {accuracy:.0e} the step should be ≤ \
+             {nearest_step:.2} m/s ({nearest_name}) or ≤ {interpolated_step:.2} m/s \
+             ({interpolated_name})"
         );
     }
     text
@@ -422,11 +339,15 @@ mod tests {
     /// c + a·x + b·x² = accuracy (x the step ratio).
     #[test]
     fn the_report_scales_each_output_by_its_own_law() {
-        // nearest 2e-2 → 5 m/s; interpolated: a = 3e-3 (the high modes'
-        // difference), b = 4e-3: x = 1.25
+        // nearest 2e-2 → 5 m/s
         let text = speed_report(&[pair(2e-2, 4e-3, 1.2e-2)], "1067 Hz", 1e-2);
         assert!(text.contains("≤ 5.00 m/s (nearest)"), "{text}");
+        // interpolated: a = 3e-3 (the high modes' difference), b = 4e-3: x = 1.25
         assert!(text.contains("≤ 12.50 m/s (interpolated)"), "{text}");
+        assert!(
+            text.contains("nearest 2.00e-2, interpolated 7.00e-3"),
+            "{text}"
+        );
         // no curvature (two speeds): interpolated ∝ step
         let text = speed_report(&[pair(2e-2, 0.0, 1e-2)], "1067 Hz", 1e-2);
         assert!(text.contains("≤ 40.00 m/s (interpolated)"), "{text}");

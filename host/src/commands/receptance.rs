@@ -1,74 +1,27 @@
 //! `railgreen receptance`: cross receptances of the track against frequency (the paper's Fig. 3.1).
 
-use super::{load_track, parse_list, require, track_file};
+use super::require;
 use crate::CliError;
+use crate::cli::ReceptanceArgs as Args;
+use crate::cli::values::MethodArg;
 use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
 use num_complex::Complex64;
 use railgreen_precompute::Track;
 use railgreen_precompute::receptance::{Method, frequency_grid, solver, sweep};
 use railgreen_precompute::table::cost;
-use std::path::{Path, PathBuf};
-
-/// Arguments of `receptance`.
-#[derive(clap::Args)]
-pub struct Args {
-    /// Built-in preset (paper, pad-sleeper-ballast, one-layer) or a TOML file.
-    #[arg(long, default_value = "paper")]
-    track: String,
-    /// Force position from a sleeper: `mid-span` (d/2), `sleeper` (0) or metres.
-    #[arg(long, default_value = "mid-span")]
-    source: String,
-    /// Receiver distances `x - xi`, m, comma separated.
-    #[arg(long, default_value = "0,0.3,0.6,0.9,1.2,1.5,1.8,2.1,2.4")]
-    distances: String,
-    /// Lowest frequency, Hz.
-    #[arg(long, default_value_t = 10.0)]
-    f_min: f64,
-    /// Highest frequency, Hz.
-    #[arg(long, default_value_t = 3000.0)]
-    f_max: f64,
-    /// Frequency step, Hz.
-    #[arg(long, default_value_t = 1.0)]
-    df: f64,
-    /// `periodic` (exact Floquet solution, default) or `direct` (free rail + `--bays` supports).
-    #[arg(long, default_value = "periodic")]
-    method: String,
-    /// Bays of the direct method.
-    #[arg(long, default_value_t = 50)]
-    bays: usize,
-    /// CSV output.
-    #[arg(long)]
-    out: PathBuf,
-    /// Optional PNG plot: |receptance| against frequency, one curve per distance.
-    #[arg(long)]
-    plot: Option<PathBuf>,
-}
-
-/// Source position in metres from a sleeper.
-pub fn parse_source(text: &str, bay_m: f64) -> Result<f64, CliError> {
-    match text {
-        "mid-span" => Ok(bay_m / 2.0),
-        "sleeper" => Ok(0.0),
-        _ => parse_list("source", text).and_then(|v| match v.as_slice() {
-            [x] => Ok(*x),
-            _ => Err(CliError::input(
-                "--source: give mid-span, sleeper or one position in metres".into(),
-            )),
-        }),
-    }
-}
+use std::path::Path;
 
 /// Compute and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
-    let mut outputs = vec![("--out", a.out.as_path())];
-    outputs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
-    let inputs: Vec<_> = track_file(&a.track).into_iter().collect();
+    let mut outputs = vec![("--out", a.output.out.as_path())];
+    outputs.extend(a.plot.plot.as_deref().map(|p| ("--plot", p)));
+    let inputs: Vec<_> = a.track.file().into_iter().collect();
     check_outputs(&outputs, &inputs)?;
-    let track = load_track(&a.track)?;
+    let track = a.track.load()?;
     let d = track.support.d;
-    let xi = parse_source(&a.source, d)?;
-    let distances = parse_list("distances", &a.distances)?;
+    let xi = a.source.metres(d);
+    let distances = &a.distances.0;
     require(a.f_min >= 0.0 && a.f_min.is_finite(), || {
         format!("--f-min: must be >= 0, got {}", a.f_min)
     })?;
@@ -78,16 +31,11 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     require(a.df > 0.0 && a.df.is_finite(), || {
         format!("--df: must be > 0, got {}", a.df)
     })?;
-    let method = match a.method.as_str() {
-        "periodic" => Method::Periodic,
-        "direct" => {
+    let method = match a.method {
+        MethodArg::Periodic => Method::Periodic,
+        MethodArg::Direct => {
             require(a.bays >= 2, || "--bays: must be >= 2".into())?;
             Method::Direct { bays: a.bays }
-        }
-        m => {
-            return Err(CliError::input(format!(
-                "--method: `{m}` is not periodic or direct"
-            )));
         }
     };
     // Sized before anything is allocated.
@@ -109,8 +57,8 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         "Receptance of track `{}`, unit force at {xi} m from a sleeper",
         track.name
     );
-    let plot = a.plot.as_deref().map(|p| (p, title.as_str()));
-    let g = write_sweep(&track, method, xi, &distances, &freqs, &a.out, plot)?;
+    let plot = a.plot.plot.as_deref().map(|p| (p, title.as_str()));
+    let g = write_sweep(&track, method, xi, distances, &freqs, &a.output.out, plot)?;
     if let Method::Direct { bays } = method {
         // How far the finite track is from the infinite one, on the same points.
         let xs: Vec<f64> = distances.iter().map(|r| xi + r).collect();

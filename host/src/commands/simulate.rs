@@ -1,6 +1,8 @@
 //! `railgreen simulate`: run the table kernel with harmonic, constant or CSV loads.
 
 use crate::CliError;
+use crate::cli::SimulateArgs as Args;
+use crate::cli::values::LoadArg;
 use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
 use crate::table_file::TableFile;
@@ -8,41 +10,8 @@ use railgreen_core::Harmonic;
 use railgreen_precompute::run::simulate::run_kernel;
 use railgreen_precompute::run::speed::run_speed_kernel;
 
-use super::speed_run::{SetRun, SpeedArgs, open_set_run, profile_needs_a_set};
+use super::speed_run::{SetRun, open_set_run, profile_needs_a_set};
 use std::path::{Path, PathBuf};
-
-/// Arguments of `simulate`.
-#[derive(clap::Args)]
-pub struct Args {
-    /// The table (.rgt), or a speed-scheduled table set (.rgs, from
-    /// `precompute --speeds`) run along --speed-profile.
-    #[arg(long)]
-    table: PathBuf,
-    #[command(flatten)]
-    speed: SpeedArgs,
-    /// With a table set: speeds below this (m/s) are a standstill (static
-    /// response) instead of an error [default: only a speed of exactly 0].
-    #[arg(long)]
-    standstill_below: Option<f32>,
-    /// Load history: `harmonic:freq=HZ,amp=N[,phase=RAD]`, `constant:N` or `csv:FILE`
-    /// (linear between rows). Once for all loads or once per load.
-    ///
-    /// A CSV has a header row, the time column first, then either one load column
-    /// (`time_s,load_n`: that history for every load it is given for) or one column
-    /// per load of the table, matched by name (`time_s,load_0_n,load_1_n,..`, any
-    /// order). Any other number of load columns is an error.
-    #[arg(long, required = true)]
-    load: Vec<String>,
-    /// Simulated time, s.
-    #[arg(long)]
-    duration: f64,
-    /// CSV output `time_s,position_m,load_index,load_n,displacement_m`.
-    #[arg(long)]
-    out: PathBuf,
-    /// Optional PNG: displacement under each load against its position.
-    #[arg(long)]
-    plot: Option<PathBuf>,
-}
 
 /// A load history `P(t)` in newtons.
 pub enum LoadSpec {
@@ -81,44 +50,31 @@ impl LoadSpec {
     }
 }
 
-fn number(name: &str, text: &str) -> Result<f64, CliError> {
-    let v: f64 = text
-        .parse()
-        .map_err(|_| CliError::input(format!("--load: `{name}={text}` is not a number")))?;
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(CliError::input(format!(
-            "--load: `{name}` must be finite, got {v}"
-        )))
-    }
-}
-
 /// Parse the `--load` values into one spec per load (`n` loads).
 ///
 /// A `csv:FILE` has a time column first and then either one load column (the
 /// same history for every load it is given for) or one column per load,
 /// matched by its header name `load_<i>_n` (in any order); any other number of
 /// load columns is an error naming both counts.
-pub fn parse_loads(specs: &[String], n: usize, duration: f64) -> Result<Vec<LoadSpec>, CliError> {
+pub fn parse_loads(specs: &[LoadArg], n: usize, duration: f64) -> Result<Vec<LoadSpec>, CliError> {
     if specs.len() != 1 && specs.len() != n {
         return Err(CliError::input(format!(
             "--load: give one spec for all loads or one per load ({n}), got {}",
             specs.len()
         )));
     }
-    let mut files: std::collections::BTreeMap<&str, LoadCsv> = Default::default();
+    let mut files: std::collections::BTreeMap<&Path, LoadCsv> = Default::default();
     let mut out = Vec::new();
     for k in 0..n {
-        let spec = &specs[if specs.len() == 1 { 0 } else { k }];
-        match spec.strip_prefix("csv:") {
-            Some(file) => {
-                if !files.contains_key(file) {
-                    files.insert(file, LoadCsv::read(Path::new(file), duration)?);
+        match &specs[if specs.len() == 1 { 0 } else { k }] {
+            LoadArg::Csv(file) => {
+                if !files.contains_key(file.as_path()) {
+                    files.insert(file, LoadCsv::read(file, duration)?);
                 }
-                out.push(files[file].history(k, n)?);
+                out.push(files[file.as_path()].history(k, n)?);
             }
-            None => out.push(parse_one(spec)?),
+            LoadArg::Harmonic(h) => out.push(LoadSpec::Harmonic(*h)),
+            LoadArg::Constant(v) => out.push(LoadSpec::Constant(*v)),
         }
     }
     for (k, l) in out.iter().enumerate() {
@@ -131,48 +87,6 @@ pub fn parse_loads(specs: &[String], n: usize, duration: f64) -> Result<Vec<Load
         }
     }
     Ok(out)
-}
-
-fn parse_one(spec: &str) -> Result<LoadSpec, CliError> {
-    let (kind, rest) = spec.split_once(':').ok_or_else(|| {
-        CliError::input(format!(
-            "--load: `{spec}` is not harmonic:..., constant:N or csv:FILE"
-        ))
-    })?;
-    match kind {
-        "constant" => Ok(LoadSpec::Constant(number("constant", rest)?)),
-        "harmonic" => {
-            let (mut freq, mut amp, mut phase) = (None, 1.0, 0.0);
-            for kv in rest.split(',') {
-                let (k, v) = kv
-                    .split_once('=')
-                    .ok_or_else(|| CliError::input(format!("--load: `{kv}` is not key=value")))?;
-                match k.trim() {
-                    "freq" => freq = Some(number("freq", v.trim())?),
-                    "amp" => amp = number("amp", v.trim())?,
-                    "phase" => phase = number("phase", v.trim())?,
-                    other => {
-                        return Err(CliError::input(format!(
-                            "--load: unknown harmonic key `{other}` (freq, amp, phase)"
-                        )));
-                    }
-                }
-            }
-            let freq =
-                freq.ok_or_else(|| CliError::input("--load: harmonic needs freq=HZ".into()))?;
-            if freq < 0.0 {
-                return Err(CliError::input(format!(
-                    "--load: freq must be >= 0, got {freq}"
-                )));
-            }
-            Ok(LoadSpec::Harmonic(Harmonic {
-                amplitude_n: amp,
-                frequency_hz: freq,
-                phase_rad: phase,
-            }))
-        }
-        _ => Err(CliError::input(format!("--load: unknown kind `{kind}`"))),
-    }
 }
 
 /// A load CSV: the time column and every load column with its header name.
@@ -313,26 +227,25 @@ pub fn steps_for(duration: f64, dt: f64, rows_per_step: usize) -> Result<usize, 
 
 /// Run and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
-    let mut outputs = vec![("--out", a.out.as_path())];
-    outputs.extend(a.plot.as_deref().map(|p| ("--plot", p)));
-    let mut inputs = vec![("--table", a.table.as_path())];
-    inputs.extend(super::load_files(&a.load));
+    let (path, out) = (&a.table.table, &a.output.out);
+    let mut outputs = vec![("--out", out.as_path())];
+    outputs.extend(a.plot.plot.as_deref().map(|p| ("--plot", p)));
+    let mut inputs = vec![("--table", path.as_path())];
+    inputs.extend(super::load_files(&a.loads.load));
     inputs.extend(a.speed.input_file());
     check_outputs(&outputs, &inputs)?;
-    let file = TableFile::read(&a.table)?;
-    if file
-        .bytes()
-        .starts_with(&railgreen_core::table_set::SET_MAGIC)
-    {
+    let file = TableFile::read(path)?;
+    if file.is_set() {
         return run_set(a, &file);
     }
     if a.speed.speed_profile.is_some() {
-        return Err(profile_needs_a_set(&a.table));
+        return Err(profile_needs_a_set(path));
     }
-    let table = file.table(&a.table)?;
+    let table = file.table(path)?;
     let dt = table.dt_s();
-    let steps = steps_for(a.duration, dt, table.n_loads())?;
-    let loads = parse_loads(&a.load, table.n_loads(), a.duration)?;
+    let duration = duration_on(&table, a.duration.duration)?;
+    let steps = steps_for(duration, dt, table.n_loads())?;
+    let loads = parse_loads(&a.loads.load, table.n_loads(), duration)?;
     let run = run_kernel(&table, steps, None, &|k, n| loads[k].at(n as f64 * dt))
         .map_err(|e| CliError::input(e.to_string()))?;
     if let Some((n, k)) = first_non_finite(&run.w_m) {
@@ -363,7 +276,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
             ])?;
         }
     }
-    if let Some(p) = &a.plot {
+    if let Some(p) = &a.plot.plot {
         let series: Vec<Series> = (0..table.n_loads())
             .map(|k| Series {
                 label: format!("under load {k} (a = {} m)", positions[k]),
@@ -383,7 +296,22 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         };
         line_plot(p, &axes, &series)?;
     }
-    csv.save(&a.out)
+    csv.save(out)
+}
+
+/// `--duration` on a single table, or its default: the table's memory plus three bays of travel.
+pub fn duration_on(table: &railgreen_core::Table<'_>, given: Option<f64>) -> Result<f64, CliError> {
+    match given {
+        Some(t) => Ok(t),
+        None => {
+            let v = table.speed_m_per_s();
+            super::default_duration(
+                table.memory_lags() as f64 * table.dt_s(),
+                table.sleeper_bay_m(),
+                |t| v * t,
+            )
+        }
+    }
 }
 
 /// `simulate` on a table set along a speed profile.
@@ -393,13 +321,15 @@ fn run_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
         profile,
         options,
         steps,
+        duration,
         head_note,
-    } = open_set_run(file, &a.table, &a.speed, a.standstill_below, a.duration)?;
+    } = open_set_run(file, &a.table.table, &a.speed, a.duration.duration)?;
     let dt = set.dt_s();
     let n = set.n_loads();
     let speeds: Vec<f64> = set.speeds_m_per_s().collect();
-    let loads = parse_loads(&a.load, n, a.duration)?;
-    if let Some(note) = head_note {
+    let loads = parse_loads(&a.loads.load, n, duration)?;
+    let quiet = a.progress.quiet;
+    if let (Some(note), false) = (head_note, quiet) {
         eprintln!("railgreen: note: {note}");
     }
     let run = run_speed_kernel(&set, &options, &profile, steps, &|k, s| {
@@ -411,7 +341,7 @@ fn run_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
             "the displacement under load {k} at step {s} overflowed: check the loads' magnitude"
         )));
     }
-    if run.cold_steps > 0 {
+    if run.cold_steps > 0 && !quiet {
         eprintln!(
             "railgreen: note: {} of {steps} steps used a table whose tail had not yet seen its whole \
              memory (the speed changed by a table step within the memory)",
@@ -447,7 +377,7 @@ fn run_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
             ])?;
         }
     }
-    if let Some(p) = &a.plot {
+    if let Some(p) = &a.plot.plot {
         let series: Vec<Series> = (0..n)
             .map(|k| Series {
                 label: format!("under load {k} (a = {} m)", positions[k]),
@@ -468,5 +398,5 @@ fn run_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
         };
         line_plot(p, &axes, &series)?;
     }
-    csv.save(&a.out)
+    csv.save(&a.output.out)
 }

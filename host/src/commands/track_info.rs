@@ -1,23 +1,12 @@
 //! `railgreen track-info`: the derived quantities of a track as JSON on stdout.
 
-use super::load_track;
 use crate::CliError;
+use crate::cli::TrackInfoArgs as Args;
 use railgreen_precompute::model::track_info::TrackInfo;
-
-/// Arguments of `track-info`.
-#[derive(clap::Args)]
-pub struct Args {
-    /// Built-in preset (paper, pad-sleeper-ballast, one-layer) or a TOML file.
-    #[arg(long, default_value = "paper")]
-    track: String,
-    /// Print the track's parameters as TOML (the file schema) instead of the JSON.
-    #[arg(long)]
-    toml: bool,
-}
 
 /// Print the JSON.
 pub fn run(a: &Args) -> Result<(), CliError> {
-    let track = load_track(&a.track)?;
+    let track = a.track.load()?;
     if a.toml {
         print!("{}", track.to_toml());
         return Ok(());

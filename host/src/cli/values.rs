@@ -1,0 +1,384 @@
+//! The values of the options: the fixed sets of words (`clap::ValueEnum`) and
+//! the parsers of numbers, lists and spec strings (`value_parser`), so that a
+//! bad value is refused while the command line is read, naming its flag.
+
+use railgreen_core::{Harmonic, SpeedBlend};
+use railgreen_precompute::model::roughness::Roughness;
+use railgreen_precompute::run::speed::SpeedProfile;
+use railgreen_precompute::table::scenario::{Storage, TailKind};
+use std::path::{Path, PathBuf};
+
+/// How a table set's kernel takes its output from the two tables around the current speed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Blend {
+    /// Linear in speed between the two tables (the heads from a cache
+    /// re-blended within --head-refresh-ms, the tails' modes up to
+    /// --tail-split-hz blended, those above from one table)
+    #[default]
+    Interpolated,
+    /// The table nearest the current speed (a constant-speed step plus a second tail update)
+    Nearest,
+}
+
+impl Blend {
+    /// The kernel's blend.
+    pub fn core(self) -> SpeedBlend {
+        match self {
+            Blend::Interpolated => SpeedBlend::Interpolated,
+            Blend::Nearest => SpeedBlend::Nearest,
+        }
+    }
+
+    /// The `--blend` word.
+    pub fn name(self) -> &'static str {
+        match self {
+            Blend::Interpolated => "interpolated",
+            Blend::Nearest => "nearest",
+        }
+    }
+}
+
+/// How a table stores its weights.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum StorageArg {
+    /// IEEE-754 binary32 weights
+    F32,
+    /// 16-bit integers with one f32 scale per row (half the size)
+    I16,
+}
+
+impl From<StorageArg> for Storage {
+    fn from(s: StorageArg) -> Self {
+        match s {
+            StorageArg::F32 => Storage::F32,
+            StorageArg::I16 => Storage::I16,
+        }
+    }
+}
+
+/// How a table stores the memory beyond its full-rate head.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum TailArg {
+    /// A recursive tail of damped modes fitted to the rows
+    Modal,
+    /// The whole memory at full rate
+    None,
+}
+
+impl From<TailArg> for TailKind {
+    fn from(t: TailArg) -> Self {
+        match t {
+            TailArg::Modal => TailKind::Modal,
+            TailArg::None => TailKind::None,
+        }
+    }
+}
+
+/// How `receptance` solves the track.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum MethodArg {
+    /// The exact Floquet solution of the infinite periodic track
+    Periodic,
+    /// A free rail on --bays discrete supports
+    Direct,
+}
+
+/// The full solvers `compare` runs the table kernel against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Against {
+    /// The direct convolution (f64 Green's matrices at every step's exact phase)
+    Direct,
+    /// The finite-element model
+    Fe,
+    /// Both (the direct convolution is the reference)
+    All,
+}
+
+/// A comma-separated list of finite numbers (`-1.8,0`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct List(pub Vec<f64>);
+
+/// A finite number.
+fn finite(text: &str) -> Result<f64, String> {
+    let t = text.trim();
+    let v: f64 = t.parse().map_err(|_| format!("`{t}` is not a number"))?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("{v} is not finite"))
+    }
+}
+
+/// Parses a [`List`].
+pub fn parse_list(text: &str) -> Result<List, String> {
+    text.split(',')
+        .map(finite)
+        .collect::<Result<_, _>>()
+        .map(List)
+}
+
+/// The speeds of a table set: `MIN:MAX:STEP` or a list, strictly increasing (m/s).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Speeds(pub Vec<f64>);
+
+/// Parses [`Speeds`].
+pub fn parse_speeds(text: &str) -> Result<Speeds, String> {
+    railgreen_precompute::table::set::parse_speeds(text).map(Speeds)
+}
+
+/// Where `receptance`'s unit force stands in its bay.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Source {
+    /// Half-way between two sleepers.
+    MidSpan,
+    /// Above a sleeper.
+    Sleeper,
+    /// This far from a sleeper, m.
+    Metres(f64),
+}
+
+impl Source {
+    /// Metres from a sleeper in a bay of `bay_m`.
+    pub fn metres(self, bay_m: f64) -> f64 {
+        match self {
+            Source::MidSpan => bay_m / 2.0,
+            Source::Sleeper => 0.0,
+            Source::Metres(x) => x,
+        }
+    }
+}
+
+/// Parses a [`Source`]: `mid-span`, `sleeper` or metres.
+pub fn parse_source(text: &str) -> Result<Source, String> {
+    match text.trim() {
+        "mid-span" => Ok(Source::MidSpan),
+        "sleeper" => Ok(Source::Sleeper),
+        t => finite(t)
+            .map(Source::Metres)
+            .map_err(|e| format!("{e}: give mid-span, sleeper or a position in metres")),
+    }
+}
+
+/// One `--load` history.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LoadArg {
+    /// `harmonic:freq=HZ[,amp=N][,phase=RAD]`.
+    Harmonic(Harmonic),
+    /// `constant:N`.
+    Constant(f64),
+    /// `csv:FILE` (read when the run's duration is known).
+    Csv(PathBuf),
+}
+
+/// Parses a [`LoadArg`].
+pub fn parse_load(spec: &str) -> Result<LoadArg, String> {
+    let (kind, rest) = spec
+        .split_once(':')
+        .ok_or_else(|| "expected harmonic:freq=HZ,.., constant:N or csv:FILE".to_string())?;
+    let number =
+        |name: &str, text: &str| finite(text).map_err(|e| format!("`{name}={}`: {e}", text.trim()));
+    match kind {
+        "constant" => Ok(LoadArg::Constant(number("constant", rest)?)),
+        "csv" if !rest.is_empty() => Ok(LoadArg::Csv(PathBuf::from(rest))),
+        "csv" => Err("csv: needs a file name".into()),
+        "harmonic" => {
+            let (mut freq, mut amp, mut phase) = (None, 1.0, 0.0);
+            for kv in rest.split(',') {
+                let (k, v) = kv
+                    .split_once('=')
+                    .ok_or_else(|| format!("`{kv}` is not key=value"))?;
+                match k.trim() {
+                    "freq" => freq = Some(number("freq", v)?),
+                    "amp" => amp = number("amp", v)?,
+                    "phase" => phase = number("phase", v)?,
+                    other => {
+                        return Err(format!("unknown harmonic key `{other}` (freq, amp, phase)"));
+                    }
+                }
+            }
+            let freq = freq.ok_or_else(|| "harmonic needs freq=HZ".to_string())?;
+            if freq < 0.0 {
+                return Err(format!("freq must be >= 0, got {freq}"));
+            }
+            Ok(LoadArg::Harmonic(Harmonic {
+                amplitude_n: amp,
+                frequency_hz: freq,
+                phase_rad: phase,
+            }))
+        }
+        _ => Err(format!("unknown kind `{kind}` (harmonic, constant or csv)")),
+    }
+}
+
+/// A `--speed-profile`: its spec and the speed history it gives.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProfileArg {
+    /// The file of a `csv:FILE` spec.
+    pub file: Option<PathBuf>,
+    /// The history, validated.
+    pub profile: SpeedProfile,
+}
+
+/// Parses a [`ProfileArg`]: `ramp:from=V0,to=V1,accel=A` or `csv:FILE`
+/// (`time_s,speed_m_per_s`), reading the file.
+pub fn parse_profile(spec: &str) -> Result<ProfileArg, String> {
+    let (profile, file) = if let Some(args) = spec.strip_prefix("ramp:") {
+        let (mut from, mut to, mut accel) = (None, None, None);
+        for kv in args.split(',') {
+            let (k, v) = kv
+                .split_once('=')
+                .ok_or_else(|| format!("`{kv}` is not KEY=VALUE"))?;
+            let v = finite(v)?;
+            match k.trim() {
+                "from" => from = Some(v),
+                "to" => to = Some(v),
+                "accel" => accel = Some(v),
+                other => return Err(format!("unknown key `{other}` (from, to, accel)")),
+            }
+        }
+        match (from, to, accel) {
+            (Some(from), Some(to), Some(accel)) => (SpeedProfile::Ramp { from, to, accel }, None),
+            _ => return Err("a ramp needs from=, to= and accel=".into()),
+        }
+    } else if let Some(file) = spec.strip_prefix("csv:") {
+        (read_profile(Path::new(file))?, Some(PathBuf::from(file)))
+    } else {
+        return Err("give `ramp:from=V0,to=V1,accel=A` or `csv:FILE`".into());
+    };
+    profile.validate()?;
+    Ok(ProfileArg { file, profile })
+}
+
+/// A speed profile CSV `time_s,speed_m_per_s`.
+fn read_profile(path: &Path) -> Result<SpeedProfile, String> {
+    let bad = |e: String| format!("{}: {e}", path.display());
+    let mut reader = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
+    let headers = reader.headers().map_err(|e| bad(e.to_string()))?.clone();
+    let names: Vec<&str> = headers.iter().map(str::trim).collect();
+    if names != ["time_s", "speed_m_per_s"] {
+        return Err(bad(format!(
+            "the header must be `time_s,speed_m_per_s`, got `{}`",
+            names.join(",")
+        )));
+    }
+    let mut points = Vec::new();
+    for (j, record) in reader.records().enumerate() {
+        let record = record.map_err(|e| bad(e.to_string()))?;
+        let value = |c: usize| -> Result<f64, String> {
+            record
+                .get(c)
+                .and_then(|x| x.trim().parse().ok())
+                .ok_or_else(|| bad(format!("row {}: column {} is not a number", j + 2, c + 1)))
+        };
+        points.push((value(0)?, value(1)?));
+        if points.len() > 10_000_000 {
+            return Err(bad("more than 10 million rows".into()));
+        }
+    }
+    Ok(SpeedProfile::Points(points))
+}
+
+/// A `--roughness`: its spec and the profile it gives.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RoughnessArg {
+    /// The spec as given.
+    pub spec: String,
+    /// The roughness, read and validated.
+    pub roughness: Roughness,
+}
+
+impl RoughnessArg {
+    /// The files the spec reads.
+    pub fn files(&self) -> Vec<&Path> {
+        if let Some(f) = self.spec.strip_prefix("csv:") {
+            return vec![Path::new(f)];
+        }
+        self.spec
+            .strip_prefix("random:")
+            .into_iter()
+            .flat_map(|b| b.split(','))
+            .filter_map(|kv| kv.trim().strip_prefix("spectrum="))
+            .filter(|v| *v != "iso3095")
+            .map(Path::new)
+            .collect()
+    }
+}
+
+/// Parses a [`RoughnessArg`], reading its files.
+pub fn parse_roughness(spec: &str) -> Result<RoughnessArg, String> {
+    Ok(RoughnessArg {
+        spec: spec.to_string(),
+        roughness: Roughness::parse(spec).map_err(|e| e.to_string())?,
+    })
+}
+
+/// A share from 0 to 1.
+pub fn parse_share(text: &str) -> Result<f32, String> {
+    match text.trim().parse::<f32>() {
+        Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
+        _ => Err("expected a share of the memory from 0 to 1".into()),
+    }
+}
+
+/// A frequency of 0 Hz or more.
+pub fn parse_split_hz(text: &str) -> Result<f32, String> {
+    match text.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err("expected a frequency of 0 Hz or more".into()),
+    }
+}
+
+/// A period in ms, finite and > 0 (at least one time step is checked against the set).
+pub fn parse_refresh_ms(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err("expected a period of at least one time step (ms > 0)".into()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spec_strings_parse_and_bad_ones_say_why() {
+        assert_eq!(parse_list("-1.8, 0").unwrap(), List(vec![-1.8, 0.0]));
+        assert!(
+            parse_list("0,x")
+                .unwrap_err()
+                .contains("`x` is not a number")
+        );
+        assert_eq!(parse_source("-0.1").unwrap(), Source::Metres(-0.1));
+        assert_eq!(parse_source("mid-span").unwrap().metres(0.6), 0.3);
+        assert!(parse_source("middle").is_err());
+        assert_eq!(parse_load("constant:-5").unwrap(), LoadArg::Constant(-5.0));
+        assert!(matches!(
+            parse_load("harmonic:freq=1067,phase=-1.5").unwrap(),
+            LoadArg::Harmonic(h) if h.frequency_hz == 1067.0 && h.phase_rad == -1.5
+        ));
+        assert!(
+            parse_load("harmonic:amp=1")
+                .unwrap_err()
+                .contains("freq=HZ")
+        );
+        assert!(parse_load("harmonic:freq=-1").unwrap_err().contains(">= 0"));
+        assert!(parse_load("cubic:1").unwrap_err().contains("unknown kind"));
+        assert!(parse_load("csv:").is_err());
+        assert!(
+            parse_profile("ramp:from=20,to=30")
+                .unwrap_err()
+                .contains("accel=")
+        );
+        assert!(
+            parse_profile("ramp:from=20,to=30,accel=5")
+                .unwrap()
+                .file
+                .is_none()
+        );
+        assert_eq!(parse_share("0.25"), Ok(0.25));
+        assert!(parse_share("NaN").is_err() && parse_share("-0.1").is_err());
+        assert!(parse_split_hz("-1").is_err());
+        assert!(parse_refresh_ms("0").is_err());
+        assert_eq!(Blend::default().core(), SpeedBlend::Interpolated);
+    }
+}
