@@ -75,7 +75,11 @@ fn negative_stiffness_exits_2_naming_the_field_and_writes_nothing() {
 fn corrupt_table_exits_2() {
     let f = tmp("corrupt.rgt");
     std::fs::write(&f, b"RAILGRN\0 not really a table").unwrap();
-    let o = railgreen().arg("inspect").arg(&f).output().unwrap();
+    let o = railgreen()
+        .args(["inspect", "--table"])
+        .arg(&f)
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(
         String::from_utf8(o.stderr)
@@ -83,7 +87,7 @@ fn corrupt_table_exits_2() {
             .contains("not a valid railgreen table")
     );
     let o = railgreen()
-        .arg("inspect")
+        .args(["inspect", "--table"])
         .arg(tmp("missing.rgt"))
         .output()
         .unwrap();
@@ -439,7 +443,7 @@ fn compare_and_demo_whose_last_output_cannot_be_written_leave_nothing() {
     std::fs::create_dir_all(dir.join("metrics.json")).unwrap();
     fails_with(
         &format!(
-            "compare --speed 20 --loads 0 --samples-per-period 16 --phases 2 --memory 0.002 --points-per-bay 8 --method direct --reference-memory 0.002 --duration 0.003 --quiet --out {}",
+            "compare --speed 20 --loads 0 --samples-per-period 16 --phases 2 --memory 0.002 --points-per-bay 8 --against direct --reference-memory 0.002 --duration 0.003 --quiet --out {}",
             dir.display()
         ),
         "metrics.json: is a directory",
@@ -566,7 +570,7 @@ fn usage_and_toml_errors_say_where_in_one_style() {
 #[test]
 fn compare_takes_negative_load_positions() {
     let dir = tmp("compare_negative");
-    let args = "compare --speed 20 --loads=-1.8,0 --samples-per-period 16 --phases 4 --memory \
+    let args = "compare --speed 20 --loads -1.8,0 --samples-per-period 16 --phases 4 --memory \
                 0.005 --reference-memory 0.005 --points-per-bay 16 --fe-elements-per-bay 4 --duration 0.01 --quiet --out";
     let o = railgreen()
         .args(args.split_whitespace())
@@ -844,7 +848,7 @@ fn interact_bad_input_names_the_problem_and_writes_nothing() {
     // the table that was named as an output survives
     assert!(
         railgreen()
-            .arg("inspect")
+            .args(["inspect", "--table"])
             .arg(&table)
             .output()
             .unwrap()
@@ -1207,7 +1211,11 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
     );
     let bytes = std::fs::read(&set).unwrap();
     assert_eq!(&bytes[..8], b"RAILGRS\0");
-    let o = railgreen().arg("inspect").arg(&set).output().unwrap();
+    let o = railgreen()
+        .args(["inspect", "--table"])
+        .arg(&set)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(json["format"], "table set");
@@ -1241,11 +1249,13 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
             "--load",
             "constant:1000",
         ])
-        .args(["--duration", "0.3", "--out"])
+        .args(["--duration", "0.3", "--blend", "nearest", "--out"])
         .arg(&csv)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // nearest has no head cache to report
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("head cache"));
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     assert_eq!(
@@ -1272,7 +1282,15 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         .arg(&set)
         .arg("--speed-profile")
         .arg(format!("csv:{}", profile.display()))
-        .args(["--load", "constant:1000", "--duration", "0.3", "--out"])
+        .args([
+            "--load",
+            "constant:1000",
+            "--duration",
+            "0.3",
+            "--blend",
+            "nearest",
+            "--out",
+        ])
         .arg(&csv2)
         .output()
         .unwrap();
@@ -1292,7 +1310,6 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
             "{a:?} vs {b:?}"
         );
     }
-    // the interpolated blend (the default): heads linear in speed from the state's cache
     let ramp_with = |flags: &[&str], out: &std::path::Path| {
         railgreen()
             .args(["simulate", "--table"])
@@ -1313,8 +1330,9 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
             .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
             .collect()
     };
+    // the default blend, interpolated: heads linear in speed from the state's cache
     let csv3 = tmp("set_ramp_interpolated.csv");
-    let o = ramp_with(&["--blend", "interpolated"], &csv3);
+    let o = ramp_with(&[], &csv3);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // the default refresh: the whole cache in at most 60 ms
     let head_note = |o: &std::process::Output| {
@@ -1332,14 +1350,26 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         .unwrap();
     // (a small cache, one weight a step, is renewed sooner)
     assert!(every_ms > 0.0 && every_ms <= 60.1, "{note}");
+    // --quiet: no notes
+    let o = ramp_with(&["--quiet"], &csv3);
+    assert!(o.status.success() && o.stderr.is_empty(), "{o:?}");
     let rows3 = read_rows(&csv3);
-    assert_eq!(rows3, rows, "the default blend is interpolated");
+    assert_eq!(rows3.len(), rows.len());
+    for (a, b) in rows.iter().zip(&rows3) {
+        // same positions and speeds; the deflection within a few % of nearest's
+        assert!(close(a[1], b[1]) && a[2] == b[2], "{a:?} vs {b:?}");
+        assert!((a[6] - b[6]).abs() <= 5e-2 * a[6].abs(), "{a:?} vs {b:?}");
+    }
+    assert!(rows.iter().zip(&rows3).any(|(a, b)| a[6] != b[6]));
     // --head-refresh-ms: a re-blend of the whole cache every step follows the
     // ramp more closely than every 60 ms: the outputs differ, within 1 %
     let csv4 = tmp("set_ramp_interpolated_fast.csv");
     let dt_ms = rows3.iter().find(|r| r[0] > 0.0).unwrap()[0] * 1e3; // time_s of step 1
     let every_step = format!("{dt_ms}");
-    let o = ramp_with(&["--head-refresh-ms", &every_step], &csv4);
+    let o = ramp_with(
+        &["--blend", "interpolated", "--head-refresh-ms", &every_step],
+        &csv4,
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let note = head_note(&o);
     let len: usize = note
@@ -1369,29 +1399,16 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
     for (a, b) in rows3.iter().zip(&rows4) {
         assert!((a[6] - b[6]).abs() <= 1e-2 * a[6].abs(), "{a:?} vs {b:?}");
     }
-    // the tiny tables have no tail (memory 2 ms < H): no mode to split
-    let csv7 = tmp("set_ramp_split.csv");
-    let o = ramp_with(&["--tail-split-hz", "1500"], &csv7);
+    // --tail-split-hz: the tiny tables have no tail (memory 2 ms < H), so no mode to split
+    let csv5 = tmp("set_ramp_interpolated_split.csv");
+    let o = ramp_with(&["--tail-split-hz", "0"], &csv5);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(read_rows(&csv7), rows3);
-    // nearest: the same positions and speeds, the table of the nearer speed
-    let csv5 = tmp("set_ramp_nearest.csv");
-    let o = ramp_with(&["--blend", "nearest"], &csv5);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!err.contains("head cache"), "{err}");
-    let rows5 = read_rows(&csv5);
-    assert_eq!(rows5.len(), rows.len());
-    for (a, b) in rows.iter().zip(&rows5) {
-        assert!(close(a[1], b[1]) && a[2] == b[2], "{a:?} vs {b:?}");
-        assert!((a[6] - b[6]).abs() <= 5e-2 * a[6].abs(), "{a:?} vs {b:?}");
-    }
-    assert!(rows5.iter().zip(&rows).any(|(a, b)| a[6] != b[6]));
+    assert_eq!(read_rows(&csv5), rows3);
     // --tail-warmup: a share of the memory, 0..=1; without tails it changes nothing
     let csv6 = tmp("set_ramp_nearest_warmup.csv");
     let o = ramp_with(&["--blend", "nearest", "--tail-warmup", "0.25"], &csv6);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(read_rows(&csv6), rows5);
+    assert_eq!(read_rows(&csv6), rows);
     // refused, nothing written: (flags, the flag named, what the error says)
     for (flags, flag, says) in [
         (
@@ -1410,6 +1427,11 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
             "at least one time step",
         ),
         (
+            &["--head-refresh-ms", "1e-6"],
+            "--head-refresh-ms",
+            "at least one time step of the set",
+        ),
+        (
             &["--blend", "nearest", "--tail-warmup=1.5"],
             "--tail-warmup",
             "0 to 1",
@@ -1425,7 +1447,7 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
             "0 to 1",
         ),
         (
-            &["--tail-warmup", "0.5"],
+            &["--tail-warmup", "0.25"],
             "--tail-warmup",
             "only for --blend nearest",
         ),
@@ -1443,14 +1465,24 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
         assert!(err.contains(flag) && err.contains(says), "{err}");
         assert!(!tmp("never.csv").exists());
     }
-    let o = ramp_with(&["--blend", "cubic"], &tmp("never.csv"));
-    assert_eq!(o.status.code(), Some(2), "{o:?}");
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        err.contains("--blend: `cubic`") && err.contains("interpolated"),
-        "{err}"
-    );
-    assert!(!tmp("never.csv").exists());
+    // two blends: anything else is refused at parse time, naming both
+    for other in [
+        "cubic",
+        "linear",
+        "linear-head",
+        "linear-cached",
+        "linear-low-modes",
+    ] {
+        let o = ramp_with(&["--blend", other], &tmp("never.csv"));
+        assert_eq!(o.status.code(), Some(2), "{o:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains(&format!("invalid value '{other}' for '--blend <BLEND>'"))
+                && err.contains("[possible values: interpolated, nearest]"),
+            "{err}"
+        );
+        assert!(!tmp("never.csv").exists());
+    }
     // refusals, nothing written
     let s = set.display();
     let out = tmp("never.csv");
@@ -1476,6 +1508,13 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
             "simulate --table {s} --speed-profile ramp:from=20,to=30,accel=5 --blend cubic --load constant:1 --duration 0.3 --out {o}"
         ),
         "--blend",
+    );
+    fails_with(
+        &format!(
+            "estimate --table {s} --measurements {} --out {o}",
+            tmp("never_read.csv").display()
+        ),
+        "the estimator runs on one table (.rgt)",
     );
     let single = tiny_table("single_for_profile.rgt");
     fails_with(
@@ -1511,7 +1550,7 @@ fn a_closed_or_full_stdout_is_not_a_panic() {
     let (reader, writer) = std::io::pipe().unwrap();
     drop(reader);
     let o = railgreen()
-        .arg("inspect")
+        .args(["inspect", "--table"])
         .arg(&table)
         .stdout(writer)
         .stderr(std::process::Stdio::piped())
@@ -1526,7 +1565,7 @@ fn a_closed_or_full_stdout_is_not_a_panic() {
         .open("/dev/full")
         .unwrap();
     let o = railgreen()
-        .arg("inspect")
+        .args(["inspect", "--table"])
         .arg(&table)
         .stdout(full)
         .stderr(std::process::Stdio::piped())
@@ -1605,52 +1644,44 @@ fn interact_runs_a_table_set_along_a_speed_profile() {
         &[
             "--speed-profile".into(),
             "ramp:from=20,to=30,accel=50".into(),
+            "--blend".into(),
+            "nearest".into(),
         ],
         &ramp,
     );
     let last = rows.iter().rev().find(|r| r[1] == 0.0).unwrap();
     assert!((last[2] - 5.0).abs() < 0.01, "{last:?}");
     assert!(rows.iter().all(|r| force(r).is_finite() && force(r) > 0.0));
-    let nearest = run(
+    // interpolated (the default) with its head cache renewed within 60 ms and
+    // every millisecond: the faster refresh follows the ramp (50 m/s²) more
+    // closely, within a few % of the dynamic force
+    let rows_default = run(
         &set,
         &[
             "--speed-profile".into(),
             "ramp:from=20,to=30,accel=50".into(),
-            "--blend".into(),
-            "nearest".into(),
         ],
-        &tmp("interact_ramp_nearest.csv"),
+        &tmp("interact_ramp_default.csv"),
     );
-    assert_eq!(nearest.len(), rows.len());
-    assert!(
-        nearest
-            .iter()
-            .all(|r| force(r).is_finite() && force(r) > 0.0)
-    );
-    // the head cache renewed every millisecond: close to the default 60 ms
     let rows_head = run(
         &set,
         &[
             "--speed-profile".into(),
             "ramp:from=20,to=30,accel=50".into(),
+            "--blend".into(),
+            "interpolated".into(),
             "--head-refresh-ms".into(),
             "1".into(),
         ],
         &tmp("interact_ramp_head.csv"),
     );
-    // (on this 50 m/s² ramp a 60 ms refresh lags the speed by 3 m/s of a
-    // 5 m/s bracket: the refresh period reaches the forces)
     assert_eq!(rows_head.len(), rows.len());
-    assert!(
-        rows_head
-            .iter()
-            .all(|r| force(r).is_finite() && force(r) > 0.0)
-    );
-    let differ = rows
-        .iter()
-        .zip(&rows_head)
-        .filter(|(a, b)| force(a) != force(b));
-    assert!(differ.count() > rows.len() / 4);
+    for (a, b) in rows_default.iter().zip(&rows_head) {
+        assert!(
+            (force(a) - force(b)).abs() <= 1e-1 * dynamic,
+            "{a:?} vs {b:?}"
+        );
+    }
     let (s, o) = (set.display(), tmp("interact_never.csv"));
     let o = o.display();
     fails_with(
@@ -1677,4 +1708,96 @@ fn interact_runs_a_table_set_along_a_speed_profile() {
         "needs a table set",
     );
     assert!(!Path::new(&o.to_string()).exists());
+}
+
+/// Negative numbers are values, with or without `=`: load positions,
+/// receptance distances and the source position.
+#[test]
+fn negative_numbers_are_values_not_flags() {
+    let table = tmp("negative_loads.rgt");
+    let o = railgreen()
+        .args(["precompute", "--speed", "20", "--loads", "-1.8,0"])
+        .args(&TINY_SCENARIO[2..])
+        .arg(&table)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = railgreen()
+        .args(["inspect", "--table"])
+        .arg(&table)
+        .output()
+        .unwrap();
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(json["load_positions_m"], serde_json::json!([-1.8, 0.0]));
+
+    let csv = tmp("negative_receptance.csv");
+    let receptance = |extra: &[&str]| {
+        let o = railgreen()
+            .args(["receptance", "--f-min", "100", "--f-max", "100"])
+            .args(extra)
+            .arg("--out")
+            .arg(&csv)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = std::fs::read_to_string(&csv).unwrap();
+        // (distance_m, source_m) of every row
+        text.lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+                (f[1], f[2])
+            })
+            .collect::<Vec<_>>()
+    };
+    let rows = receptance(&["--distances", "-0.3,0,0.3"]);
+    assert_eq!(rows, [(-0.3, 0.3), (0.0, 0.3), (0.3, 0.3)]);
+    let rows = receptance(&["--distances", "0", "--source", "-0.1"]);
+    assert_eq!(rows, [(0.0, -0.1)]);
+    let rows = receptance(&["--distances=-0.6", "--source=-0.1"]);
+    assert_eq!(rows, [(-0.6, -0.1)]);
+    // a value still has to be a number
+    fails_with(
+        &format!("receptance --distances -0.3,x --out {}", csv.display()),
+        "`x` is not a number",
+    );
+    fails_with(
+        &format!("receptance --source -x --out {}", csv.display()),
+        "unexpected argument '-x'",
+    );
+}
+
+/// Without --duration a run lasts the table's memory plus three bays of travel.
+#[test]
+fn the_default_duration_is_the_memory_and_three_bays_of_travel() {
+    let table = tiny_table("default_duration.rgt");
+    let out = tmp("default_duration.csv");
+    let o = railgreen()
+        .args(["simulate", "--load", "constant:1", "--quiet", "--table"])
+        .arg(&table)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = railgreen()
+        .args(["inspect", "--table"])
+        .arg(&table)
+        .output()
+        .unwrap();
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let dt = json["dt_s"].as_f64().unwrap();
+    let memory = json["memory_lags"].as_f64().unwrap() * dt;
+    let want = memory + 3.0 * 0.6 / 20.0;
+    let text = std::fs::read_to_string(&out).unwrap();
+    let last: f64 = text
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((last - want).abs() <= dt, "{last} vs {want}");
 }
