@@ -107,7 +107,9 @@ pub(crate) enum Command {
     /// The onboard estimator over recorded axle-box accelerations: contact force, rail displacement, roughness.
     ///
     /// Writes to --out the CSV
-    /// `time_s,wheel,position_m,contact_force_n,rail_displacement_m,roughness_m`.
+    /// `time_s,wheel,position_m,contact_force_n,rail_displacement_m,roughness_m`
+    /// and prints the roughness band it holds. The estimator runs on one
+    /// table (.rgt) at the train's speed, not on a table set.
     Estimate(EstimateArgs),
 }
 
