@@ -1399,6 +1399,21 @@ fn a_table_set_is_built_and_run_along_a_speed_profile() {
     for (a, b) in rows3.iter().zip(&rows4) {
         assert!((a[6] - b[6]).abs() <= 1e-2 * a[6].abs(), "{a:?} vs {b:?}");
     }
+    // without --duration: the longest table memory plus three bays along the profile
+    let o = railgreen()
+        .args(["simulate", "--table"])
+        .arg(&set)
+        .args(["--speed-profile", "ramp:from=20,to=30,accel=50"])
+        .args(["--load", "constant:1000", "--quiet", "--out"])
+        .arg(tmp("set_ramp_default_duration.csv"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let last_t = read_rows(&tmp("set_ramp_default_duration.csv"))
+        .last()
+        .unwrap()[0];
+    // 1.8 m from 20 m/s at 50 m/s²: 0.0817 s, plus the 2 ms memory
+    assert!((last_t - 0.0837).abs() < 1e-3, "{last_t}");
     // --tail-split-hz: the tiny tables have no tail (memory 2 ms < H), so no mode to split
     let csv5 = tmp("set_ramp_interpolated_split.csv");
     let o = ramp_with(&["--tail-split-hz", "0"], &csv5);
