@@ -222,7 +222,7 @@ fn bench_coupling<const N: usize, const R: usize>(
     };
     let k = Kernel::new(&t);
     let mut storage: Box<State<N, R, 0>> = Box::new(State::new(&k).expect("shape"));
-    let mut c = Coupling::new(k, storage.view(), [wheel; N], [0.0; N]).expect("wheels");
+    let mut c = Coupling::new(k, storage.view(), [wheel; N], [0.0; N], ()).expect("wheels");
     // 20 µm roughness of wavelength 5 cm at 20 m/s (400 Hz), wheels 1.8 m apart.
     let rough = |n: u64| -> [f32; N] {
         let mut r = [0.0f32; N];
@@ -238,7 +238,7 @@ fn bench_coupling<const N: usize, const R: usize>(
     g.bench_function(BenchmarkId::new(format!("coupling_n{N}"), l), |b| {
         b.iter(|| {
             n += 1;
-            let s = c.step(black_box(rough(n))).expect("step");
+            let s = c.step(black_box(rough(n)), ()).expect("step");
             iters += u64::from(s.iterations);
             steps += 1;
             s

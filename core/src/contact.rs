@@ -44,9 +44,9 @@
 //! let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
 //! let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
 //! let mut storage = State::<3, 10, 0>::new(&kernel)?;
-//! let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3])?;
+//! let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3], ())?;
 //! assert_eq!(c.forces_n(), [75e3; 3]); // static equilibrium
-//! let s = c.step([1e-3, 0.0, 0.0])?; // a 1 mm deep dip under wheel 0
+//! let s = c.step([1e-3, 0.0, 0.0], ())?; // a 1 mm deep dip under wheel 0
 //! assert_eq!(s.force_n[0], 0.0); // wheel 0 loses contact,
 //! assert!(s.compression_m[0] < 0.0); // lifts off the rail
 //! assert!((s.wheel_acceleration_m_per_s2[0] - 125.0).abs() < 1e-3); // and falls: Q/m
@@ -56,9 +56,8 @@
 
 use nalgebra::{SMatrix, SVector};
 
+use crate::convolution::Convolution;
 use crate::error::ContactError;
-use crate::kernel::{Kernel, StateView};
-use crate::schedule::{SpeedKernel, SpeedStateView, SpeedStep};
 
 /// Maximum number of Newton iterations per step (fixed bound on the cost).
 ///
@@ -72,9 +71,9 @@ use crate::schedule::{SpeedKernel, SpeedStateView, SpeedStep};
 /// # let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
 /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
 /// # let mut storage = State::<3, 10, 0>::new(&kernel)?;
-/// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3])?;
+/// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3], ())?;
 /// // `c`: three wheels (600 kg, 75 kN) in static equilibrium on tests/data/tiny_i16.rgt
-/// let s = c.step([2e-5, 0.0, 0.0])?; // a 20 µm dip under wheel 0
+/// let s = c.step([2e-5, 0.0, 0.0], ())?; // a 20 µm dip under wheel 0
 /// assert!(usize::from(s.iterations) <= MAX_NEWTON_ITERATIONS);
 /// # Ok::<(), Box<dyn core::error::Error>>(())
 /// ```
@@ -172,9 +171,9 @@ impl Wheel {
 /// # let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
 /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
 /// # let mut storage = State::<3, 10, 0>::new(&kernel)?;
-/// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3])?;
+/// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3], ())?;
 /// // `c`: three wheels (600 kg, 75 kN) in static equilibrium on tests/data/tiny_i16.rgt
-/// let s = c.step([1e-5, 0.0, 0.0])?; // a 10 µm dip under wheel 0
+/// let s = c.step([1e-5, 0.0, 0.0], ())?; // a 10 µm dip under wheel 0
 /// assert!(s.converged && usize::from(s.iterations) <= MAX_NEWTON_ITERATIONS);
 /// assert!(s.force_n.iter().all(|&p| p >= 0.0) && s.force_n[0] < 75e3);
 /// // δ = z − w − r and m·z'' = Q − P, for each wheel
@@ -202,12 +201,19 @@ pub struct ContactStep<const N: usize> {
     pub converged: bool,
 }
 
-/// N wheels on Hertz springs coupled to a [`Kernel`]: the configuration
-/// (the table's kernel and the wheels) with the wheels' state (displacement,
-/// velocity, acceleration, last forces), running on a kernel state the
-/// caller owns and lends as a size-erased [`StateView`] — a const-generic
-/// [`State`](crate::State) on firmware, a `HeapState` (feature `std`) on
-/// the host; only N is a type parameter (the fixed-size Newton system).
+/// N wheels on Hertz springs coupled to a [`Convolution`]: the
+/// configuration (a table's [`Kernel`](crate::Kernel), or a table set's
+/// [`SpeedKernel`](crate::SpeedKernel) for a train that brakes or
+/// accelerates, and the wheels) with the wheels' state (displacement,
+/// velocity, acceleration, last forces), running on a convolution state the
+/// caller owns and lends as a size-erased view — a const-generic
+/// [`State`](crate::State) or [`SpeedState`](crate::SpeedState) on
+/// firmware, a `HeapState` or `HeapSpeedState` (feature `std`) on the host;
+/// N is a type parameter (the fixed-size Newton system). Each step is given,
+/// with the roughness under each wheel, the convolution's motion: `()` on a
+/// table, the distance travelled during the tick (m, odometry) on a table
+/// set, whose rail terms then come from the tables around the current
+/// speed; at a table's own speed that is the table's coupling bit for bit.
 ///
 /// ```
 /// use railgreen_core::{Coupling, Kernel, State, Table, Wheel};
@@ -221,22 +227,44 @@ pub struct ContactStep<const N: usize> {
 /// let kernel = Kernel::new(&table);
 /// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
 /// let mut storage = State::<3, 10, 0>::new(&kernel)?;
-/// let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3])?;
-/// let s = c.step([1e-5, 0.0, 0.0])?; // a 10 µm dip under wheel 0
+/// let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3], ())?;
+/// let s = c.step([1e-5, 0.0, 0.0], ())?; // a 10 µm dip under wheel 0
 /// assert!(s.converged && s.force_n[0] < 75e3);
 /// # Ok::<(), Box<dyn core::error::Error>>(())
 /// ```
+///
+/// On a table set along a speed profile:
+///
+/// ```
+/// # #[repr(C, align(4))]
+/// # struct Aligned<B: ?Sized>(B);
+/// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+/// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
+/// use railgreen_core::{Coupling, Kernel, SpeedKernel, SpeedState, TableSet, Wheel};
+/// // tests/data/speeds_f32.rgs: N = 1, H = 2, M = 1 at 10 and 20 m/s, dt = 0.1 ms
+/// let set = TableSet::from_bytes(&SET.0)?;
+/// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
+/// let schedule = SpeedKernel::new(&kernels)?;
+/// let mut storage = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
+/// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
+/// // in static equilibrium at 12 m/s (1.2 mm per tick)
+/// let mut c = Coupling::new(schedule, storage.view(), [wheel], [0.0], 1.2e-3)?;
+/// assert_eq!(c.forces_n(), [75e3]);
+/// let s = c.step([1e-5], 1.3e-3)?; // a 10 µm dip, at 13 m/s
+/// assert!(s.converged && s.force_n[0] < 75e3 && c.report().table_index == 0);
+/// # Ok::<(), Box<dyn core::error::Error>>(())
+/// ```
 #[derive(Debug)]
-pub struct Coupling<'t, 's, const N: usize> {
-    kernel: Kernel<'t>,
-    state: StateView<'s>,
+pub struct Coupling<'s, C: Convolution, const N: usize> {
+    convolution: C,
+    state: C::State<'s>,
     dynamics: WheelDynamics<N>,
+    report: C::Report,
 }
 
-/// The wheels on their Hertz springs (Newmark average acceleration): what
-/// [`Coupling`] and [`SpeedCoupling`] share, the configuration (wheels,
-/// dt) with the wheels' state (displacement, velocity, acceleration, last
-/// forces and rail displacements).
+/// The wheels on their Hertz springs (Newmark average acceleration): the
+/// configuration (wheels, dt) with the wheels' state (displacement,
+/// velocity, acceleration, last forces and rail displacements).
 #[derive(Clone, Copy, Debug)]
 struct WheelDynamics<const N: usize> {
     wheels: [Wheel; N],
@@ -252,18 +280,29 @@ struct WheelDynamics<const N: usize> {
     rail: SVector<f32, N>,
 }
 
-/// The rail displacement's two parts at the state's phase: under each wheel
-/// from the past forces (m), and the lag-0 matrix A (m/N), `w = h + A·P`.
-fn rail_terms<const N: usize>(
-    kernel: &Kernel<'_>,
-    state: &StateView<'_>,
-) -> Result<(SVector<f32, N>, SMatrix<f32, N, N>), ContactError> {
+/// The rail terms of a tick: under each wheel the displacement from the
+/// past forces (m) and the lag-0 matrix A (m/N), `w = h + A·P`.
+type RailTerms<const N: usize> = (SVector<f32, N>, SMatrix<f32, N, N>);
+
+/// The rail terms of the tick that moves by `motion`, and its report.
+fn rail_terms<C: Convolution, const N: usize>(
+    convolution: &C,
+    state: &mut C::State<'_>,
+    motion: C::Motion,
+) -> Result<(RailTerms<N>, C::Report), ContactError> {
     let mut history = SVector::<f32, N>::zeros();
-    kernel.history(state, history.as_mut_slice())?;
     let mut rows = [[0.0f32; N]; N];
-    kernel.instant(state, rows.as_flattened_mut())?;
+    let report = convolution.rail_terms(
+        state,
+        motion,
+        history.as_mut_slice(),
+        rows.as_flattened_mut(),
+    )?;
     // `rows[k][i]` is row-major; nalgebra reads arrays by columns
-    Ok((history, SMatrix::<f32, N, N>::from(rows).transpose()))
+    Ok((
+        (history, SMatrix::<f32, N, N>::from(rows).transpose()),
+        report,
+    ))
 }
 
 /// Hertz law and its derivative: (P, dP/dδ) for compressions δ (N, N/m).
@@ -279,17 +318,19 @@ fn hertz<const N: usize>(
     (p, dp)
 }
 
-impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
-    /// Couples `wheels` to `kernel` in static equilibrium: resets `state` and
-    /// prefills it with the static loads (at phase 0), then puts each wheel
-    /// at rest at `w0_k + r0_k + δ0_k`, where w0 is the static rail deflection
-    /// of the prefilled kernel and `roughness_m` the roughness r0 under each
-    /// wheel at the start (m).
+impl<'s, C: Convolution, const N: usize> Coupling<'s, C, N> {
+    /// Couples `wheels` to `convolution` in static equilibrium at the motion
+    /// `motion`: prefills `state` with the static loads (phase 0,
+    /// [`Convolution::prefill`]), then puts each wheel at rest at
+    /// `w0_k + r0_k + δ0_k`, where w0 is the static rail deflection of the
+    /// prefilled state and `roughness_m` the roughness r0 under each wheel at
+    /// the start (m); t_0 is pushed.
     ///
     /// Errors: [`ContactError::OutOfRange`] for a bad wheel,
     /// [`ContactError::NonFiniteRoughness`], and [`ContactError::Kernel`]
     /// with [`KernelError::ShapeMismatch`](crate::KernelError::ShapeMismatch)
-    /// if `state` does not fit the table or N.
+    /// if `state` does not fit the table or N (on a table set also a bad
+    /// distance or a speed outside the set).
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -302,13 +343,13 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
     /// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// let mut storage = State::<3, 10, 0>::new(&kernel)?;
-    /// let c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3])?;
+    /// let c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3], ())?;
     /// assert_eq!(c.forces_n(), [75e3; 3]); // in static equilibrium
     /// assert_eq!(c.wheel_velocity_m_per_s(), [0.0; 3]); // at rest
     /// // caller storage with rings of 8 < 2·H samples does not fit the table
     /// let (mut ring, mut modes, mut cursor) = ([0.0f32; 3 * 8], [0.0f32; 0], Cursor::default());
     /// let short = StateView::new(&mut ring, &mut modes, &mut cursor, 3, 8, 0).ok_or("sizes")?;
-    /// let e = Coupling::new(kernel, short, [wheel; 3], [0.0; 3]).err();
+    /// let e = Coupling::new(kernel, short, [wheel; 3], [0.0; 3], ()).err();
     /// let shape = KernelError::ShapeMismatch {
     ///     table_loads: 3, table_lags: 5, table_modes: 0,
     ///     state_loads: 3, ring_len: 8, mode_capacity: 0,
@@ -317,33 +358,33 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn new(
-        kernel: Kernel<'t>,
-        mut state: StateView<'s>,
+        convolution: C,
+        mut state: C::State<'s>,
         wheels: [Wheel; N],
         roughness_m: [f32; N],
+        motion: C::Motion,
     ) -> Result<Self, ContactError> {
         for (k, w) in wheels.iter().enumerate() {
             w.validate(k)?;
         }
-        if let Some(wheel) = roughness_m.iter().position(|r| !r.is_finite()) {
-            return Err(ContactError::NonFiniteRoughness { wheel });
-        }
+        check_roughness(&roughness_m)?;
         let static_load = wheels.map(|w| w.static_load_n);
-        state.reset();
-        kernel.prefill(&mut state, &static_load)?;
-        let terms = rail_terms(&kernel, &state)?;
-        let dynamics = WheelDynamics::at_rest(wheels, kernel.dt_s() as f32, terms, roughness_m);
+        convolution.prefill(&mut state, &static_load, motion)?;
+        let (terms, report) = rail_terms(&convolution, &mut state, motion)?;
+        let dt_s = convolution.dt_s() as f32;
+        let dynamics = WheelDynamics::at_rest(wheels, dt_s, terms, roughness_m);
         // t_0 is the equilibrium instant with P = Q: record it, so that the
         // first step computes t_1.
-        kernel.push(&mut state, &static_load)?;
+        convolution.advance(&mut state, &static_load, motion)?;
         Ok(Self {
-            kernel,
+            convolution,
             state,
             dynamics,
+            report,
         })
     }
 
-    /// The kernel configuration (the table).
+    /// The convolution's configuration (the table, or the table set).
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -354,17 +395,25 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
     /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// # let mut storage = State::<3, 10, 0>::new(&kernel)?;
-    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3])?;
+    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3], ())?;
     /// // `c`: three wheels (600 kg, 75 kN) in static equilibrium on tests/data/tiny_i16.rgt
-    /// assert_eq!(c.kernel().n_loads(), 3);
-    /// assert_eq!(c.kernel().dt_s(), 1e-4);
+    /// assert_eq!(c.convolution().n_loads(), 3);
+    /// assert_eq!(c.convolution().dt_s(), 1e-4);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
-    pub fn kernel(&self) -> &Kernel<'t> {
-        &self.kernel
+    pub fn convolution(&self) -> &C {
+        &self.convolution
     }
 
-    /// The kernel state (rail history, phase, step count).
+    /// What the convolution reported of the last step (on a table set the
+    /// table it used); that of the static start before the first.
+    ///
+    /// See [`Coupling`] for an example.
+    pub fn report(&self) -> C::Report {
+        self.report
+    }
+
+    /// The convolution state (rail history, phase, step count).
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -375,13 +424,13 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
     /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// # let mut storage = State::<3, 10, 0>::new(&kernel)?;
-    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3])?;
+    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3], ())?;
     /// // `c`: three wheels (600 kg, 75 kN) in static equilibrium on tests/data/tiny_i16.rgt
-    /// c.step([0.0; 3])?;
+    /// c.step([0.0; 3], ())?;
     /// assert_eq!(c.state().cursor().steps(), c.steps());
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
-    pub fn state(&self) -> &StateView<'s> {
+    pub fn state(&self) -> &C::State<'s> {
         &self.state
     }
 
@@ -397,15 +446,15 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
     /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// # let mut storage = State::<3, 10, 0>::new(&kernel)?;
-    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3])?;
+    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3], ())?;
     /// // `c`: three wheels (600 kg, 75 kN) in static equilibrium on tests/data/tiny_i16.rgt
     /// assert_eq!(c.steps(), 1); // t_0
-    /// c.step([0.0; 3])?; // t_1
+    /// c.step([0.0; 3], ())?; // t_1
     /// assert_eq!(c.steps(), 2);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn steps(&self) -> u64 {
-        self.state.cursor().steps()
+        C::steps(&self.state)
     }
 
     /// The wheels.
@@ -419,7 +468,7 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
     /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// # let mut storage = State::<3, 10, 0>::new(&kernel)?;
-    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3])?;
+    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3], ())?;
     /// // `c`: three wheels (600 kg, 75 kN) in static equilibrium on tests/data/tiny_i16.rgt
     /// assert_eq!(c.wheels()[2].static_load_n, 75e3);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
@@ -439,10 +488,10 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
     /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// # let mut storage = State::<3, 10, 0>::new(&kernel)?;
-    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3])?;
+    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3], ())?;
     /// // `c`: three wheels (600 kg, 75 kN) in static equilibrium on tests/data/tiny_i16.rgt
     /// assert_eq!(c.forces_n(), [75e3; 3]);
-    /// let s = c.step([1e-5, 0.0, 0.0])?;
+    /// let s = c.step([1e-5, 0.0, 0.0], ())?;
     /// assert_eq!(c.forces_n(), s.force_n);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
@@ -461,12 +510,12 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
     /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// # let mut storage = State::<3, 10, 0>::new(&kernel)?;
-    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3])?;
+    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3], ())?;
     /// // `c`: three wheels (600 kg, 75 kN) in static equilibrium on tests/data/tiny_i16.rgt
     /// // at rest at w0 + r0 + δ0: above the rail by the static compression
     /// let (z, w) = (c.wheel_displacement_m(), c.rail_displacement_m());
     /// assert!((z[0] - w[0] - wheel.static_compression_m()).abs() < 1e-9);
-    /// let s = c.step([0.0; 3])?;
+    /// let s = c.step([0.0; 3], ())?;
     /// assert_eq!(c.wheel_displacement_m(), s.wheel_m);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
@@ -487,10 +536,10 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
     /// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// let mut storage = State::<1, 4, 1>::new(&kernel)?;
-    /// let mut c = Coupling::new(kernel, storage.view(), [wheel], [0.0])?;
+    /// let mut c = Coupling::new(kernel, storage.view(), [wheel], [0.0], ())?;
     /// // the static deflection Q·Σ_l W(φ_0, l) = 75 kN · (4e-9 + 2e-9 + 1e-9/(1 − 0.5)) m/N
     /// assert!((c.rail_displacement_m()[0] - 6e-4).abs() < 1e-8);
-    /// let s = c.step([0.0])?;
+    /// let s = c.step([0.0], ())?;
     /// assert_eq!(c.rail_displacement_m(), s.rail_m);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
@@ -509,10 +558,10 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
     /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// # let mut storage = State::<3, 10, 0>::new(&kernel)?;
-    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3])?;
+    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3], ())?;
     /// // `c`: three wheels (600 kg, 75 kN) in static equilibrium on tests/data/tiny_i16.rgt
     /// assert_eq!(c.wheel_acceleration_m_per_s2(), [0.0; 3]);
-    /// let s = c.step([1e-5, 0.0, 0.0])?; // a dip: wheel 0 is unloaded and falls
+    /// let s = c.step([1e-5, 0.0, 0.0], ())?; // a dip: wheel 0 is unloaded and falls
     /// assert_eq!(c.wheel_acceleration_m_per_s2(), s.wheel_acceleration_m_per_s2);
     /// assert!(s.wheel_acceleration_m_per_s2[0] > 0.0);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
@@ -532,10 +581,10 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
     /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// # let mut storage = State::<3, 10, 0>::new(&kernel)?;
-    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3])?;
+    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3], ())?;
     /// // `c`: three wheels (600 kg, 75 kN) in static equilibrium on tests/data/tiny_i16.rgt
     /// assert_eq!(c.wheel_velocity_m_per_s(), [0.0; 3]); // at rest
-    /// c.step([1e-5, 0.0, 0.0])?; // a dip: wheel 0 is unloaded and falls
+    /// c.step([1e-5, 0.0, 0.0], ())?; // a dip: wheel 0 is unloaded and falls
     /// assert!(c.wheel_velocity_m_per_s()[0] > 0.0);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
@@ -562,219 +611,28 @@ impl<'t, 's, const N: usize> Coupling<'t, 's, N> {
     /// # let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
     /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// # let mut storage = State::<3, 10, 0>::new(&kernel)?;
-    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3])?;
+    /// # let mut c = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0; 3], ())?;
     /// // `c`: three wheels (600 kg, 75 kN) in static equilibrium on tests/data/tiny_i16.rgt
-    /// let s = c.step([1e-5, 0.0, 0.0])?; // roughness at t_1 (m, a 10 µm dip under wheel 0)
+    /// let s = c.step([1e-5, 0.0, 0.0], ())?; // roughness at t_1 (m, a 10 µm dip under wheel 0)
     /// assert!(s.converged && s.force_n[0] < 75e3);
-    /// let e = c.step([0.0, f32::NAN, 0.0]).err();
+    /// let e = c.step([0.0, f32::NAN, 0.0], ()).err();
     /// assert_eq!(e, Some(ContactError::NonFiniteRoughness { wheel: 1 }));
     /// assert_eq!(c.steps(), 2); // t_0 and t_1: the refused step left no trace
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
-    pub fn step(&mut self, roughness_m: [f32; N]) -> Result<ContactStep<N>, ContactError> {
-        check_roughness(&roughness_m)?;
-        let terms = rail_terms(&self.kernel, &self.state)?;
-        let (step, next) = self.dynamics.solve(terms, roughness_m)?;
-        self.kernel.push(&mut self.state, &step.force_n)?;
-        self.dynamics = next;
-        Ok(step)
-    }
-}
-
-/// N wheels on Hertz springs coupled to a [`SpeedKernel`]: [`Coupling`] for
-/// a train that brakes or accelerates. Each step is given, with the
-/// roughness under each wheel, the distance the train travelled during the
-/// tick (odometry); the rail terms come from the table(s) around the
-/// current speed ([`SpeedKernel::rail_terms`]), the forces are solved as in
-/// [`Coupling::step`] and pushed with [`SpeedKernel::advance`]. At a table's
-/// own speed it is that table's [`Coupling`] bit for bit.
-///
-/// ```
-/// # #[repr(C, align(4))]
-/// # struct Aligned<B: ?Sized>(B);
-/// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
-/// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
-/// use railgreen_core::{Kernel, SpeedCoupling, SpeedKernel, SpeedState, TableSet, Wheel};
-/// // tests/data/speeds_f32.rgs: N = 1, H = 2, M = 1 at 10 and 20 m/s, dt = 0.1 ms
-/// let set = TableSet::from_bytes(&SET.0)?;
-/// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-/// let schedule = SpeedKernel::new(&kernels)?;
-/// let mut storage = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
-/// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
-/// // in static equilibrium at 12 m/s (1.2 mm per tick)
-/// let mut c = SpeedCoupling::new(schedule, storage.view(), [wheel], [0.0], 1.2e-3)?;
-/// assert_eq!(c.forces_n(), [75e3]);
-/// let (s, info) = c.step([1e-5], 1.3e-3)?; // a 10 µm dip, at 13 m/s
-/// assert!(s.converged && s.force_n[0] < 75e3 && info.table_index == 0);
-/// # Ok::<(), Box<dyn core::error::Error>>(())
-/// ```
-#[derive(Debug)]
-pub struct SpeedCoupling<'k, 't, 's, const N: usize> {
-    schedule: SpeedKernel<'k, 't>,
-    state: SpeedStateView<'s>,
-    dynamics: WheelDynamics<N>,
-}
-
-/// [`rail_terms`] of a speed-scheduled tick, and the tick's [`SpeedStep`].
-type SpeedRailTerms<const N: usize> = ((SVector<f32, N>, SMatrix<f32, N, N>), SpeedStep);
-
-fn speed_rail_terms<const N: usize>(
-    schedule: &SpeedKernel<'_, '_>,
-    state: &mut SpeedStateView<'_>,
-    travelled_m: f32,
-) -> Result<SpeedRailTerms<N>, ContactError> {
-    let mut history = SVector::<f32, N>::zeros();
-    let mut rows = [[0.0f32; N]; N];
-    let info = schedule.rail_terms(
-        state,
-        travelled_m,
-        history.as_mut_slice(),
-        rows.as_flattened_mut(),
-    )?;
-    // `rows[k][i]` is row-major; nalgebra reads arrays by columns
-    Ok((
-        (history, SMatrix::<f32, N, N>::from(rows).transpose()),
-        info,
-    ))
-}
-
-impl<'k, 't, 's, const N: usize> SpeedCoupling<'k, 't, 's, N> {
-    /// Couples `wheels` to `schedule` in static equilibrium at the speed of
-    /// `travelled_m` (m per tick): prefills `state` with the static loads
-    /// ([`SpeedKernel::prefill`]) and puts each wheel at rest as
-    /// [`Coupling::new`] does; t_0 is pushed.
-    ///
-    /// Errors: those of [`Coupling::new`], and [`ContactError::Kernel`] with
-    /// [`KernelError::SpeedOutOfRange`](crate::KernelError::SpeedOutOfRange)
-    /// or [`KernelError::BadTravelledDistance`](crate::KernelError::BadTravelledDistance).
-    ///
-    /// ```
-    /// # #[repr(C, align(4))]
-    /// # struct Aligned<B: ?Sized>(B);
-    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
-    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
-    /// use railgreen_core::{ContactError, KernelError, Kernel, SpeedCoupling, SpeedKernel};
-    /// use railgreen_core::{SpeedState, TableSet, Wheel};
-    /// let set = TableSet::from_bytes(&SET.0)?; // 10 and 20 m/s, dt = 0.1 ms
-    /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// let schedule = SpeedKernel::new(&kernels)?;
-    /// let mut storage = SpeedState::<1, 4, 1, 4>::new(&schedule)?;
-    /// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
-    /// // 30 m/s is outside the set
-    /// let e = SpeedCoupling::new(schedule, storage.view(), [wheel], [0.0], 3e-3).err();
-    /// assert!(matches!(e, Some(ContactError::Kernel(KernelError::SpeedOutOfRange { .. }))));
-    /// # Ok::<(), Box<dyn core::error::Error>>(())
-    /// ```
-    pub fn new(
-        schedule: SpeedKernel<'k, 't>,
-        mut state: SpeedStateView<'s>,
-        wheels: [Wheel; N],
-        roughness_m: [f32; N],
-        travelled_m: f32,
-    ) -> Result<Self, ContactError> {
-        for (k, w) in wheels.iter().enumerate() {
-            w.validate(k)?;
-        }
-        check_roughness(&roughness_m)?;
-        let static_load = wheels.map(|w| w.static_load_n);
-        schedule.prefill(&mut state, &static_load, travelled_m)?;
-        let (terms, _) = speed_rail_terms::<N>(&schedule, &mut state, travelled_m)?;
-        let dt_s = schedule.kernels().first().map_or(0.0, |k| k.dt_s() as f32);
-        let dynamics = WheelDynamics::at_rest(wheels, dt_s, terms, roughness_m);
-        schedule.advance(&mut state, &static_load, travelled_m)?;
-        Ok(Self {
-            schedule,
-            state,
-            dynamics,
-        })
-    }
-
-    /// The speed-scheduled kernel (the table set).
-    ///
-    /// ```
-    /// # #[repr(C, align(4))]
-    /// # struct Aligned<B: ?Sized>(B);
-    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
-    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
-    /// # use railgreen_core::{Kernel, SpeedCoupling, SpeedKernel, SpeedState, TableSet, Wheel};
-    /// # let set = TableSet::from_bytes(&SET.0)?;
-    /// # let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// # let mut storage = SpeedState::<1, 4, 1, 4>::new(&SpeedKernel::new(&kernels)?)?;
-    /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
-    /// let c = SpeedCoupling::new(SpeedKernel::new(&kernels)?, storage.view(), [wheel], [0.0], 1.2e-3)?;
-    /// assert_eq!(c.schedule().kernels().len(), 2);
-    /// assert_eq!(c.state().cursor().cursor().steps(), 1); // t_0
-    /// # Ok::<(), Box<dyn core::error::Error>>(())
-    /// ```
-    pub fn schedule(&self) -> &SpeedKernel<'k, 't> {
-        &self.schedule
-    }
-
-    /// The kernel state (load history, tails, phase, step count).
-    ///
-    /// See [`Self::schedule`] for an example.
-    pub fn state(&self) -> &SpeedStateView<'s> {
-        &self.state
-    }
-
-    /// The last contact forces P_k (N); the static loads after [`Self::new`].
-    ///
-    /// See [`SpeedCoupling`] for an example.
-    pub fn forces_n(&self) -> [f32; N] {
-        self.dynamics.force.into()
-    }
-
-    /// The wheel displacements z_k (m, downward).
-    ///
-    /// ```
-    /// # #[repr(C, align(4))]
-    /// # struct Aligned<B: ?Sized>(B);
-    /// # static SET: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
-    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/speeds_f32.rgs")));
-    /// # use railgreen_core::{Kernel, SpeedCoupling, SpeedKernel, SpeedState, TableSet, Wheel};
-    /// # let set = TableSet::from_bytes(&SET.0)?;
-    /// # let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
-    /// # let mut storage = SpeedState::<1, 4, 1, 4>::new(&SpeedKernel::new(&kernels)?)?;
-    /// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
-    /// let c = SpeedCoupling::new(SpeedKernel::new(&kernels)?, storage.view(), [wheel], [0.0], 1.2e-3)?;
-    /// // at rest: the rail's static deflection plus the Hertz compression
-    /// let z = c.rail_displacement_m()[0] + wheel.static_compression_m();
-    /// assert!((c.wheel_displacement_m()[0] - z).abs() <= 1e-6 * z);
-    /// # Ok::<(), Box<dyn core::error::Error>>(())
-    /// ```
-    pub fn wheel_displacement_m(&self) -> [f32; N] {
-        self.dynamics.z.into()
-    }
-
-    /// The rail displacements under the wheels w_k (m, downward).
-    ///
-    /// See [`Self::wheel_displacement_m`] for an example.
-    pub fn rail_displacement_m(&self) -> [f32; N] {
-        self.dynamics.rail.into()
-    }
-
-    /// One step: the wheels move on by `travelled_m` (m, odometry of this
-    /// tick) over `roughness_m` (m, one per wheel); returns the contact
-    /// step and the kernel's [`SpeedStep`] (table used, tail warm,
-    /// standstill).
-    ///
-    /// Errors (state unchanged but for the bracket's tail slots):
-    /// [`ContactError::NonFiniteRoughness`], [`ContactError::NonFiniteForce`],
-    /// and [`ContactError::Kernel`] for a bad distance or a speed outside the set.
-    ///
-    /// See [`SpeedCoupling`] for an example.
     pub fn step(
         &mut self,
         roughness_m: [f32; N],
-        travelled_m: f32,
-    ) -> Result<(ContactStep<N>, SpeedStep), ContactError> {
+        motion: C::Motion,
+    ) -> Result<ContactStep<N>, ContactError> {
         check_roughness(&roughness_m)?;
-        let (terms, info) = speed_rail_terms::<N>(&self.schedule, &mut self.state, travelled_m)?;
+        let (terms, report) = rail_terms(&self.convolution, &mut self.state, motion)?;
         let (step, next) = self.dynamics.solve(terms, roughness_m)?;
-        self.schedule
-            .advance(&mut self.state, &step.force_n, travelled_m)?;
+        self.convolution
+            .advance(&mut self.state, &step.force_n, motion)?;
         self.dynamics = next;
-        Ok((step, info))
+        self.report = report;
+        Ok(step)
     }
 }
 
@@ -792,7 +650,7 @@ impl<const N: usize> WheelDynamics<N> {
     fn at_rest(
         wheels: [Wheel; N],
         dt_s: f32,
-        (history, a_mat): (SVector<f32, N>, SMatrix<f32, N, N>),
+        (history, a_mat): RailTerms<N>,
         roughness_m: [f32; N],
     ) -> Self {
         let static_load = SVector::<f32, N>::from(wheels.map(|w| w.static_load_n));
@@ -818,7 +676,7 @@ impl<const N: usize> WheelDynamics<N> {
     /// forces are pushed to its kernel).
     fn solve(
         &self,
-        (history, a_mat): (SVector<f32, N>, SMatrix<f32, N, N>),
+        (history, a_mat): RailTerms<N>,
         roughness_m: [f32; N],
     ) -> Result<(ContactStep<N>, Self), ContactError> {
         let dt = self.dt_s;
@@ -908,7 +766,7 @@ impl<const N: usize> WheelDynamics<N> {
 )]
 mod tests {
     use super::*;
-    use crate::kernel::State;
+    use crate::kernel::{Kernel, State};
     use crate::table::Table;
     use crate::test_table::{AlignedBuf, Spec, encode};
     use core::f64::consts::TAU;
@@ -1004,12 +862,13 @@ mod tests {
         let q = [75e3f32, 80e3];
         let k = Kernel::new(&t);
         let mut storage = State::<2, { 2 * L }, 0>::new(&k).unwrap();
-        let mut c = Coupling::new(k, storage.view(), [wheel(q[0]), wheel(q[1])], [0.0; 2]).unwrap();
+        let mut c =
+            Coupling::new(k, storage.view(), [wheel(q[0]), wheel(q[1])], [0.0; 2], ()).unwrap();
         let mut max_rel = 0.0f64;
         let mut max_by_block = [0.0f64; 10];
         let mut mean = 0.0f64;
         for n in 0..20_000 {
-            let s = c.step([0.0; 2]).unwrap();
+            let s = c.step([0.0; 2], ()).unwrap();
             assert!(s.converged);
             for (p, q) in s.force_n.iter().zip(q) {
                 max_rel = max_rel.max(f64::from((p - q).abs() / q));
@@ -1044,7 +903,7 @@ mod tests {
             let omega = TAU * f;
             let k = Kernel::new(&t);
             let mut storage = State::<1, { 2 * L }, 0>::new(&k).unwrap();
-            let mut c = Coupling::new(k, storage.view(), [w], [r_hat as f32]).unwrap();
+            let mut c = Coupling::new(k, storage.view(), [w], [r_hat as f32], ()).unwrap();
             let roughness = |n: usize| (r_hat * (omega * n as f64 * DT).cos()) as f32;
             // settle 0.5 s, then project onto cos/sin over whole periods
             let settle = 5000;
@@ -1052,7 +911,7 @@ mod tests {
             let samples = (periods / f / DT).round() as usize;
             let (mut re, mut im) = (0.0, 0.0);
             for n in 1..=settle + samples {
-                let s = c.step([roughness(n)]).unwrap();
+                let s = c.step([roughness(n)], ()).unwrap();
                 assert!(s.converged);
                 if n > settle {
                     let x = f64::from(s.force_n[0]) - 75e3;
@@ -1099,7 +958,8 @@ mod tests {
         let t = Table::from_bytes(bytes.as_slice()).unwrap();
         let k = Kernel::new(&t);
         let mut storage = State::<2, { 2 * L }, 0>::new(&k).unwrap();
-        let mut c = Coupling::new(k, storage.view(), [wheel(75e3), wheel(75e3)], [0.0; 2]).unwrap();
+        let mut c =
+            Coupling::new(k, storage.view(), [wheel(75e3), wheel(75e3)], [0.0; 2], ()).unwrap();
         let (mut lost, mut landed, mut in_flight, mut max_p, mut unconverged) =
             (0usize, 0usize, false, 0.0f32, 0usize);
         for n in 0..20_000 {
@@ -1109,7 +969,7 @@ mod tests {
                 (1e-3 * (TAU * 100.0 * tt).sin()) as f32,
                 (0.5e-3 * (TAU * 73.0 * tt).sin()) as f32,
             ];
-            let s = c.step(r).unwrap();
+            let s = c.step(r, ()).unwrap();
             unconverged += usize::from(!s.converged);
             for (k, p) in s.force_n.iter().enumerate() {
                 assert!(p.is_finite() && *p >= 0.0, "step {n}");
@@ -1165,15 +1025,15 @@ mod tests {
             ),
         ] {
             assert!(
-                matches!(Coupling::new(k, storage.view(), [bad], [0.0]), Err(ContactError::OutOfRange { wheel: 0, field: f, .. }) if f == field)
+                matches!(Coupling::new(k, storage.view(), [bad], [0.0], ()), Err(ContactError::OutOfRange { wheel: 0, field: f, .. }) if f == field)
             );
         }
         assert_eq!(
-            Coupling::new(k, storage.view(), [wheel(1e4)], [f32::NAN]).unwrap_err(),
+            Coupling::new(k, storage.view(), [wheel(1e4)], [f32::NAN], ()).unwrap_err(),
             ContactError::NonFiniteRoughness { wheel: 0 }
         );
-        let mut c = Coupling::new(k, storage.view(), [wheel(1e4)], [0.0]).unwrap();
-        c.step([1e-6]).unwrap();
+        let mut c = Coupling::new(k, storage.view(), [wheel(1e4)], [0.0], ()).unwrap();
+        c.step([1e-6], ()).unwrap();
         let before = (
             c.forces_n(),
             c.wheel_displacement_m(),
@@ -1181,7 +1041,7 @@ mod tests {
             c.steps(),
         );
         assert_eq!(
-            c.step([f32::INFINITY]),
+            c.step([f32::INFINITY], ()),
             Err(ContactError::NonFiniteRoughness { wheel: 0 })
         );
         assert_eq!(

@@ -386,12 +386,12 @@ impl core::error::Error for KernelError {}
 /// let mut storage = State::<3, 10, 0>::new(&kernel)?;
 /// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
 /// let massless = Wheel { unsprung_mass_kg: 0.0, ..wheel };
-/// let e = Coupling::new(kernel, storage.view(), [wheel, massless, wheel], [0.0; 3]).err();
+/// let e = Coupling::new(kernel, storage.view(), [wheel, massless, wheel], [0.0; 3], ()).err();
 /// assert_eq!(
 ///     e.map(|e| e.to_string()).as_deref(),
 ///     Some("wheel 1: `unsprung_mass_kg` out of range: must be finite and > 0")
 /// );
-/// let e = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0, 0.0, f32::NAN]).err();
+/// let e = Coupling::new(kernel, storage.view(), [wheel; 3], [0.0, 0.0, f32::NAN], ()).err();
 /// assert_eq!(e, Some(ContactError::NonFiniteRoughness { wheel: 2 }));
 /// # Ok::<(), Box<dyn core::error::Error>>(())
 /// ```
@@ -465,11 +465,11 @@ impl From<KernelError> for ContactError {
 /// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
 /// // a 2 kHz high-pass is above a fifth of the 5 kHz Nyquist frequency
 /// let config = EstimatorConfig { highpass_hz: 2e3, bias_time_constant_s: 2.0 };
-/// let e = Estimator::new(kernel, storage.view(), [wheel; 3], config).err();
+/// let e = Estimator::new(kernel, storage.view(), [wheel; 3], config, ()).err();
 /// assert!(matches!(e, Some(EstimateError::Config { field: "highpass_hz", .. })));
 /// let config = EstimatorConfig { highpass_hz: 20.0, ..config };
-/// let mut est = Estimator::new(kernel, storage.view(), [wheel; 3], config)?;
-/// let e = est.step([0.0, f32::INFINITY, 0.0], None).err();
+/// let mut est = Estimator::new(kernel, storage.view(), [wheel; 3], config, ())?;
+/// let e = est.step([0.0, f32::INFINITY, 0.0], None, ()).err();
 /// assert_eq!(e, Some(EstimateError::NonFiniteInput { wheel: 1 }));
 /// # Ok::<(), Box<dyn core::error::Error>>(())
 /// ```

@@ -51,20 +51,20 @@
 //! let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
 //! let mut storage = State::<3, 10, 0>::new(&kernel)?;
 //! let config = EstimatorConfig { highpass_hz: 20.0, bias_time_constant_s: 2.0 };
-//! let mut e = Estimator::new(kernel, storage.view(), [wheel; 3], config)?;
+//! let mut e = Estimator::new(kernel, storage.view(), [wheel; 3], config, ())?;
 //! // a wheel at rest, no suspension force measured: P̂ = Q
-//! let s = e.step([0.0; 3], None)?;
+//! let s = e.step([0.0; 3], None, ())?;
 //! assert_eq!(s.contact_force_n, [75e3; 3]);
 //! assert_eq!(s.in_contact, [true; 3]);
 //! // with the measured suspension force F: P̂ = F − m·ã
-//! let s = e.step([0.0; 3], Some([80e3, 75e3, 70e3]))?;
+//! let s = e.step([0.0; 3], Some([80e3, 75e3, 70e3]), ())?;
 //! assert_eq!(s.contact_force_n, [80e3, 75e3, 70e3]);
 //! # Ok::<(), Box<dyn core::error::Error>>(())
 //! ```
 
 use crate::contact::Wheel;
+use crate::convolution::Convolution;
 use crate::error::EstimateError;
-use crate::kernel::{Kernel, StateView};
 
 /// Settings of an [`Estimator`].
 ///
@@ -171,13 +171,13 @@ fn cube_root(u: f32) -> f32 {
 /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
 /// # let mut storage = State::<3, 10, 0>::new(&kernel)?;
 /// # let config = EstimatorConfig { highpass_hz: 20.0, bias_time_constant_s: 2.0 };
-/// # let mut e = Estimator::new(kernel, storage.view(), [wheel; 3], config)?;
+/// # let mut e = Estimator::new(kernel, storage.view(), [wheel; 3], config, ())?;
 /// // `e`: three wheels (600 kg, 75 kN) on tests/data/tiny_i16.rgt, f_c = 20 Hz
 /// for _ in 0..100 {
-///     e.step([0.0; 3], None)?; // at rest: the bias mean settles at 0
+///     e.step([0.0; 3], None, ())?; // at rest: the bias mean settles at 0
 /// }
 /// // wheel 0 accelerating downward at 200 m/s²: m·a > Q, so it has left the rail
-/// let s = e.step([200.0, 0.0, 0.0], None)?;
+/// let s = e.step([200.0, 0.0, 0.0], None, ())?;
 /// assert_eq!((s.contact_force_n[0], s.in_contact[0]), (0.0, false));
 /// assert_eq!(s.in_contact[1..], [true, true]);
 /// assert!(s.rail_m.iter().chain(&s.roughness_m).all(|x| x.is_finite()));
@@ -213,19 +213,19 @@ pub struct EstimateStep<const N: usize> {
 /// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
 /// let mut storage = State::<3, 10, 0>::new(&kernel)?;
 /// let config = EstimatorConfig { highpass_hz: 20.0, bias_time_constant_s: 2.0 };
-/// let mut e = Estimator::new(kernel, storage.view(), [wheel; 3], config)?;
+/// let mut e = Estimator::new(kernel, storage.view(), [wheel; 3], config, ())?;
 /// for _ in 0..100 {
-///     e.step([0.0; 3], None)?; // at rest
+///     e.step([0.0; 3], None, ())?; // at rest
 /// }
 /// // a wheel accelerating downward (away from the rail) is unloaded
-/// let s = e.step([1.0, 0.0, 0.0], None)?;
+/// let s = e.step([1.0, 0.0, 0.0], None, ())?;
 /// assert!(s.contact_force_n[0] < 75e3 && s.in_contact[0]);
 /// # Ok::<(), Box<dyn core::error::Error>>(())
 /// ```
 #[derive(Debug)]
-pub struct Estimator<'t, 's, const N: usize> {
-    kernel: Kernel<'t>,
-    state: StateView<'s>,
+pub struct Estimator<'s, C: Convolution, const N: usize> {
+    convolution: C,
+    state: C::State<'s>,
     wheels: [Wheel; N],
     osc: OscillatorConstants,
     bias_floor: f32,
@@ -235,9 +235,11 @@ pub struct Estimator<'t, 's, const N: usize> {
     steps: u32,
 }
 
-impl<'t, 's, const N: usize> Estimator<'t, 's, N> {
-    /// Starts in static equilibrium (kernel state reset and prefilled with
-    /// the static loads, bias 0, filters at rest).
+impl<'s, C: Convolution, const N: usize> Estimator<'s, C, N> {
+    /// Starts in static equilibrium at the motion `motion` (the state
+    /// prefilled with the static loads, [`Convolution::prefill`]; bias 0,
+    /// filters at rest). `motion` is `()` on a table and the distance
+    /// travelled in a tick (m) on a table set.
     ///
     /// Errors: [`EstimateError::Config`] for a bad wheel or setting,
     /// [`EstimateError::Kernel`] if `state` does not fit the table or N.
@@ -254,20 +256,21 @@ impl<'t, 's, const N: usize> Estimator<'t, 's, N> {
     /// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// let mut storage = State::<3, 10, 0>::new(&kernel)?;
     /// let config = EstimatorConfig::for_speed(20.0, 1.0); // f_c = 20 Hz
-    /// let e = Estimator::new(kernel, storage.view(), [wheel; 3], config)?;
+    /// let e = Estimator::new(kernel, storage.view(), [wheel; 3], config, ())?;
     /// assert_eq!((e.steps(), e.bias_m_per_s2()), (0, [0.0; 3]));
     /// let massless = Wheel { unsprung_mass_kg: 0.0, ..wheel };
-    /// let bad = Estimator::new(kernel, storage.view(), [wheel, massless, wheel], config).err();
+    /// let bad = Estimator::new(kernel, storage.view(), [wheel, massless, wheel], config, ()).err();
     /// assert!(matches!(bad, Some(EstimateError::Config { field: "wheel", .. })));
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn new(
-        kernel: Kernel<'t>,
-        mut state: StateView<'s>,
+        convolution: C,
+        mut state: C::State<'s>,
         wheels: [Wheel; N],
         config: EstimatorConfig,
+        motion: C::Motion,
     ) -> Result<Self, EstimateError> {
-        let dt = kernel.dt_s() as f32;
+        let dt = convolution.dt_s() as f32;
         let nyquist = 0.5 / dt;
         let bad = |field, requirement| Err(EstimateError::Config { field, requirement });
         if !(config.highpass_hz.is_finite()
@@ -301,12 +304,10 @@ impl<'t, 's, const N: usize> Estimator<'t, 's, N> {
             inv: 1.0 / (1.0 + 0.5 * c * dt + 0.25 * k * dt * dt),
         };
         let q = wheels.map(|w| w.static_load_n);
-        state.reset();
-        kernel.prefill(&mut state, &q)?;
+        convolution.prefill(&mut state, &q, motion)?;
         let mut w0 = [0.0f32; N];
-        kernel.history(&state, &mut w0)?;
         let mut a = [[0.0f32; N]; N];
-        kernel.instant(&state, a.as_flattened_mut())?;
+        convolution.rail_terms(&mut state, motion, &mut w0, a.as_flattened_mut())?;
         let mut rail_filter = [Oscillator::default(); N];
         for (k, (f, row)) in rail_filter.iter_mut().zip(&a).enumerate() {
             let w = w0.get(k).copied().unwrap_or(0.0)
@@ -315,7 +316,7 @@ impl<'t, 's, const N: usize> Estimator<'t, 's, N> {
             *f = Oscillator::at_rest(w + delta, &osc);
         }
         Ok(Self {
-            kernel,
+            convolution,
             state,
             wheels,
             osc,
@@ -339,12 +340,12 @@ impl<'t, 's, const N: usize> Estimator<'t, 's, N> {
     /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// # let mut storage = State::<3, 10, 0>::new(&kernel)?;
     /// # let config = EstimatorConfig { highpass_hz: 20.0, bias_time_constant_s: 2.0 };
-    /// # let mut e = Estimator::new(kernel, storage.view(), [wheel; 3], config)?;
+    /// # let mut e = Estimator::new(kernel, storage.view(), [wheel; 3], config, ())?;
     /// // `e`: three wheels (600 kg, 75 kN) on tests/data/tiny_i16.rgt, f_c = 20 Hz
     /// // an accelerometer offset of 0.5 m/s² (the first reading is all bias)
-    /// e.step([0.5, 0.0, 0.0], None)?;
+    /// e.step([0.5, 0.0, 0.0], None, ())?;
     /// assert_eq!(e.bias_m_per_s2(), [0.5, 0.0, 0.0]);
-    /// let s = e.step([0.5, 0.0, 0.0], None)?;
+    /// let s = e.step([0.5, 0.0, 0.0], None, ())?;
     /// assert_eq!(s.contact_force_n[0], 75e3); // a constant offset is no force
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
@@ -364,11 +365,11 @@ impl<'t, 's, const N: usize> Estimator<'t, 's, N> {
     /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// # let mut storage = State::<3, 10, 0>::new(&kernel)?;
     /// # let config = EstimatorConfig { highpass_hz: 20.0, bias_time_constant_s: 2.0 };
-    /// # let mut e = Estimator::new(kernel, storage.view(), [wheel; 3], config)?;
+    /// # let mut e = Estimator::new(kernel, storage.view(), [wheel; 3], config, ())?;
     /// // `e`: three wheels (600 kg, 75 kN) on tests/data/tiny_i16.rgt, f_c = 20 Hz
     /// assert_eq!(e.steps(), 0);
-    /// e.step([0.0; 3], None)?;
-    /// assert!(e.step([f32::NAN, 0.0, 0.0], None).is_err()); // refused: not counted
+    /// e.step([0.0; 3], None, ())?;
+    /// assert!(e.step([f32::NAN, 0.0, 0.0], None, ()).is_err()); // refused: not counted
     /// assert_eq!(e.steps(), 1);
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
@@ -378,7 +379,8 @@ impl<'t, 's, const N: usize> Estimator<'t, 's, N> {
 
     /// One step with the measured wheel accelerations `accel_m_per_s2` and,
     /// if measured, the suspension forces `suspension_force_n` (else the
-    /// static loads).
+    /// static loads), moving on by `motion` (`()` on a table, the distance
+    /// travelled in the tick (m) on a table set).
     ///
     /// Errors, each leaving the state unchanged:
     /// [`EstimateError::NonFiniteInput`] for a NaN or infinite input.
@@ -394,13 +396,13 @@ impl<'t, 's, const N: usize> Estimator<'t, 's, N> {
     /// # let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
     /// # let mut storage = State::<3, 10, 0>::new(&kernel)?;
     /// # let config = EstimatorConfig { highpass_hz: 20.0, bias_time_constant_s: 2.0 };
-    /// # let mut e = Estimator::new(kernel, storage.view(), [wheel; 3], config)?;
+    /// # let mut e = Estimator::new(kernel, storage.view(), [wheel; 3], config, ())?;
     /// // `e`: three wheels (600 kg, 75 kN) on tests/data/tiny_i16.rgt, f_c = 20 Hz
-    /// e.step([0.0; 3], None)?; // at rest: bias 0
+    /// e.step([0.0; 3], None, ())?; // at rest: bias 0
     /// // measured suspension forces (N) and no wheel acceleration: P̂ = F
-    /// let s = e.step([0.0; 3], Some([76e3, 75e3, 74e3]))?;
+    /// let s = e.step([0.0; 3], Some([76e3, 75e3, 74e3]), ())?;
     /// assert_eq!(s.contact_force_n, [76e3, 75e3, 74e3]);
-    /// let bad = e.step([0.0; 3], Some([75e3, f32::NAN, 75e3])).err();
+    /// let bad = e.step([0.0; 3], Some([75e3, f32::NAN, 75e3]), ()).err();
     /// assert_eq!(bad, Some(EstimateError::NonFiniteInput { wheel: 1 }));
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
@@ -408,6 +410,7 @@ impl<'t, 's, const N: usize> Estimator<'t, 's, N> {
         &mut self,
         accel_m_per_s2: [f32; N],
         suspension_force_n: Option<[f32; N]>,
+        motion: C::Motion,
     ) -> Result<EstimateStep<N>, EstimateError> {
         if let Some(wheel) = accel_m_per_s2.iter().position(|a| !a.is_finite()) {
             return Err(EstimateError::NonFiniteInput { wheel });
@@ -440,7 +443,8 @@ impl<'t, 's, const N: usize> Estimator<'t, 's, N> {
             *p = if p_k > 0.0 { p_k } else { 0.0 };
         }
         let mut rail = [0.0f32; N];
-        self.kernel.step(&mut self.state, &force, &mut rail)?;
+        self.convolution
+            .step(&mut self.state, &force, motion, &mut rail)?;
         let mut roughness = [0.0f32; N];
         let mut in_contact = [false; N];
         for (((((r, c), (&a, &p)), w), (wf, rf)), &rail_k) in roughness

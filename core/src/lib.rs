@@ -12,6 +12,7 @@
 extern crate std;
 
 pub mod contact;
+pub mod convolution;
 pub mod error;
 pub mod estimate;
 pub mod kernel;
@@ -23,7 +24,8 @@ pub mod table_set;
 #[cfg(test)]
 mod test_table;
 
-pub use contact::{ContactStep, Coupling, SpeedCoupling, Wheel};
+pub use contact::{ContactStep, Coupling, Wheel};
+pub use convolution::Convolution;
 pub use error::{ContactError, EstimateError, KernelError, TableError, TableSetError};
 pub use estimate::{EstimateStep, Estimator, EstimatorConfig};
 #[cfg(feature = "std")]

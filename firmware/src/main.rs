@@ -95,10 +95,10 @@ fn railgreen_step(
 #[inline(never)]
 #[unsafe(no_mangle)]
 fn railgreen_step(
-    e: &mut Estimator<'static, 'static, N>,
+    e: &mut Estimator<'static, Kernel<'static>, N>,
     a: [f32; N],
 ) -> Result<EstimateStep<N>, EstimateError> {
-    e.step(a, None)
+    e.step(a, None, ())
 }
 
 /// The values of one output line as hex f32 bit patterns.
@@ -257,7 +257,7 @@ fn run_table() -> ! {
     #[cfg(feature = "estimator")]
     {
         let config = scenario::estimator_config(table.speed_m_per_s() as f32);
-        let mut e = match Estimator::new(kernel, state.view(), [scenario::WHEEL; N], config) {
+        let mut e = match Estimator::new(kernel, state.view(), [scenario::WHEEL; N], config, ()) {
             Ok(e) => e,
             Err(err) => {
                 hprintln!("error estimator {}", err);

@@ -1,5 +1,5 @@
-//! The `railgreen` binary: [`railgreen::main`].
+//! The `railgreen` binary: [`railgreen_cli::main`].
 
 fn main() -> std::process::ExitCode {
-    railgreen::main()
+    railgreen_cli::main()
 }

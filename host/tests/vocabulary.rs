@@ -12,7 +12,7 @@ const SHORT_HELP_LINES: usize = 30;
 
 /// The command line with every subcommand built (global options propagated, bin names set).
 fn built() -> clap::Command {
-    let mut cmd = railgreen::command();
+    let mut cmd = railgreen_cli::command();
     cmd.build();
     cmd
 }

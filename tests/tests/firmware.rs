@@ -527,8 +527,8 @@ fn estimator_matches_host(table_bytes: &[u8], path: Option<&Path>, steps: u64) -
     let kernel = Kernel::new(&table);
     let mut storage = railgreen_core::HeapState::new(&kernel);
     let config = scenario::estimator_config(table.speed_m_per_s() as f32);
-    let mut e =
-        Estimator::new(kernel, storage.view(), [scenario::WHEEL; N], config).expect("estimator");
+    let mut e = Estimator::new(kernel, storage.view(), [scenario::WHEEL; N], config, ())
+        .expect("estimator");
     for (n, line) in (0..steps).zip(&lines) {
         let a = scenario::accelerations::<N>(n, table.dt_s());
         assert_eq!(
@@ -536,7 +536,7 @@ fn estimator_matches_host(table_bytes: &[u8], path: Option<&Path>, steps: u64) -
             line[0].map(f32::to_bits),
             "step {n}: accelerations"
         );
-        let s = e.step(a, None).expect("host step");
+        let s = e.step(a, None, ()).expect("host step");
         for (q, (host, name)) in [
             (s.contact_force_n, "force"),
             (s.rail_m, "rail"),

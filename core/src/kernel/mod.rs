@@ -61,6 +61,7 @@ pub use state::{Cursor, State, StateView};
 pub use tail::FAST_MODE_DECAY_PER_S;
 pub(crate) use tail::{fast_modulus2, split_angle};
 
+use crate::convolution::Convolution;
 use crate::error::KernelError;
 use crate::table::{Modes, PHASE_ONE_F32, Table};
 
@@ -489,5 +490,81 @@ impl<'t> Kernel<'t> {
         }
         self.prefill_tails(state.modes, state.mode_capacity, loads);
         Ok(())
+    }
+}
+
+/// A table's convolution at its own constant speed: a tick needs no motion
+/// (the phase advances by the table's `phase_step`) and reports nothing.
+///
+/// ```
+/// # #[repr(C, align(4))]
+/// # struct Aligned<B: ?Sized>(B);
+/// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+/// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/modal_f32.rgt")));
+/// use railgreen_core::{Convolution, Kernel, State, Table};
+/// // tests/data/modal_f32.rgt: N = 1, P = 2, H = 2, M = 1
+/// let kernel = Kernel::new(&Table::from_bytes(&TABLE.0)?);
+/// let mut storage = State::<1, 4, 1>::new(&kernel)?;
+/// let mut state = storage.view();
+/// Convolution::prefill(&kernel, &mut state, &[1e5], ())?; // 100 kN forever
+/// let (mut h, mut a) = ([0.0f32], [0.0f32]);
+/// kernel.rail_terms(&mut state, (), &mut h, &mut a)?;
+/// // the static deflection: lag 0 (4e-9), lag 1 (2e-9), the tail 1e-9/(1 − 0.5) m/N
+/// assert!((h[0] + a[0] * 1e5 - 8e-4).abs() < 1e-9);
+/// assert_eq!(Kernel::steps(&state), 0);
+/// # Ok::<(), Box<dyn core::error::Error>>(())
+/// ```
+impl Convolution for Kernel<'_> {
+    type State<'s> = StateView<'s>;
+    type Motion = ();
+    type Report = ();
+
+    fn n_loads(&self) -> usize {
+        self.n
+    }
+
+    fn dt_s(&self) -> f64 {
+        self.table.dt_s()
+    }
+
+    fn steps(state: &StateView<'_>) -> u64 {
+        state.cursor().steps()
+    }
+
+    fn prefill(&self, state: &mut StateView<'_>, loads: &[f32], (): ()) -> Result<(), KernelError> {
+        // checked before the reset, so that a refusal leaves the state as it was
+        self.shape(state.loads, state.ring_len, state.mode_capacity)?;
+        self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
+        Self::check(loads)?;
+        state.reset();
+        Kernel::prefill(self, state, loads)
+    }
+
+    #[inline(always)]
+    fn rail_terms(
+        &self,
+        state: &mut StateView<'_>,
+        (): (),
+        history: &mut [f32],
+        instant: &mut [f32],
+    ) -> Result<(), KernelError> {
+        self.history(state, history)?;
+        self.instant(state, instant)
+    }
+
+    #[inline(always)]
+    fn advance(&self, state: &mut StateView<'_>, loads: &[f32], (): ()) -> Result<(), KernelError> {
+        self.push(state, loads)
+    }
+
+    #[inline(always)]
+    fn step(
+        &self,
+        state: &mut StateView<'_>,
+        loads: &[f32],
+        (): (),
+        out: &mut [f32],
+    ) -> Result<(), KernelError> {
+        Kernel::step(self, state, loads, out)
     }
 }

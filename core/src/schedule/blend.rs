@@ -85,7 +85,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// weights of the current loads, from the table(s) [`Self::step`] would
     /// use, so that its output is `history + instant · loads` (up to
     /// rounding; at standstill the history is 0 and `instant` the static
-    /// compliance). For a coupled step ([`SpeedCoupling`](crate::SpeedCoupling)):
+    /// compliance). For a coupled step ([`Coupling`](crate::Coupling) on a table set):
     /// solve for the loads, then [`Self::advance`] with them. Like a step it
     /// may put the bracket's tables in the tail slots; the history and phase
     /// are unchanged.

@@ -93,7 +93,7 @@ fn travelled_for(schedule: &SpeedKernel<'_, '_>, q: u32) -> f32 {
 /// [`Coupling`](crate::Coupling) bit for bit (same prefill, same rail terms).
 #[test]
 fn coupled_at_a_table_speed_it_is_that_tables_coupling_bit_for_bit() {
-    use crate::{Coupling, SpeedCoupling, Wheel};
+    use crate::{Coupling, Wheel};
     let bytes = three_tables();
     let tables = views(&bytes);
     let kernels: Vec<Kernel> = tables.iter().map(Kernel::new).collect();
@@ -110,14 +110,14 @@ fn coupled_at_a_table_speed_it_is_that_tables_coupling_bit_for_bit() {
         let travelled = travelled_for(&schedule, kernel.table().phase_step());
         let mut fixed = State::<2, 12, 2>::new(kernel).unwrap();
         let mut moving = SpeedState::<2, 12, 2, C>::new(&schedule).unwrap();
-        let mut c = Coupling::new(*kernel, fixed.view(), [wheel; 2], [0.0; 2]).unwrap();
+        let mut c = Coupling::new(*kernel, fixed.view(), [wheel; 2], [0.0; 2], ()).unwrap();
         let mut sc =
-            SpeedCoupling::new(schedule, moving.view(), [wheel; 2], [0.0; 2], travelled).unwrap();
+            Coupling::new(schedule, moving.view(), [wheel; 2], [0.0; 2], travelled).unwrap();
         assert_eq!(c.wheel_displacement_m(), sc.wheel_displacement_m());
         for n in 0..200 {
             let r = [rough(n, 0), rough(n, 1)];
-            let a = c.step(r).unwrap();
-            let (b, _) = sc.step(r, travelled).unwrap();
+            let a = c.step(r, ()).unwrap();
+            let b = sc.step(r, travelled).unwrap();
             assert_eq!(a, b, "step {n}");
         }
     }

@@ -107,7 +107,7 @@ fn run_n<const N: usize>(
     let kernel = Kernel::new(table);
     let mut storage = HeapState::new(&kernel);
     let wheels: [Wheel; N] = std::array::from_fn(|k| wheels[k]);
-    let mut e = Estimator::new(kernel, storage.view(), wheels, config)
+    let mut e = Estimator::new(kernel, storage.view(), wheels, config, ())
         .map_err(|error| EstimateRunError::Estimate { step: 0, error })?;
     let mut run = EstimateRun::default();
     for (n, a) in accel.iter().enumerate() {
@@ -116,7 +116,7 @@ fn run_n<const N: usize>(
             None => None,
         };
         let s = e
-            .step(row::<N>(a, n)?, f)
+            .step(row::<N>(a, n)?, f, ())
             .map_err(|error| EstimateRunError::Estimate { step: n + 1, error })?;
         let wide = |x: [f32; N]| x.iter().map(|&v| f64::from(v)).collect::<Vec<f64>>();
         run.contact_force_n.push(wide(s.contact_force_n));

@@ -1,8 +1,7 @@
 //! The wheel–rail coupled run on a table: wheels on Hertz springs riding the kernel over a roughness.
 
 use railgreen_core::{
-    ContactError, ContactStep, Coupling, HeapSpeedState, HeapState, Kernel, SpeedCoupling, Table,
-    TableSet, Wheel,
+    ContactError, Convolution, Coupling, HeapSpeedState, HeapState, Kernel, Table, TableSet, Wheel,
 };
 
 use super::speed::{SpeedOptions, SpeedProfile};
@@ -167,7 +166,7 @@ pub fn run_coupled(
 /// `a_k + s(t_n)` with `s` the profile's travelled distance, the kernel
 /// given the distance of every tick (`s(t_{n+1}) − s(t_n)`) and its output
 /// taken from the set's tables around the current speed as `options` say
-/// ([`SpeedCoupling`]). Starts in static equilibrium at the speed of the
+/// ([`Coupling`] on a `SpeedKernel`). Starts in static equilibrium at the speed of the
 /// first tick.
 pub fn run_coupled_along(
     set: &TableSet<'_>,
@@ -198,48 +197,6 @@ fn counted(wheels: &[Wheel], loads: usize) -> Result<InteractError, InteractErro
     }
 }
 
-/// A coupling that one run drives: constant-speed or speed-scheduled.
-trait Drive<const N: usize> {
-    /// Forces, wheel and rail displacements of the static start.
-    fn start(&self) -> ([f32; N], [f32; N], [f32; N]);
-    /// Step `n` (≥ 1) over `roughness_m`.
-    fn step_to(&mut self, n: usize, roughness_m: [f32; N]) -> Result<ContactStep<N>, ContactError>;
-}
-
-impl<const N: usize> Drive<N> for Coupling<'_, '_, N> {
-    fn start(&self) -> ([f32; N], [f32; N], [f32; N]) {
-        (
-            self.forces_n(),
-            self.wheel_displacement_m(),
-            self.rail_displacement_m(),
-        )
-    }
-    fn step_to(&mut self, _: usize, roughness_m: [f32; N]) -> Result<ContactStep<N>, ContactError> {
-        self.step(roughness_m)
-    }
-}
-
-/// A [`SpeedCoupling`] with the distance of every tick.
-struct Along<'c, 'k, 't, 's, const N: usize> {
-    coupling: SpeedCoupling<'k, 't, 's, N>,
-    travelled_m: &'c dyn Fn(usize) -> f32,
-}
-
-impl<const N: usize> Drive<N> for Along<'_, '_, '_, '_, N> {
-    fn start(&self) -> ([f32; N], [f32; N], [f32; N]) {
-        let c = &self.coupling;
-        (
-            c.forces_n(),
-            c.wheel_displacement_m(),
-            c.rail_displacement_m(),
-        )
-    }
-    fn step_to(&mut self, n: usize, roughness_m: [f32; N]) -> Result<ContactStep<N>, ContactError> {
-        let travelled = (self.travelled_m)(n);
-        self.coupling.step(roughness_m, travelled).map(|(s, _)| s)
-    }
-}
-
 fn run_along_n<const N: usize>(
     set: &TableSet<'_>,
     wheels: &[Wheel],
@@ -266,12 +223,8 @@ fn run_along_n<const N: usize>(
     let at = |n: usize| -> [f64; N] { std::array::from_fn(|k| a[k] + s(n)) };
     let r0 = at(0).map(|x| roughness(x) as f32);
     let coupling =
-        SpeedCoupling::new(schedule, storage.view(), wheels, r0, travelled(0)).map_err(fail(0))?;
-    let mut drive = Along {
-        coupling,
-        travelled_m: &travelled,
-    };
-    run_drive(&mut drive, dt, &at, roughness, steps)
+        Coupling::new(schedule, storage.view(), wheels, r0, travelled(0)).map_err(fail(0))?;
+    run_drive(coupling, &travelled, dt, &at, roughness, steps)
 }
 
 fn run_n<const N: usize>(
@@ -287,15 +240,17 @@ fn run_n<const N: usize>(
     let a: Vec<f64> = table.load_positions_m().collect();
     let at = |n: usize| -> [f64; N] { std::array::from_fn(|k| a[k] + v * n as f64 * dt) };
     let r0 = at(0).map(|x| roughness(x) as f32);
-    let mut c = Coupling::new(kernel, storage.view(), wheels, r0)
+    let c = Coupling::new(kernel, storage.view(), wheels, r0, ())
         .map_err(|error| InteractError::Contact { step: 0, error })?;
-    run_drive(&mut c, dt, &at, roughness, steps)
+    run_drive(c, &|_| (), dt, &at, roughness, steps)
 }
 
 /// Steps 1..=steps of a coupling with the wheels at `at(n)` (m) over
-/// `roughness(x)`; the samples from the static start on.
-fn run_drive<const N: usize>(
-    c: &mut dyn Drive<N>,
+/// `roughness(x)`, step n moving by `motion(n)`; the samples from the
+/// static start on.
+fn run_drive<C: Convolution, const N: usize>(
+    mut c: Coupling<'_, C, N>,
+    motion: &dyn Fn(usize) -> C::Motion,
     dt: f64,
     at: &dyn Fn(usize) -> [f64; N],
     roughness: &dyn Fn(f64) -> f64,
@@ -320,7 +275,11 @@ fn run_drive<const N: usize>(
         unconverged_steps: 0,
         max_iterations: 0,
     };
-    let (p0, z0, w0) = c.start();
+    let (p0, z0, w0) = (
+        c.forces_n(),
+        c.wheel_displacement_m(),
+        c.rail_displacement_m(),
+    );
     run.samples.push(
         (0..N)
             .map(|k| sample(x0[k], r0[k], p0[k], z0[k], 0.0, w0[k]))
@@ -329,7 +288,7 @@ fn run_drive<const N: usize>(
     for n in 1..=steps {
         let x = at(n);
         let r = under(&x);
-        let s = c.step_to(n, r).map_err(fail(n))?;
+        let s = c.step(r, motion(n)).map_err(fail(n))?;
         run.unconverged_steps += usize::from(!s.converged);
         run.max_iterations = run.max_iterations.max(s.iterations);
         run.samples.push(
