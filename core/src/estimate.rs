@@ -309,11 +309,9 @@ impl<'s, C: Convolution, const N: usize> Estimator<'s, C, N> {
         let mut a = [[0.0f32; N]; N];
         convolution.rail_terms(&mut state, motion, &mut w0, a.as_flattened_mut())?;
         let mut rail_filter = [Oscillator::default(); N];
-        for (k, (f, row)) in rail_filter.iter_mut().zip(&a).enumerate() {
-            let w = w0.get(k).copied().unwrap_or(0.0)
-                + row.iter().zip(&q).map(|(a, q)| a * q).sum::<f32>();
-            let delta = wheels.get(k).map_or(0.0, Wheel::static_compression_m);
-            *f = Oscillator::at_rest(w + delta, &osc);
+        for (((f, row), w0), wheel) in rail_filter.iter_mut().zip(&a).zip(w0).zip(&wheels) {
+            let w = w0 + row.iter().zip(&q).map(|(a, q)| a * q).sum::<f32>();
+            *f = Oscillator::at_rest(w + wheel.static_compression_m(), &osc);
         }
         Ok(Self {
             convolution,

@@ -69,7 +69,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn with_head_refresh_s(self, period_s: f64) -> Self {
-        let dt = self.kernels.first().map_or(0.0, |k| k.table().dt_s());
+        let dt = self.dt_s;
         // rounded; `as` saturates (NaN to 0) and chunk_for takes at least one step
         let steps = (period_s / dt + 0.5) as u32;
         self.with_head_refresh_steps(steps)

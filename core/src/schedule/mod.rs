@@ -140,6 +140,9 @@ pub struct SpeedKernel<'k, 't> {
     pub(super) max_modes: usize,
     /// Phase advance per bay unit of distance: 2^32 / d (1/m).
     pub(super) q_per_m: f32,
+    /// Time step dt (s) and bay d (m), the same in every table.
+    pub(super) dt_s: f64,
+    pub(super) bay_m: f64,
     /// Steps whose phase advance is below this are a standstill.
     pub(super) standstill_q: u32,
     /// Share of a table's memory beyond its head that a tail entering the
@@ -229,6 +232,8 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             lags: first.n_lags(),
             max_modes,
             q_per_m: PHASE_ONE_F32 / t0.sleeper_bay_m() as f32,
+            dt_s: t0.dt_s(),
+            bay_m: t0.sleeper_bay_m(),
             standstill_q: 1,
             warmup_q16: WARMUP_ONE,
             split_hz: 0.0,
@@ -362,7 +367,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn with_tail_split_hz(mut self, frequency_hz: f32) -> Self {
-        let dt = self.kernels.first().map_or(0.0, |k| k.dt_s() as f32);
+        let dt = self.dt_s as f32;
         let nyquist = if dt > 0.0 { 0.5 / dt } else { 0.0 };
         let f = if frequency_hz.is_nan() {
             DEFAULT_TAIL_SPLIT_HZ
@@ -422,10 +427,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn with_standstill_below(self, speed_m_per_s: f32) -> Self {
-        let t0 = self.kernels.first().map(|k| k.table());
-        let q = t0.map_or(0.0, |t| {
-            speed_m_per_s as f64 * t.dt_s() / t.sleeper_bay_m() * crate::table::PHASE_ONE
-        });
+        let q = speed_m_per_s as f64 * self.dt_s / self.bay_m * crate::table::PHASE_ONE;
         let standstill_q = if q.is_finite() && q > 1.0 {
             q.min(u32::MAX as f64) as u32
         } else {
@@ -474,11 +476,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
 
     /// Speed in mm/s of a phase advance `q` per step.
     pub(super) fn speed_mm_per_s(&self, q: u32) -> i64 {
-        let t = self.kernels.first().map(|k| k.table());
-        t.map_or(0, |t| {
-            libm::round(q as f64 / crate::table::PHASE_ONE * t.sleeper_bay_m() / t.dt_s() * 1e3)
-                as i64
-        })
+        libm::round(q as f64 / crate::table::PHASE_ONE * self.bay_m / self.dt_s * 1e3) as i64
     }
 }
 
@@ -532,7 +530,7 @@ impl<'k, 't> Convolution for SpeedKernel<'k, 't> {
     }
 
     fn dt_s(&self) -> f64 {
-        self.kernels.first().map_or(0.0, Kernel::dt_s)
+        self.dt_s
     }
 
     fn steps(state: &SpeedStateView<'_>) -> u64 {
