@@ -14,11 +14,11 @@
 //! period `T_p`, so `T_p` is chosen at least twice the memory and the
 //! truncated band is checked by the caller against a wider one.
 
-use super::grid::{GridSource, RunTerm, grid_runs, offset_table};
+use super::grid::{Amplitudes, GridSource, RunTerm, grid_runs, offset_table};
 use super::path::{FieldRequest, Span, kept_samples};
 use super::spectrum::{Alias, Spectrum, fold_map};
 use crate::receptance::{BlochWaves, PeriodicTrack, SolveError};
-use nalgebra::{Matrix4, Vector2};
+use nalgebra::Matrix4;
 use num_complex::Complex64;
 use rayon::prelude::*;
 use realfft::{ComplexToReal, RealFftPlanner};
@@ -125,9 +125,6 @@ pub const MAX_OVERSAMPLING: usize = 4;
 /// Receivers per tile of one source: the tile's spectra (rows × bins × 16 B,
 /// 44 MB at 10,801 bins) are what a thread holds, instead of all its rows.
 const TILE_ROWS: usize = 256;
-
-/// Amplitudes of a source's right and left Bloch waves at one bin.
-pub(super) type Amplitudes = (Vector2<Complex64>, Vector2<Complex64>);
 
 /// What every source shares at one frequency bin.
 struct Bin {

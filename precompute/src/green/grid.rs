@@ -1,11 +1,13 @@
 //! Receptances on the receiver grid of a source, as sums of its Bloch waves run by run over the bays.
 
-use super::field::Amplitudes;
 use crate::model::beam::mul;
 use crate::receptance::{BlochWaves, SolveError};
-use nalgebra::Matrix4;
+use nalgebra::{Matrix4, Vector2};
 use num_complex::Complex64;
 use std::ops::Range;
+
+/// Amplitudes of a source's right and left Bloch waves at one bin.
+pub(super) type Amplitudes = (Vector2<Complex64>, Vector2<Complex64>);
 
 /// Where a source sits on the receiver grid: `xi = j0 d / M + e`, `0 <= e < d / M`.
 pub(super) struct GridSource {
