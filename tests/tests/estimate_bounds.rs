@@ -1,6 +1,6 @@
 //! The estimated error stored in a table bounds the error the table's own
-//! memory choices make (issue 10, item 2: a given `--memory` used to report
-//! a memory term of 0): property test over random scenarios.
+//! memory choices make, a given `--memory` included (its memory term is
+//! not 0): property test over random scenarios.
 //!
 //! Each case builds a table with a random speed, one or two loads at random
 //! (also negative) positions, a random given memory 5–40 ms and a random

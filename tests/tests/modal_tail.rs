@@ -202,7 +202,7 @@ full_size! {
 /// firmware and C-ABI tests share) each of them below 7 kHz has moved by
 /// n·ΔV/(2d) for a whole n, 1 ≤ |n| ≤ 4, within 2 Hz, to a mode of its own
 /// (one-to-one) at the same decay within 25 %. This is what a tail recursion whose poles follow the
-/// odometry would rest on (BENCHMARKS §11); a fit that drifted from the
+/// odometry would rest on; a fit that drifted from the
 /// track's waves would fail it.
 #[test]
 fn light_tail_modes_move_by_doppler_harmonics_between_20_and_80_m_per_s() {
@@ -274,8 +274,8 @@ fn light_tail_modes_move_by_doppler_harmonics_between_20_and_80_m_per_s() {
 /// V's own fit, carry the tail of every table of 10…90 m/s within the
 /// build's tail target (coefficients by least squares at each speed); the
 /// other modes, the quasi-static basin's among them, do not follow the law:
-/// moving all 50 m/s poles, or none, misses the target (reported, BENCHMARKS
-/// §11). `--ignored` (nine paper builds' matrices, two minutes).
+/// moving all 50 m/s poles, or none, misses the target (reported).
+/// `--ignored` (nine paper builds' matrices, two minutes).
 #[test]
 #[ignore = "the stored matrices of nine paper tables: minutes"]
 fn doppler_modes_of_one_speed_carry_the_light_tail_of_10_to_90_m_per_s() {
@@ -370,7 +370,7 @@ fn doppler_modes_of_one_speed_carry_the_light_tail_of_10_to_90_m_per_s() {
 /// target broadband (1.48× at worst, 30 m/s; within it at 15 of the 17
 /// speeds) and within it at 1067 Hz. Midway between 10 m/s nodes it reports
 /// the chord of the nodes' poles with least-squares coefficients, and with
-/// the nodes' coefficients blended (BENCHMARKS §11: ill-conditioned).
+/// the nodes' coefficients blended (ill-conditioned).
 /// `--ignored` (17 paper builds' matrices and the continuation, 9 minutes).
 #[test]
 #[ignore = "the stored matrices of 17 paper tables and a pole continuation: minutes"]

@@ -24,7 +24,7 @@ pub const MAX_MEMORY_S: f64 = 1.0;
 pub const MAX_AUTO_PHASES: usize = 256;
 /// Full-rate head of a table with a modal tail, s: the broadband first
 /// milliseconds of the response (a shorter head needs many more poles for
-/// the same fit; BENCHMARKS.md §8).
+/// the same fit).
 pub const HEAD_S: f64 = 0.0075;
 /// Hankel window of the pole fit, s: resolves lines 1/(0.044 s) = 23 Hz
 /// apart (the Doppler pairs at 20 m/s are V/d = 33 Hz apart).
