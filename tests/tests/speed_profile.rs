@@ -360,22 +360,32 @@ fn ramp_20_to_30_in_half_a_second_500hz_n2_against_fe() {
 /// is held to 1.2 %.
 #[test]
 fn steep_ramp_20_to_30_1067hz_n2_against_direct() {
-    let set = set_of(&[20.0, 25.0, 30.0], 1067.0, 16.0);
+    steep_ramp_against_direct(20.0, 30.0);
+}
+
+/// The set of 20, 25, 30 m/s at 16 steps per period of 1067 Hz, built once
+/// for the tests that share it.
+fn set_20_to_30() -> &'static AlignedBytes {
+    static SET: std::sync::OnceLock<AlignedBytes> = std::sync::OnceLock::new();
+    SET.get_or_init(|| set_of(&[20.0, 25.0, 30.0], 1067.0, 16.0))
+}
+
+/// The kernel on [`set_20_to_30`] from `from` to `to` m/s in 0.5 s against
+/// the direct convolution (reference memory 0.25 s, 32 grid sources per
+/// bay), harmonic 1067 Hz and seeded random 50–1200 Hz loads; the
+/// interpolated and reference blends held to 1 %, nearest to 1.2 %.
+fn steep_ramp_against_direct(from: f64, to: f64) {
+    let set = set_20_to_30();
     let dt = 1.0 / (16.0 * 1067.0);
     let (h, random) = (harmonic(1067.0, dt), random_band(dt, 7));
     let loads: [&dyn Fn(usize, usize) -> f64; 2] = [&h, &random];
-    let ramp = SpeedProfile::Ramp {
-        from: 20.0,
-        to: 30.0,
-        accel: 20.0,
-    };
-    let ramped = against_direct(&set, &ramp, &loads, 0.25, 32, (0.1, 0.6));
+    let ramped = against_direct(set, &ramp(from, to, 20.0), &loads, 0.25, 32, (0.1, 0.6));
     for (name, errors) in ["harmonic 1067 Hz", "random 50..1200 Hz"]
         .iter()
         .zip(&ramped)
     {
         report(
-            &format!("{name}, ramp 20 -> 30 m/s in 0.5 s, vs direct"),
+            &format!("{name}, {from} -> {to} m/s in 0.5 s, vs direct"),
             errors,
         );
         for (blend, e) in errors {
@@ -386,6 +396,13 @@ fn steep_ramp_20_to_30_1067hz_n2_against_direct() {
             assert!(e.iter().all(|&x| x < bound), "{name}, {blend:?}: {e:?}");
         }
     }
+}
+
+/// [`steep_ramp_20_to_30_1067hz_n2_against_direct`] braking, 30 → 20 m/s
+/// in 0.5 s on the same set of 20, 25, 30 m/s (built once for both).
+#[test]
+fn steep_braking_30_to_20_1067hz_n2_against_direct() {
+    steep_ramp_against_direct(30.0, 20.0);
 }
 
 /// The paper's frequency, 1067 Hz (pinned-pinned), on a realistic and a
