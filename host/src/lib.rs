@@ -39,6 +39,22 @@ macro_rules! out {
 }
 pub(crate) use out;
 
+/// `print!` of `text` without its panic, like [`out!`]: a closed stdout is
+/// ignored, any other write error is a [`CliError`].
+pub(crate) fn write_stdout(text: &str) -> Result<(), CliError> {
+    use std::io::Write as _;
+    let mut stdout = std::io::stdout().lock();
+    match stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(CliError::input(format!("standard output: {e}")))
+        }
+        _ => Ok(()),
+    }
+}
+
 impl CliError {
     /// Bad input with this message.
     pub fn input(msg: String) -> Self {
@@ -72,9 +88,7 @@ impl From<railgreen_precompute::ConfigError> for CliError {
 
 impl From<railgreen_precompute::receptance::SolveError> for CliError {
     fn from(e: railgreen_precompute::receptance::SolveError) -> Self {
-        // `SolveError` carries no kind: a failure the solver calls internal
-        // (not the input's fault) is told by its message's `internal` prefix.
-        if e.message.starts_with("internal") {
+        if e.is_internal() {
             CliError::Internal(format!("solver failed {e}"))
         } else {
             CliError::Input(format!("solver failed {e}"))
@@ -147,25 +161,22 @@ mod tests {
     use railgreen_precompute::receptance::SolveError;
 
     #[test]
-    fn internal_solver_failures_exit_1_not_2() {
-        let e = |m: &str| {
-            CliError::from(SolveError {
-                omega: 0.0,
-                message: m.into(),
-            })
-        };
+    fn solver_failures_exit_by_their_kind_not_their_text() {
         assert!(matches!(
-            e("internal: receiver outside its Green's-function grid"),
+            CliError::from(SolveError::internal("grid lost")),
             CliError::Internal(_)
         ));
+        // The text does not decide: an input failure that happens to start
+        // with "internal" is still the input's fault.
         assert!(matches!(
-            e("source jump system is singular"),
+            CliError::from(SolveError::general("internal resonance at 0 Hz")),
             CliError::Input(_)
         ));
-        let b = railgreen_precompute::table::build::BuildError::Solve(SolveError {
-            omega: 1.0,
-            message: "internal: x".into(),
-        });
+        assert!(matches!(
+            CliError::from(SolveError::at(1.0, "source jump system is singular")),
+            CliError::Input(_)
+        ));
+        let b = railgreen_precompute::table::build::BuildError::Solve(SolveError::internal("x"));
         assert!(matches!(CliError::from(b), CliError::Internal(_)));
     }
 }

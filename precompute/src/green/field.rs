@@ -216,7 +216,7 @@ impl FieldSolver {
         points_per_bay: usize,
     ) -> Result<Self, SolveError> {
         if !(1..=MAX_OVERSAMPLING).contains(&spectrum.oversampling) {
-            return Err(SolveError::general(
+            return Err(SolveError::internal(
                 "internal: band oversampling outside 1 ..= MAX_OVERSAMPLING",
             ));
         }
@@ -289,7 +289,7 @@ impl FieldSolver {
         }
         let rows = receiver_count(&request.receivers);
         if rows == 0 {
-            return Err(SolveError::general(
+            return Err(SolveError::internal(
                 "internal: a Green's-function request without receivers",
             ));
         }
@@ -437,7 +437,7 @@ impl FieldSolver {
                         let (Some(bin), Some(amp)) =
                             (self.bins.get(alias.bin), amplitudes.get(alias.bin))
                         else {
-                            return Err(SolveError::general("internal: alias outside the band"));
+                            return Err(SolveError::internal("internal: alias outside the band"));
                         };
                         // DC and Nyquist bins of a real signal are real.
                         let real = alias.bin == 0 || alias.bin == last_bin;

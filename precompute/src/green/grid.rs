@@ -132,9 +132,9 @@ impl<'a> RunTerm<'a> {
                 2,
             )
         };
-        let table = table
-            .get(run.offset..run.offset + run.len)
-            .ok_or_else(|| SolveError::at(fl.omega(), "internal: receiver run outside the bay"))?;
+        let table = table.get(run.offset..run.offset + run.len).ok_or_else(|| {
+            SolveError::internal_at(fl.omega(), "internal: receiver run outside the bay")
+        })?;
         // conj(t c) = conj(t) conj(c): the amplitudes are conjugated once here.
         let (c0, c1) = if conjugate && !real {
             (c0.conj(), c1.conj())

@@ -191,7 +191,7 @@ pub fn green_matrices_with(
                     for (l, v) in row.iter_mut().enumerate() {
                         let y = ai - ak - speed_m_per_s * dt_s * l as f64;
                         *v = field.interpolate(y, l).ok_or_else(|| {
-                            SolveError::general(
+                            SolveError::internal(
                                 "internal: receiver outside its Green's-function grid",
                             )
                         })?;

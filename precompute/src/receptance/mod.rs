@@ -9,6 +9,16 @@ use rayon::prelude::*;
 pub use direct::DirectTrack;
 pub use periodic::{BlochWaves, PeriodicTrack, PointSource};
 
+/// Whose fault a [`SolveError`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolveErrorKind {
+    /// The track or scenario asks for something the solver cannot do (a
+    /// singular system at a frequency, a memory longer than the transform).
+    Input,
+    /// A broken invariant of the solver itself: not the input's fault.
+    Internal,
+}
+
 /// A frequency at which a solver could not produce a receptance.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{}", self.describe())]
@@ -17,19 +27,42 @@ pub struct SolveError {
     pub omega: f64,
     /// What failed.
     pub message: String,
+    /// Whether the input or the solver is at fault.
+    pub kind: SolveErrorKind,
 }
 
 impl SolveError {
-    pub(crate) fn at(omega: f64, message: &str) -> Self {
+    /// A failure caused by the input at angular frequency `omega`.
+    pub fn at(omega: f64, message: &str) -> Self {
         SolveError {
             omega,
             message: message.into(),
+            kind: SolveErrorKind::Input,
         }
     }
 
-    /// A failure that belongs to no frequency (`omega` is NaN).
-    pub(crate) fn general(message: &str) -> Self {
+    /// A failure caused by the input that belongs to no frequency (`omega` is NaN).
+    pub fn general(message: &str) -> Self {
         SolveError::at(f64::NAN, message)
+    }
+
+    /// A broken invariant of the solver at angular frequency `omega` (NaN
+    /// for none): [`SolveErrorKind::Internal`].
+    pub fn internal_at(omega: f64, message: &str) -> Self {
+        SolveError {
+            kind: SolveErrorKind::Internal,
+            ..SolveError::at(omega, message)
+        }
+    }
+
+    /// A broken invariant of the solver at no particular frequency.
+    pub fn internal(message: &str) -> Self {
+        SolveError::internal_at(f64::NAN, message)
+    }
+
+    /// True for a failure of the solver itself, false for bad input.
+    pub fn is_internal(&self) -> bool {
+        self.kind == SolveErrorKind::Internal
     }
 }
 

@@ -171,3 +171,13 @@ fn a_failure_at_no_frequency_does_not_claim_one() {
     let at = SolveError::at(2.0 * std::f64::consts::PI * 50.0, "y").to_string();
     assert_eq!(at, "at 50.000000 Hz: y");
 }
+
+#[test]
+fn solve_errors_carry_their_kind() {
+    assert_eq!(SolveError::general("x").kind, super::SolveErrorKind::Input);
+    assert_eq!(SolveError::at(1.0, "x").kind, super::SolveErrorKind::Input);
+    assert!(SolveError::internal("x").is_internal());
+    let e = SolveError::internal_at(2.0 * std::f64::consts::PI * 50.0, "y");
+    assert!(e.is_internal());
+    assert_eq!(e.to_string(), "at 50.000000 Hz: y");
+}

@@ -525,7 +525,7 @@ impl PhaseLevels {
         m.phases = (0..n)
             .map(|j| {
                 let w = self.computed.get(&key(j)).ok_or_else(|| {
-                    SolveError::general(&format!("internal: phase {j}/{n} was not computed"))
+                    SolveError::internal(&format!("internal: phase {j}/{n} was not computed"))
                 })?;
                 Ok((phase_m(j), w.clone()))
             })

@@ -198,7 +198,9 @@ pub fn direct_convolution_along(
                             *gl = field
                                 .interpolate(offset - (s[n] - s[n - l]), l)
                                 .ok_or_else(|| {
-                                    bad("internal: receiver outside its Green's-function grid")
+                                    SolveError::internal(
+                                        "internal: receiver outside its Green's-function grid",
+                                    )
                                 })?;
                         }
                         for (j, pj) in p.iter().enumerate() {

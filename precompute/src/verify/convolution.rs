@@ -129,10 +129,7 @@ pub(super) fn rel_rms(a: &[Vec<f64>], b: &[Vec<f64>], k: usize) -> f64 {
 }
 
 pub(super) fn bad(message: &str) -> SolveError {
-    SolveError {
-        omega: f64::NAN,
-        message: message.into(),
-    }
+    SolveError::general(message)
 }
 
 /// Direct convolution of `steps` steps for loads at `positions_m` (initial positions `a_i`, m)
