@@ -1594,6 +1594,41 @@ fn a_closed_or_full_stdout_is_not_a_panic() {
     );
 }
 
+#[test]
+fn track_info_to_a_closed_or_full_stdout_is_not_a_panic() {
+    for args in [&["--toml"][..], &[][..]] {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let o = railgreen()
+            .args(["track-info", "--track", "paper"])
+            .args(args)
+            .stdout(writer)
+            .stderr(std::process::Stdio::piped())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let o = railgreen()
+            .args(["track-info", "--track", "paper"])
+            .args(args)
+            .stdout(full)
+            .stderr(std::process::Stdio::piped())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.starts_with("railgreen: error: standard output:"),
+            "{err}"
+        );
+    }
+}
+
 /// `interact` on a table set along a speed profile: at a constant 20 m/s it
 /// is `interact` on the 20 m/s table (to f32 rounding of the odometry); on a
 /// ramp the wheels' positions follow the travelled distance; a profile on a

@@ -8,8 +8,7 @@ use railgreen_precompute::model::track_info::TrackInfo;
 pub fn run(a: &Args) -> Result<(), CliError> {
     let track = a.track.load()?;
     if a.toml {
-        print!("{}", track.to_toml());
-        return Ok(());
+        return crate::write_stdout(&track.to_toml());
     }
     let info = TrackInfo::compute(&track)?;
     crate::out!(
