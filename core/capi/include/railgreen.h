@@ -61,6 +61,11 @@ typedef enum rg_status {
   RG_ERR_NOT_INITIALISED = 13,
   // A failure this version of the C ABI has no code for.
   RG_ERR_OTHER = 14,
+  // `rg_kernel_step` only: the step was taken (the state advanced, as
+  // on `RG_OK`) but a displacement written is NaN or infinite (finite
+  // loads too large for `float`). Do not use the outputs; reset or
+  // prefill the state before trusting it again.
+  RG_ERR_NON_FINITE_OUTPUT = 15,
 } rg_status;
 
 // A kernel state inside caller storage (from [`rg_kernel_init`]).
@@ -143,7 +148,10 @@ enum rg_status rg_kernel_init(const struct rg_table *table,
 // One step: writes the rail displacement under each load (m) to
 // `displacement_m[0..n]`, then pushes `loads_n[0..n]` (N, each in N, the
 // wheel loads of this step) into the history. `n` must be the table's N.
-// A non-finite load is refused and leaves the state unchanged.
+// A non-finite load is refused and leaves the state unchanged. Finite
+// loads whose displacement overflows `float` give
+// `RG_ERR_NON_FINITE_OUTPUT`: the step was taken, the outputs are not
+// usable.
 //
 // # Safety
 // `table` and `kernel` as from `rg_table_open` / `rg_kernel_init` (or

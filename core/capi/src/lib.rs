@@ -68,6 +68,11 @@ pub enum rg_status {
     RG_ERR_NOT_INITIALISED = 13,
     /// A failure this version of the C ABI has no code for.
     RG_ERR_OTHER = 14,
+    /// `rg_kernel_step` only: the step was taken (the state advanced, as
+    /// on `RG_OK`) but a displacement written is NaN or infinite (finite
+    /// loads too large for `float`). Do not use the outputs; reset or
+    /// prefill the state before trusting it again.
+    RG_ERR_NON_FINITE_OUTPUT = 15,
 }
 
 /// 64-bit words of an [`rg_table`] (room for the parsed table on 32- and 64-bit targets).
@@ -453,7 +458,10 @@ unsafe fn init(
 /// One step: writes the rail displacement under each load (m) to
 /// `displacement_m[0..n]`, then pushes `loads_n[0..n]` (N, each in N, the
 /// wheel loads of this step) into the history. `n` must be the table's N.
-/// A non-finite load is refused and leaves the state unchanged.
+/// A non-finite load is refused and leaves the state unchanged. Finite
+/// loads whose displacement overflows `float` give
+/// `RG_ERR_NON_FINITE_OUTPUT`: the step was taken, the outputs are not
+/// usable.
 ///
 /// # Safety
 /// `table` and `kernel` as from `rg_table_open` / `rg_kernel_init` (or
@@ -470,12 +478,19 @@ pub unsafe extern "C" fn rg_kernel_step(
     if displacement_m.is_null() {
         return rg_status::RG_ERR_NULL_POINTER;
     }
+    let mut finite = true;
     // SAFETY: by the contract (`n` writable floats at `displacement_m`).
-    unsafe {
+    let s = unsafe {
         with_loads(table, kernel, loads_n, n, |config, view, loads| {
             let out = core::slice::from_raw_parts_mut(displacement_m, n);
-            config.step(view, loads, out)
+            config.step(view, loads, out)?;
+            finite = out.iter().all(|w| w.is_finite());
+            Ok(())
         })
+    };
+    match s {
+        rg_status::RG_OK if !finite => rg_status::RG_ERR_NON_FINITE_OUTPUT,
+        s => s,
     }
 }
 
@@ -561,6 +576,7 @@ pub extern "C" fn rg_status_message(code: i32) -> *const c_char {
         12 => c"storage not aligned (kernel state: RG_KERNEL_STATE_ALIGN bytes; rg_table: 8 bytes)",
         13 => c"rg_table not opened or kernel state not initialised by railgreen",
         14 => c"a failure this version of the C ABI has no code for",
+        15 => c"a displacement is not finite (loads too large); the step was taken",
         _ => c"unknown railgreen status",
     };
     text.as_ptr()

@@ -237,7 +237,7 @@ fn a_table_of_another_shape_is_refused_by_a_state() {
 
 #[test]
 fn every_status_has_a_message() {
-    for code in 0..=14 {
+    for code in 0..=15 {
         let m = rg_status_message(code);
         // SAFETY: a static NUL-terminated string.
         let m = unsafe { std::ffi::CStr::from_ptr(m) }
@@ -251,4 +251,38 @@ fn every_status_has_a_message() {
     // SAFETY: as above.
     let unknown = unsafe { std::ffi::CStr::from_ptr(rg_status_message(99)) };
     assert_eq!(unknown.to_str(), Ok("unknown railgreen status"));
+}
+
+#[test]
+fn finite_loads_with_a_non_finite_displacement_are_reported() {
+    let t = open(&MODAL.0);
+    // SAFETY: an opened table.
+    let bytes = unsafe { rg_kernel_state_bytes(&*t) };
+    let mut st = storage(bytes);
+    let mut k: *mut rg_kernel = ptr::null_mut();
+    // SAFETY: storage of `bytes` bytes, 8-aligned.
+    let s = unsafe { rg_kernel_init(&*t, st.as_mut_ptr().cast(), bytes, &mut k) };
+    assert_eq!(s, rg_status::RG_OK);
+    let mut w = [0.0f32; 1];
+    // SAFETY: one load, one output, a state of this table.
+    let step = |k: *mut rg_kernel, load: f32, w: &mut [f32; 1]| unsafe {
+        rg_kernel_step(&*t, k, &load, w.as_mut_ptr(), 1)
+    };
+    assert_eq!(step(k, 1e3, &mut w), rg_status::RG_OK);
+    assert!(w[0].is_finite());
+    // Loads near f32::MAX are finite, the displacements they sum to are not.
+    let mut seen = false;
+    for _ in 0..8 {
+        let s = step(k, 3.4e38, &mut w);
+        if w[0].is_finite() {
+            assert_eq!(s, rg_status::RG_OK, "{w:?}");
+        } else {
+            assert_eq!(s, rg_status::RG_ERR_NON_FINITE_OUTPUT, "{w:?}");
+            seen = true;
+        }
+    }
+    assert!(seen, "no step overflowed");
+    // The step was taken: the state counts it.
+    // SAFETY: a state of this table.
+    assert_eq!(unsafe { rg_kernel_steps(k) }, 9);
 }
