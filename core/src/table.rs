@@ -766,9 +766,48 @@ fn nonzero(value: u32, field: &'static str) -> Result<usize, TableError> {
     }
 }
 
+/// Relative width of the band around the kernel's fast-mode modulus in which
+/// a mode may sit in either group (the writer decides in f64, the kernel in
+/// f32).
+const FAST_BOUNDARY_TOLERANCE: f32 = 1e-5;
+
+/// Whether the poles are in the order the speed kernel's split blend reads
+/// them: first the modes decaying faster than
+/// [`FAST_MODE_DECAY_PER_S`](crate::kernel::FAST_MODE_DECAY_PER_S)
+/// (|z|² ≤ e^(−2·2000·dt)), in any order, then the others in increasing
+/// arg z (ties allowed).
+fn modes_in_kernel_order(poles_re: &[f32], poles_im: &[f32], dt_s: f64) -> bool {
+    let fast2 = crate::kernel::fast_modulus2(dt_s);
+    let (fast_hi, fast_lo) = (
+        fast2 * (1.0 + FAST_BOUNDARY_TOLERANCE),
+        fast2 * (1.0 - FAST_BOUNDARY_TOLERANCE),
+    );
+    let mut leading_fast = true;
+    let mut last_angle = f64::NEG_INFINITY;
+    for (&re, &im) in poles_re.iter().zip(poles_im) {
+        let r2 = re * re + im * im;
+        if leading_fast && r2 <= fast_hi {
+            continue;
+        }
+        leading_fast = false;
+        let angle = libm::atan2(f64::from(im), f64::from(re));
+        if r2 < fast_lo || angle < last_angle {
+            return false;
+        }
+        last_angle = angle;
+    }
+    true
+}
+
 /// Views and validates the tail sections: finite poles strictly inside the
-/// unit circle (a stable recursion), finite coefficients.
-fn tail_modes<'a>(bytes: &'a [u8], layout: &Layout, m: usize) -> Result<Modes<'a>, TableError> {
+/// unit circle (a stable recursion) in the kernel's order
+/// ([`modes_in_kernel_order`]), finite coefficients.
+fn tail_modes<'a>(
+    bytes: &'a [u8],
+    layout: &Layout,
+    m: usize,
+    dt_s: f64,
+) -> Result<Modes<'a>, TableError> {
     let view = |range: Range<usize>| -> Result<&'a [f32], TableError> {
         if range.is_empty() {
             // no modes: nothing to view (the range may sit on any 2-byte offset)
@@ -787,6 +826,13 @@ fn tail_modes<'a>(bytes: &'a [u8], layout: &Layout, m: usize) -> Result<Modes<'a
         return Err(TableError::OutOfRange {
             field: "poles",
             requirement: "every pole must be finite with |z| < 1",
+        });
+    }
+    if !modes_in_kernel_order(poles_re, poles_im, dt_s) {
+        return Err(TableError::OutOfRange {
+            field: "poles",
+            requirement: "the modes decaying faster than e^(-2000·dt) per step must come first, \
+                          then the others in increasing arg z",
         });
     }
     let coefficients = view(layout.coefficients.clone())?;
@@ -818,7 +864,8 @@ impl<'a> Table<'a> {
     /// CRC-32, the floating-point header fields, the phase step, the
     /// producer text, reserved and padding bytes, the load positions, every
     /// payload value (finite weights; finite, non-negative scales) and the
-    /// tail (finite poles with |z| < 1, finite coefficients). Never panics,
+    /// tail (finite poles with |z| < 1, the fast-decaying modes first and
+    /// then the others in increasing frequency, finite coefficients). Never panics,
     /// never allocates.
     ///
     /// ```
@@ -1008,7 +1055,7 @@ impl<'a> Table<'a> {
             layout.weights.end..layout.poles.start,
             "payload padding",
         )?;
-        let modes = tail_modes(bytes, &layout, m)?;
+        let modes = tail_modes(bytes, &layout, m, dt_s)?;
         all_zero(
             bytes,
             layout.coefficients.end..layout.crc_offset,
@@ -1423,6 +1470,71 @@ mod tests {
             assert!(t.row(3, 0, 0).is_none());
             assert!(t.row(0, 2, 0).is_none());
             assert!(t.row(0, 0, 2).is_none());
+        }
+    }
+
+    /// A version-2 table (dt = 1e-4 s, N = P = 1, H = 2) with these tail
+    /// poles in this order (the test encoder would sort them).
+    fn with_poles(poles: &[[f32; 2]]) -> AlignedBuf {
+        let spec = Spec {
+            l: 2,
+            modes: Some((poles.to_vec(), std::vec![1e-10; 2 * poles.len()])),
+            ..Spec::default()
+        };
+        let mut bytes = encode(&spec, &[1e-9, 1e-9]);
+        let layout = Layout::new(1, 1, 2, poles.len(), Storage::F32).unwrap();
+        let m = poles.len();
+        for (j, z) in poles.iter().enumerate() {
+            for (part, v) in z.iter().enumerate() {
+                let at = layout.poles.start + 4 * (part * m + j);
+                bytes[at..at + 4].copy_from_slice(&v.to_le_bytes());
+            }
+        }
+        crate::test_table::reseal(&mut bytes);
+        AlignedBuf::new(&bytes)
+    }
+
+    #[test]
+    fn tail_modes_out_of_the_kernels_order_are_refused() {
+        // dt = 1e-4 s: a mode is fast for |z| ≤ e^(−2000·dt) ≈ 0.819
+        let slow = |arg: f32| [0.95 * libm::cosf(arg), 0.95 * libm::sinf(arg)];
+        let fast = |arg: f32| [0.5 * libm::cosf(arg), 0.5 * libm::sinf(arg)];
+        let order = TableError::OutOfRange {
+            field: "poles",
+            requirement: "the modes decaying faster than e^(-2000·dt) per step must come first, \
+                          then the others in increasing arg z",
+        };
+        for good in [
+            &[fast(2.0), fast(0.1), slow(0.2), slow(0.2), slow(1.0)][..],
+            &[slow(0.0), slow(3.0)][..],
+            &[fast(3.0)][..],
+        ] {
+            let b = with_poles(good);
+            let t = Table::from_bytes(b.as_slice());
+            assert!(t.is_ok(), "{good:?}: {t:?}");
+        }
+        for bad in [
+            &[slow(0.2), fast(0.1)][..],
+            &[fast(0.1), slow(1.0), slow(0.2)][..],
+            &[slow(0.2), slow(1.0), fast(2.0)][..],
+        ] {
+            let b = with_poles(bad);
+            assert_eq!(
+                Table::from_bytes(b.as_slice()).err(),
+                Some(order),
+                "{bad:?}"
+            );
+        }
+        // On the boundary (the writer decides in f64, the kernel in f32) a
+        // mode may sit in either group.
+        let edge = libm::exp(-2000.0 * 1e-4) as f32;
+        let edge = |arg: f32| [edge * libm::cosf(arg), edge * libm::sinf(arg)];
+        for poles in [
+            [edge(0.3), slow(0.0), slow(0.5)],
+            [slow(0.0), edge(0.3), slow(0.5)],
+        ] {
+            let b = with_poles(&poles[..]);
+            assert!(Table::from_bytes(b.as_slice()).is_ok(), "{poles:?}");
         }
     }
 

@@ -172,19 +172,47 @@ pub fn encode(spec: &Spec, weights: &[f64]) -> Vec<u8> {
     if let Some((poles, coefficients)) = &spec.modes {
         assert_eq!(coefficients.len(), p * n * n * 2 * poles.len());
         pad_to(&mut b, 16);
+        // The modes in the order the reader requires (fast ones first, then
+        // increasing arg z), each row's coefficients permuted with them.
+        let order = kernel_order(poles, spec.dt_s);
         for part in 0..2 {
-            for z in poles {
-                b.extend_from_slice(&z[part].to_le_bytes());
+            for &j in &order {
+                b.extend_from_slice(&poles[j][part].to_le_bytes());
             }
         }
-        for c in coefficients {
-            b.extend_from_slice(&(*c as f32).to_le_bytes());
+        let m = poles.len();
+        for row in coefficients.chunks(2 * m) {
+            for half in 0..2 {
+                for &j in &order {
+                    b.extend_from_slice(&(row[half * m + j] as f32).to_le_bytes());
+                }
+            }
         }
     }
     pad_to(&mut b, 4);
     let crc = crc32fast::hash(&b);
     b.extend_from_slice(&crc.to_le_bytes());
     b
+}
+
+/// The indices of `poles` in the reader's order: those with
+/// |z|² ≤ e^(−2·2000·dt) first (in their given order), then the others by
+/// increasing arg z (stable).
+pub fn kernel_order(poles: &[[f32; 2]], dt_s: f64) -> Vec<usize> {
+    // the kernel's fast_modulus2, written out: this file is also a bench's module
+    let fast2 = libm::exp(-2.0 * 2000.0 * dt_s) as f32;
+    let slow = |z: &[f32; 2]| z[0] * z[0] + z[1] * z[1] > fast2;
+    let angle = |z: &[f32; 2]| libm::atan2(f64::from(z[1]), f64::from(z[0]));
+    let mut order: Vec<usize> = (0..poles.len()).collect();
+    order.sort_by(|&a, &b| {
+        let (za, zb) = (&poles[a], &poles[b]);
+        slow(za).cmp(&slow(zb)).then(if slow(za) && slow(zb) {
+            angle(za).total_cmp(&angle(zb))
+        } else {
+            core::cmp::Ordering::Equal
+        })
+    });
+    order
 }
 
 /// Recomputes the trailing CRC-32 after a deliberate edit.
