@@ -8,8 +8,10 @@
 //! | the table: scenario, build, modal tail, cost estimates, writer | [`table`] |
 //! | running a table on the host (kernel runs, envelopes) | [`run`] |
 //! | independent references: direct convolution, finite elements | [`verify`] |
+//! | files: opening tables ([`table::file`]), writing outputs whole ([`io`]) | [`io`] |
 
 pub mod green;
+pub mod io;
 pub mod model;
 pub mod receptance;
 pub mod run;

@@ -3,6 +3,7 @@
 pub mod build;
 pub mod cost;
 pub mod describe;
+pub mod file;
 pub mod scenario;
 pub mod set;
 pub mod tail;
