@@ -9,81 +9,19 @@
 //! umask.
 
 use crate::CliError;
+use railgreen_precompute::io::{self, Target, WriteError, same_file};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// What an output path is now.
-enum Target {
-    /// A regular file or nothing yet: write beside it and rename onto it (the
-    /// path with symbolic links resolved).
-    Replace(PathBuf),
-    /// A character device or a FIFO: write into it.
-    Stream,
+impl From<WriteError> for CliError {
+    fn from(e: WriteError) -> Self {
+        CliError::input(e.to_string())
+    }
 }
 
-#[cfg(unix)]
-fn is_stream(ft: &std::fs::FileType) -> bool {
-    use std::os::unix::fs::FileTypeExt;
-    ft.is_char_device() || ft.is_fifo()
-}
-
-#[cfg(not(unix))]
-fn is_stream(_: &std::fs::FileType) -> bool {
-    false
-}
-
+/// What an output path is now ([`io::target`]).
 fn target(path: &Path) -> Result<Target, CliError> {
-    let meta = match std::fs::metadata(path) {
-        Ok(m) => m,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            // Nothing there, or a dangling symbolic link: create the file it names.
-            let resolved = match std::fs::read_link(path) {
-                Ok(link) => match path.parent() {
-                    Some(dir) => dir.join(link),
-                    None => link,
-                },
-                Err(_) => path.to_path_buf(),
-            };
-            return Ok(Target::Replace(resolved));
-        }
-        Err(e) => return Err(CliError::io(path, e)),
-    };
-    let ft = meta.file_type();
-    if ft.is_file() {
-        let resolved = std::fs::canonicalize(path).map_err(|e| CliError::io(path, e))?;
-        Ok(Target::Replace(resolved))
-    } else if is_stream(&ft) {
-        Ok(Target::Stream)
-    } else if ft.is_dir() {
-        Err(CliError::input(format!(
-            "{}: is a directory, not an output file",
-            path.display()
-        )))
-    } else {
-        Err(CliError::input(format!(
-            "{}: is neither a regular file nor a character device or FIFO; refusing to write it",
-            path.display()
-        )))
-    }
-}
-
-/// Same file (device and inode on Unix, canonical path elsewhere), both existing.
-fn same_file(a: &Path, b: &Path) -> bool {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
-            return x.is_file() && x.dev() == y.dev() && x.ino() == y.ino();
-        }
-        false
-    }
-    #[cfg(not(unix))]
-    {
-        match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
-            (Ok(x), Ok(y)) => x == y,
-            _ => false,
-        }
-    }
+    Ok(io::target(path)?)
 }
 
 /// Check output paths before any work: each must be writable as an output
@@ -159,23 +97,10 @@ pub fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> Result<(), CliError
 }
 
 /// Write `bytes` to `path` atomically (temporary file in the same directory,
-/// then rename), or straight into a character device or FIFO.
+/// then rename), or straight into a character device or FIFO:
+/// [`io::write_output`].
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    if let Target::Stream = target(path)? {
-        let mut f = std::fs::OpenOptions::new()
-            .write(true)
-            .open(path)
-            .map_err(|e| CliError::io(path, e))?;
-        return f
-            .write_all(bytes)
-            .and_then(|_| f.flush())
-            .map_err(|e| CliError::io(path, e));
-    }
-    let mut tmp = temp_beside(path, ".tmp")?;
-    tmp.write_all(bytes)
-        .and_then(|_| tmp.as_file().sync_all())
-        .map_err(|e| CliError::io(path, e))?;
-    persist(tmp, path)
+    Ok(io::write_output(path, bytes, &[])?)
 }
 
 /// The outputs of one command in a folder, all or none: written into a

@@ -1,21 +1,34 @@
-//! Reading table files into 4-byte-aligned memory so the core reader can view them in place.
+//! Table and table-set files, opened by [`railgreen_precompute::table::file::open`]:
+//! refused unread above `--max-memory`, header first, read once into 4-byte-aligned memory, checked.
 
 use crate::CliError;
 use railgreen_core::Table;
-use railgreen_precompute::run::simulate::AlignedBytes;
+use railgreen_precompute::table::file::{self, FileError, TableBytes};
 use std::path::Path;
 
-/// A table file's bytes in a `u32`-aligned buffer.
+/// A table or table set file's bytes, validated, in a `u32`-aligned buffer.
 pub struct TableFile {
-    bytes: AlignedBytes,
+    bytes: TableBytes,
+}
+
+impl From<FileError> for CliError {
+    fn from(e: FileError) -> Self {
+        CliError::input(e.to_string())
+    }
+}
+
+/// The byte limit of this run (`--max-memory`) for one input file.
+fn max_bytes() -> u64 {
+    let max = crate::limits::get().max_bytes;
+    // `as` saturates: an unlimited run reads any file
+    max as u64
 }
 
 impl TableFile {
-    /// Read `path` whole.
+    /// Open and check `path` (a table or a table set, by its magic).
     pub fn read(path: &Path) -> Result<Self, CliError> {
-        let bytes = std::fs::read(path).map_err(|e| CliError::io(path, e))?;
         Ok(TableFile {
-            bytes: AlignedBytes::new(&bytes),
+            bytes: file::open(path, max_bytes())?,
         })
     }
 
@@ -26,13 +39,12 @@ impl TableFile {
 
     /// Whether the file is a table set (by its magic).
     pub fn is_set(&self) -> bool {
-        self.bytes()
-            .starts_with(&railgreen_core::table_set::SET_MAGIC)
+        self.bytes.is_set()
     }
 
-    /// The validated table, or an error that says what is wrong with the file.
+    /// The table, or an error that says what is wrong with the file.
     pub fn table(&self, path: &Path) -> Result<Table<'_>, CliError> {
-        Table::from_bytes(self.bytes()).map_err(|e| {
+        self.bytes.table().map_err(|e| {
             CliError::input(format!(
                 "{}: not a valid railgreen table: {e}",
                 path.display()
