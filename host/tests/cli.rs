@@ -1100,6 +1100,46 @@ fn batch_builds_every_table_as_precompute_would_and_indexes_them() {
 }
 
 #[test]
+fn a_batch_over_max_time_is_refused_before_any_build() {
+    let dir = tmp("batch_time");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let batch = dir.join("b.toml");
+    std::fs::write(
+        &batch,
+        format!("[defaults]\n{CHEAP}\n[sweep]\nspeeds = [20, 30, 40]\nloads = [[0.0]]\n"),
+    )
+    .unwrap();
+    let out = dir.join("tables");
+    let o = railgreen()
+        .args(["precompute", "--quiet", "--max-time", "1e-6", "--batch"])
+        .arg(&batch)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("this batch of 3 tables would need about"),
+        "{err}"
+    );
+    assert!(err.contains("--max-time"), "{err}");
+    // refused before the first build: nothing built, no folder made
+    assert!(!String::from_utf8_lossy(&o.stdout).contains(".rgt"));
+    assert!(!out.exists());
+    // within the limit it builds
+    let o = railgreen()
+        .args(["precompute", "--quiet", "--max-time", "600", "--batch"])
+        .arg(&batch)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
 fn a_bad_batch_names_the_scenario_and_leaves_the_folder_empty() {
     let dir = tmp("batch_bad");
     let _ = std::fs::remove_dir_all(&dir);
@@ -1592,6 +1632,40 @@ fn a_closed_or_full_stdout_is_not_a_panic() {
         err.starts_with("railgreen: error: standard output:"),
         "{err}"
     );
+}
+
+#[test]
+fn a_table_file_over_max_memory_is_refused_before_it_is_read() {
+    let table = tiny_table("over_limit.rgt");
+    let len = std::fs::metadata(&table).unwrap().len();
+    let o = railgreen()
+        .args(["--max-memory", "100", "inspect", "--table"])
+        .arg(&table)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("{len} bytes, more than the limit of 100 bytes")),
+        "{err}"
+    );
+    // A foreign file is refused by its header, a truncated table by its size.
+    let foreign = tmp("foreign.rgt");
+    std::fs::write(&foreign, vec![b'x'; 4096]).unwrap();
+    let short = tmp("short.rgt");
+    let bytes = std::fs::read(&table).unwrap();
+    std::fs::write(&short, &bytes[..bytes.len() / 2]).unwrap();
+    for (file, want) in [(&foreign, "magic is"), (&short, "truncated")] {
+        let o = railgreen()
+            .args(["inspect", "--table"])
+            .arg(file)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).to_lowercase();
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("not a valid railgreen table"), "{err}");
+        assert!(err.contains(want), "{want}: {err}");
+    }
 }
 
 #[test]

@@ -20,15 +20,19 @@
 //! loads = [0.0, 1.83, 7.2, 9.03]
 //! ```
 //!
-//! Every scenario is read and validated, and every output checked, before the
-//! first build; a failing build names its scenario and leaves nothing in
-//! `DIR` (the tables and `index.json` are moved in together at the end).
+//! Every scenario is read and validated, every output checked, and the whole
+//! batch's time and memory estimated against `--max-time` and `--max-memory`,
+//! before the first build; a failing build names its scenario and leaves
+//! nothing in `DIR` (the tables and `index.json` are moved in together at the
+//! end).
 
 use super::precompute::accuracy_warning;
 use crate::CliError;
 use crate::output::{Staged, check_outputs, write_json};
 use railgreen_precompute::Track;
-use railgreen_precompute::table::build::build_table_within;
+use railgreen_precompute::green::matrix::{load_distances, load_span_m};
+use railgreen_precompute::table::build::{MAX_MEMORY_S, build_table_within};
+use railgreen_precompute::table::cost::{self, Cost, Limits};
 use railgreen_precompute::table::scenario::Scenario;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -36,6 +40,14 @@ use toml::{Table, Value};
 
 /// Most scenarios one batch may hold (a sweep's product is counted).
 pub const MAX_SCENARIOS: usize = 10_000;
+
+/// The memory assumed, for the up-front estimate, of a scenario that
+/// chooses its own (s): a short one, so that the estimate errs low rather
+/// than refusing a batch that fits.
+const AUTOMATIC_MEMORY_ESTIMATE_S: f64 = 0.1;
+
+/// Phases assumed for the estimate when a scenario chooses its own.
+const AUTOMATIC_PHASES_ESTIMATE: usize = 32;
 
 /// One scenario of a batch, ready to build.
 struct Job {
@@ -103,6 +115,7 @@ pub fn run(batch: &Path, track: &str, out_dir: &Path, quiet: bool) -> Result<(),
     for name in &names {
         check_outputs(&[("--out", &out_dir.join(name))], &inputs)?;
     }
+    check_batch(&jobs, &crate::limits::get())?;
     let staged = Staged::new(out_dir, &names)?;
     let bar = (!quiet && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
         let b = indicatif::ProgressBar::new(jobs.len() as u64);
@@ -184,6 +197,49 @@ pub fn run(batch: &Path, track: &str, out_dir: &Path, quiet: bool) -> Result<(),
         out_dir.display(),
         jobs.len()
     );
+    Ok(())
+}
+
+/// The estimated cost of building `job`: its memory probes, then its
+/// Green's matrices at its memory (or [`AUTOMATIC_MEMORY_ESTIMATE_S`]).
+fn estimate(job: &Job) -> Result<Cost, CliError> {
+    let s = &job.scenario;
+    let dt = s.dt_s()?;
+    let receivers = 2.0 * load_distances(&s.load_positions_m).len() as f64;
+    let observe_s = MAX_MEMORY_S.max(2.0 * s.memory_s.unwrap_or(0.0));
+    let probes = cost::memory_probes(observe_s, dt, receivers);
+    let memory_s = s.memory_s.unwrap_or(AUTOMATIC_MEMORY_ESTIMATE_S);
+    let matrices = cost::green_matrices(
+        s.load_positions_m.len(),
+        load_span_m(&s.load_positions_m),
+        s.speed_m_per_s,
+        dt,
+        (memory_s / dt).ceil().max(2.0),
+        s.phases.unwrap_or(AUTOMATIC_PHASES_ESTIMATE) as f64,
+        job.track.support.d,
+        s.points_per_bay,
+    );
+    Ok(probes.then(matrices))
+}
+
+/// Refuses the batch before any work if its builds, one after the other,
+/// would take longer than `limits.max_seconds` (the sum of their
+/// estimates). Memory is each build's own: checked by the build, before
+/// each of its stages.
+fn check_batch(jobs: &[Job], limits: &Limits) -> Result<(), CliError> {
+    let mut total = Cost::default();
+    for job in jobs {
+        total = total.then(estimate(job).map_err(|e| named(&job.name, e))?);
+    }
+    let time_only = Limits {
+        max_bytes: f64::INFINITY,
+        ..*limits
+    };
+    time_only.check(
+        &format!("this batch of {} tables", jobs.len()),
+        total,
+        "split it into smaller batches, or raise --max-time",
+    )?;
     Ok(())
 }
 
