@@ -17,6 +17,7 @@ Rust library's message, or an OSError for files.
 from ._railgreen import (
     PRESETS,
     ConfigError,
+    InternalError,
     Kernel,
     KernelError,
     Params,
@@ -37,6 +38,7 @@ from .sweep import fleet, sweep
 __all__ = [
     "PRESETS",
     "ConfigError",
+    "InternalError",
     "Kernel",
     "KernelError",
     "Params",

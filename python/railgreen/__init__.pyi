@@ -3,6 +3,7 @@ from typing import Any, Callable, Iterable, Mapping, Optional, Sequence, Union
 from ._railgreen import (
     PRESETS as PRESETS,
     ConfigError as ConfigError,
+    InternalError as InternalError,
     Kernel as Kernel,
     KernelError as KernelError,
     Params as Params,

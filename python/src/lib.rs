@@ -19,9 +19,9 @@ use railgreen_core::{HeapState, Storage};
 use railgreen_precompute::model::track::{ConfigError as TrackConfigError, PRESETS};
 use railgreen_precompute::model::track_info::{TrackInfo, decay_rates};
 use railgreen_precompute::receptance::{Method, solver, sweep};
-use railgreen_precompute::run::simulate::AlignedBytes;
 use railgreen_precompute::table::build::build_table;
 use railgreen_precompute::table::describe::table_json;
+use railgreen_precompute::table::file::{FileError, TableBytes};
 use railgreen_precompute::table::scenario::{Scenario, TailKind};
 
 create_exception!(
@@ -54,6 +54,58 @@ create_exception!(
     RailgreenError,
     "The full solver failed at a frequency, or a table build failed."
 );
+create_exception!(
+    railgreen,
+    InternalError,
+    RailgreenError,
+    "A broken invariant of railgreen itself, not the input's fault (please report it)."
+);
+
+/// A solver failure as its exception: `InternalError` for the solver's own
+/// fault, `SolveError` for the input's.
+fn solve_error(e: railgreen_precompute::receptance::SolveError) -> PyErr {
+    if e.is_internal() {
+        InternalError::new_err(e.to_string())
+    } else {
+        SolveError::new_err(e.to_string())
+    }
+}
+
+/// A table build failure as its exception: bad parameters are a
+/// `ConfigError`, solver failures as [`solve_error`], a table over the
+/// limits a `SolveError`, anything else (encoding, tail fit) an `InternalError`.
+fn build_error(e: railgreen_precompute::table::build::BuildError) -> PyErr {
+    use railgreen_precompute::table::build::BuildError;
+    match e {
+        BuildError::Config(e) => config_error(e),
+        BuildError::Solve(e) => solve_error(e),
+        BuildError::TooLarge(e) => SolveError::new_err(e.to_string()),
+        e => InternalError::new_err(e.to_string()),
+    }
+}
+
+/// A table file that could not be opened: `OSError` for the file system,
+/// `TableError` for the bytes (or a file over the byte limit).
+/// The reader's own message, after the path when the bytes came from a file.
+fn file_error(e: FileError) -> PyErr {
+    match e {
+        FileError::Io { path, source } => {
+            PyOSError::new_err(format!("{}: cannot read: {source}", path.display()))
+        }
+        FileError::Table { path, error } => TableError::new_err(named(&path, error)),
+        FileError::Set { path, error } => TableError::new_err(named(&path, error)),
+        e @ FileError::TooLarge { .. } => TableError::new_err(e.to_string()),
+    }
+}
+
+/// `path: error`, or the error alone for bytes given in memory.
+fn named(path: &std::path::Path, error: impl std::fmt::Display) -> String {
+    if path.as_os_str() == railgreen_precompute::table::file::IN_MEMORY {
+        error.to_string()
+    } else {
+        format!("{}: {error}", path.display())
+    }
+}
 
 fn config_error(e: impl std::fmt::Display) -> PyErr {
     ConfigError::new_err(e.to_string())
@@ -311,7 +363,7 @@ fn receptance<'py>(
                 &xs,
             )
         })
-        .map_err(|e| SolveError::new_err(e.to_string()))?;
+        .map_err(solve_error)?;
     let (nd, nf) = (xs.len(), frequencies_hz.len());
     let mut out = Array2::<Complex64>::zeros((nd, nf));
     for (f, row) in g.iter().enumerate() {
@@ -328,9 +380,7 @@ fn receptance<'py>(
 #[pyfunction]
 fn track_info(py: Python<'_>, track: &Track) -> PyResult<Py<PyAny>> {
     let t = track.inner.clone();
-    let info = py
-        .detach(|| TrackInfo::compute(&t))
-        .map_err(|e| SolveError::new_err(e.to_string()))?;
+    let info = py.detach(|| TrackInfo::compute(&t)).map_err(solve_error)?;
     to_py(py, &serde_json::to_value(&info).unwrap_or_default())
 }
 
@@ -352,7 +402,7 @@ fn decay_rate<'py>(
     let t = track.inner.clone();
     let bands = py
         .detach(|| decay_rates(&t, lines_per_band))
-        .map_err(|e| SolveError::new_err(e.to_string()))?;
+        .map_err(solve_error)?;
     let centre: Vec<f64> = bands.iter().map(|b| b.centre_hz).collect();
     let rate: Vec<f64> = bands.iter().map(|b| b.decay_rate_db_per_m).collect();
     Ok((centre.into_pyarray(py), rate.into_pyarray(py)))
@@ -361,88 +411,93 @@ fn decay_rate<'py>(
 /// A Green's-matrix table: the bytes `railgreen precompute` writes, checked.
 #[pyclass(module = "railgreen", frozen)]
 struct Table {
-    // `view` reads `aligned`'s heap buffer, which this struct keeps alive and never changes.
-    view: railgreen_core::Table<'static>,
-    aligned: Arc<AlignedBytes>,
-    py_bytes: Py<PyBytes>,
+    /// The validated, aligned bytes; every use views them again (no copy).
+    bytes: Arc<TableBytes>,
+    /// The same bytes as a Python object, made on first use (`to_bytes`,
+    /// the zero-copy `weights` view).
+    py_bytes: std::sync::OnceLock<Py<PyBytes>>,
     report: Option<serde_json::Value>,
 }
 
 impl Table {
-    fn from_vec(py: Python<'_>, bytes: &[u8], report: Option<serde_json::Value>) -> PyResult<Self> {
-        let aligned = Arc::new(AlignedBytes::new(bytes));
-        let view = aligned
-            .table()
-            .map_err(|e| TableError::new_err(e.to_string()))?;
-        // SAFETY: `view` borrows the heap buffer of `aligned` (an Arc kept in
-        // the same struct, never mutated or moved); it never outlives it.
-        let view: railgreen_core::Table<'static> = unsafe { std::mem::transmute(view) };
+    fn from_vec(bytes: &[u8], report: Option<serde_json::Value>) -> PyResult<Self> {
+        Table::of(TableBytes::from_bytes(bytes).map_err(file_error)?, report)
+    }
+
+    /// A Table on validated bytes: one table, not a table set.
+    fn of(bytes: TableBytes, report: Option<serde_json::Value>) -> PyResult<Self> {
+        if bytes.is_set() {
+            return Err(TableError::new_err(
+                "a table set, not one table (railgreen.Table holds a single table)",
+            ));
+        }
         Ok(Table {
-            view,
-            aligned,
-            py_bytes: PyBytes::new(py, bytes).unbind(),
+            bytes: Arc::new(bytes),
+            py_bytes: std::sync::OnceLock::new(),
             report,
         })
     }
 
-    /// The parsed table (checked once, when the Table was made).
-    fn table(&self) -> railgreen_core::Table<'_> {
-        self.view
+    /// The parsed table (checked when the Table was made; viewed again here).
+    fn table(&self) -> PyResult<railgreen_core::Table<'_>> {
+        view(&self.bytes)
     }
+
+    fn py_bytes<'py>(&self, py: Python<'py>) -> &Bound<'py, PyBytes> {
+        self.py_bytes
+            .get_or_init(|| PyBytes::new(py, self.bytes.bytes()).unbind())
+            .bind(py)
+    }
+}
+
+/// The table in `bytes` (validated when they were made, so this only fails
+/// if that invariant is broken).
+fn view(bytes: &TableBytes) -> PyResult<railgreen_core::Table<'_>> {
+    bytes
+        .table()
+        .map_err(|e| InternalError::new_err(format!("a checked table no longer reads: {e}")))
 }
 
 #[pymethods]
 impl Table {
-    /// Reads and checks a table file (magic, version, sizes, CRC-32).
+    /// Reads and checks a table file (magic, version, sizes, CRC-32, the
+    /// tail's mode order), as the command line does: a file longer than
+    /// `max_bytes` (default: no limit) is refused unread, the header is
+    /// checked before the rest is read.
     #[staticmethod]
-    fn open(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
-        let bytes = std::fs::read(&path)
-            .map_err(|e| PyOSError::new_err(format!("{}: cannot read: {e}", path.display())))?;
-        Table::from_vec(py, &bytes, None)
+    #[pyo3(signature = (path, max_bytes=None))]
+    fn open(py: Python<'_>, path: PathBuf, max_bytes: Option<u64>) -> PyResult<Self> {
+        let max = max_bytes.unwrap_or(u64::MAX);
+        let bytes = py
+            .detach(|| railgreen_precompute::table::file::open(&path, max))
+            .map_err(file_error)?;
+        Table::of(bytes, None)
             .map_err(|e| TableError::new_err(format!("{}: {}", path.display(), e.value(py))))
     }
 
     /// Checks table bytes (e.g. read elsewhere) and wraps them.
     #[staticmethod]
-    fn from_bytes(py: Python<'_>, data: &[u8]) -> PyResult<Self> {
-        Table::from_vec(py, data, None)
+    fn from_bytes(data: &[u8]) -> PyResult<Self> {
+        Table::from_vec(data, None)
     }
 
     /// Writes the table to `path` atomically (a temporary file in the same
-    /// folder, renamed onto `path`; a folder is refused).
+    /// folder, written, synced and renamed onto `path`); a folder, a device
+    /// or a FIFO is refused.
     fn save(&self, path: PathBuf) -> PyResult<()> {
-        if path.is_dir() {
-            return Err(PyOSError::new_err(format!(
-                "{}: is a directory",
-                path.display()
-            )));
-        }
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-        let written =
-            std::fs::write(&tmp, self.aligned.bytes()).and_then(|_| std::fs::rename(&tmp, &path));
-        written.map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            PyOSError::new_err(format!("{}: cannot write: {e}", path.display()))
-        })
+        railgreen_precompute::io::write_atomic(&path, self.bytes.bytes(), &[])
+            .map_err(|e| PyOSError::new_err(e.to_string()))
     }
 
     /// The table file's bytes.
     fn to_bytes(&self, py: Python<'_>) -> Py<PyBytes> {
-        self.py_bytes.clone_ref(py)
+        self.py_bytes(py).clone().unbind()
     }
 
     /// Every header field and the tail's modes (what `railgreen inspect` prints), as a dict.
     #[getter]
     fn header(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
-        to_py(py, &table_json(&self.table(), self.aligned.bytes().len()))
+        to_py(py, &table_json(&self.table()?, self.bytes.bytes().len()))
     }
 
     /// The build's report (memory, modes, each error term, build time) when
@@ -457,44 +512,44 @@ impl Table {
 
     /// The estimated relative RMS error stored in the table.
     #[getter]
-    fn estimated_error(&self) -> f64 {
-        self.table().header().estimated_error
+    fn estimated_error(&self) -> PyResult<f64> {
+        Ok(self.table()?.header().estimated_error)
     }
 
     /// Number of loads N.
     #[getter]
-    fn n_loads(&self) -> usize {
-        self.table().n_loads()
+    fn n_loads(&self) -> PyResult<usize> {
+        Ok(self.table()?.n_loads())
     }
 
     /// Full-rate lags H (the head).
     #[getter]
-    fn n_lags(&self) -> usize {
-        self.table().n_lags()
+    fn n_lags(&self) -> PyResult<usize> {
+        Ok(self.table()?.n_lags())
     }
 
     /// Stored phases P per sleeper bay.
     #[getter]
-    fn n_phases(&self) -> usize {
-        self.table().n_phases()
+    fn n_phases(&self) -> PyResult<usize> {
+        Ok(self.table()?.n_phases())
     }
 
     /// Tail modes M (0: full rate only).
     #[getter]
-    fn n_modes(&self) -> usize {
-        self.table().n_modes()
+    fn n_modes(&self) -> PyResult<usize> {
+        Ok(self.table()?.n_modes())
     }
 
     /// Time step, s.
     #[getter]
-    fn dt_s(&self) -> f64 {
-        self.table().dt_s()
+    fn dt_s(&self) -> PyResult<f64> {
+        Ok(self.table()?.dt_s())
     }
 
     /// Train speed, m/s.
     #[getter]
-    fn speed_m_per_s(&self) -> f64 {
-        self.table().speed_m_per_s()
+    fn speed_m_per_s(&self) -> PyResult<f64> {
+        Ok(self.table()?.speed_m_per_s())
     }
 
     /// The head weights W[p, k, i, l] (m/N): phase p, receiver load k,
@@ -502,17 +557,17 @@ impl Table {
     /// view of the table's bytes (no copy); for an i16 table the dequantised
     /// weights (a copy).
     fn weights<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let t = self.table();
+        let t = self.table()?;
         let shape = (t.n_phases(), t.n_loads(), t.n_loads(), t.n_lags());
         match t.payload() {
             railgreen_core::Payload::F32(w) => {
-                let offset = w.as_ptr() as usize - self.aligned.bytes().as_ptr() as usize;
+                let offset = w.as_ptr() as usize - self.bytes.bytes().as_ptr() as usize;
                 let np = py.import("numpy")?;
                 let kwargs = PyDict::new(py);
                 kwargs.set_item("dtype", "<f4")?;
                 kwargs.set_item("count", w.len())?;
                 kwargs.set_item("offset", offset)?;
-                np.call_method("frombuffer", (self.py_bytes.bind(py),), Some(&kwargs))?
+                np.call_method("frombuffer", (self.py_bytes(py),), Some(&kwargs))?
                     .call_method1("reshape", (shape,))
             }
             railgreen_core::Payload::I16 { scales, values } => {
@@ -530,12 +585,12 @@ impl Table {
     }
 
     fn __len__(&self) -> usize {
-        self.aligned.bytes().len()
+        self.bytes.bytes().len()
     }
 
-    fn __repr__(&self) -> String {
-        let t = self.table();
-        format!(
+    fn __repr__(&self) -> PyResult<String> {
+        let t = self.table()?;
+        Ok(format!(
             "Table(n_loads={}, n_phases={}, n_lags={}, n_modes={}, dt_s={:e}, speed_m_per_s={}, storage={}, bytes={}, estimated_error={:.3e})",
             t.n_loads(),
             t.n_phases(),
@@ -547,9 +602,9 @@ impl Table {
                 Storage::F32 => "f32",
                 Storage::I16 => "i16",
             },
-            self.aligned.bytes().len(),
+            self.bytes.bytes().len(),
             t.header().estimated_error
-        )
+        ))
     }
 }
 
@@ -641,9 +696,9 @@ fn precompute(
     {
         return Err(e);
     }
-    let (bytes, report) = built.map_err(|e| SolveError::new_err(e.to_string()))?;
+    let (bytes, report) = built.map_err(build_error)?;
     let report = serde_json::to_value(&report).ok();
-    Table::from_vec(py, &bytes, report)
+    Table::from_vec(&bytes, report)
 }
 
 /// The table kernel: one state (ring buffer, tail) on a table; several
@@ -652,9 +707,10 @@ fn precompute(
 #[pyclass(module = "railgreen")]
 struct Kernel {
     table: Py<Table>,
-    // reads `bytes`' heap buffer (the Table's, shared), kept alive by this struct
-    config: railgreen_core::Kernel<'static>,
-    bytes: Arc<AlignedBytes>,
+    /// The Table's bytes (shared); each call views them and makes its
+    /// kernel on that view.
+    bytes: Arc<TableBytes>,
+    n_loads: usize,
     state: HeapState,
 }
 
@@ -664,7 +720,7 @@ fn kernel_error(e: railgreen_core::KernelError) -> PyErr {
 
 impl Kernel {
     fn loads_f32(&self, loads: &[f64]) -> PyResult<Vec<f32>> {
-        let n = self.config.n_loads();
+        let n = self.n_loads;
         if loads.len() != n {
             return Err(KernelError::new_err(format!(
                 "{} loads given, the table has {n}",
@@ -679,17 +735,17 @@ impl Kernel {
 impl Kernel {
     /// A kernel state on `table`: the unloaded track at phase 0, step 0.
     #[new]
-    fn new(py: Python<'_>, table: Py<Table>) -> Self {
-        let t = table.bind(py).get();
-        // a Kernel<'static> on the Table's view; `bytes` keeps its buffer alive here too
-        let (config, bytes) = (railgreen_core::Kernel::new(&t.view), Arc::clone(&t.aligned));
-        let state = HeapState::new(&config);
-        Kernel {
+    fn new(py: Python<'_>, table: Py<Table>) -> PyResult<Self> {
+        let bytes = Arc::clone(&table.bind(py).get().bytes);
+        let t = view(&bytes)?;
+        let config = railgreen_core::Kernel::new(&t);
+        let (n_loads, state) = (config.n_loads(), HeapState::new(&config));
+        Ok(Kernel {
             table,
-            config,
             bytes,
+            n_loads,
             state,
-        }
+        })
     }
 
     /// One step: the rail displacement under each load (m) for this step's
@@ -701,9 +757,10 @@ impl Kernel {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let p = self.loads_f32(loads_n.as_slice()?)?;
         let mut w = vec![0f32; p.len()];
-        let mut view = self.state.view();
-        self.config
-            .step(&mut view, &p, &mut w)
+        let t = view(&self.bytes)?;
+        let mut state = self.state.view();
+        railgreen_core::Kernel::new(&t)
+            .step(&mut state, &p, &mut w)
             .map_err(kernel_error)?;
         Ok(w.iter()
             .map(|&x| f64::from(x))
@@ -722,14 +779,15 @@ impl Kernel {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let a = loads_n.as_array();
         let (steps, n) = a.dim();
-        if n != self.config.n_loads() {
+        if n != self.n_loads {
             return Err(KernelError::new_err(format!(
                 "loads have {n} columns, the table has {} loads",
-                self.config.n_loads()
+                self.n_loads
             )));
         }
         let p: Vec<f32> = a.iter().map(|&x| x as f32).collect();
-        let config = &self.config;
+        let t = view(&self.bytes)?;
+        let config = &railgreen_core::Kernel::new(&t);
         let state = &mut self.state;
         let result = py.detach(|| {
             let mut out = vec![0f32; steps * n];
@@ -755,16 +813,22 @@ impl Kernel {
     /// Pushes the loads (N) without computing the displacement.
     fn push(&mut self, loads_n: PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<()> {
         let p = self.loads_f32(loads_n.as_slice()?)?;
-        let mut view = self.state.view();
-        self.config.push(&mut view, &p).map_err(kernel_error)
+        let t = view(&self.bytes)?;
+        let mut state = self.state.view();
+        railgreen_core::Kernel::new(&t)
+            .push(&mut state, &p)
+            .map_err(kernel_error)
     }
 
     /// Fills the history with constant loads (N), as if acting forever (the
     /// static wheel loads); phase and step count are kept.
     fn prefill(&mut self, loads_n: PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<()> {
         let p = self.loads_f32(loads_n.as_slice()?)?;
-        let mut view = self.state.view();
-        self.config.prefill(&mut view, &p).map_err(kernel_error)
+        let t = view(&self.bytes)?;
+        let mut state = self.state.view();
+        railgreen_core::Kernel::new(&t)
+            .prefill(&mut state, &p)
+            .map_err(kernel_error)
     }
 
     /// Back to the unloaded track at phase 0 and step 0.
@@ -784,15 +848,16 @@ impl Kernel {
         self.table.clone_ref(py)
     }
 
-    fn __repr__(&mut self) -> String {
-        format!(
+    fn __repr__(&mut self) -> PyResult<String> {
+        let t = view(&self.bytes)?;
+        Ok(format!(
             "Kernel(n_loads={}, n_lags={}, n_modes={}, steps={}, table_bytes={})",
-            self.config.n_loads(),
-            self.config.n_lags(),
-            self.config.n_modes(),
-            self.steps(),
+            t.n_loads(),
+            t.n_lags(),
+            t.n_modes(),
+            self.state.view().cursor().steps(),
             self.bytes.bytes().len()
-        )
+        ))
     }
 }
 
@@ -865,7 +930,7 @@ fn interact(
     wheels: Option<Vec<HashMap<String, f64>>>,
 ) -> PyResult<Py<PyAny>> {
     use railgreen_precompute::run::interact::{prepare_roughness, run_coupled};
-    let t = table.table();
+    let t = table.table()?;
     let n = t.n_loads();
     if steps < 2 {
         return Err(config_error("steps: must be >= 2"));
@@ -934,7 +999,7 @@ fn estimate<'py>(
     suspension_force_n: Option<PyArrayLike2<'py, f64, AllowTypeChange>>,
 ) -> PyResult<Py<PyAny>> {
     use railgreen_precompute::run::estimate::run_estimator;
-    let t = table.table();
+    let t = table.table()?;
     let n = t.n_loads();
     let wheels = wheels_of(wheels, n)?;
     if !(highpass_wavelength_m.is_finite() && highpass_wavelength_m > 0.0) {
@@ -985,6 +1050,7 @@ fn _railgreen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("TableError", py.get_type::<TableError>())?;
     m.add("KernelError", py.get_type::<KernelError>())?;
     m.add("SolveError", py.get_type::<SolveError>())?;
+    m.add("InternalError", py.get_type::<InternalError>())?;
     m.add("PRESETS", PRESETS.to_vec())?;
     Ok(())
 }

@@ -148,6 +148,37 @@ def test_table_header_weights_and_round_trip(tiny, tmp_path):
     np.testing.assert_array_equal(back.weights(), w)
 
 
+def test_table_files_open_as_the_cli_opens_them(tiny, tmp_path):
+    path = tmp_path / "t.rgt"
+    tiny.save(path)
+    assert railgreen.Table.open(path).to_bytes() == tiny.to_bytes()
+    # over the byte limit: refused before reading
+    with pytest.raises(railgreen.TableError, match="more than the limit of 100 bytes"):
+        railgreen.Table.open(path, max_bytes=100)
+    # a large foreign file is refused by its header
+    foreign = tmp_path / "foreign.bin"
+    with open(foreign, "wb") as f:
+        f.write(b"not a table")
+        f.truncate(1 << 30)
+    with pytest.raises(railgreen.TableError, match="not a railgreen table"):
+        railgreen.Table.open(foreign)
+    # a kernel keeps working after its Table is gone (it shares the bytes)
+    k = railgreen.Kernel(railgreen.Table.open(path))
+    w = k.run(np.full((10, 2), 1e3))
+    assert np.isfinite(w).all()
+    assert issubclass(railgreen.InternalError, railgreen.RailgreenError)
+
+
+def test_save_replaces_files_only(tiny, tmp_path):
+    path = tmp_path / "t.rgt"
+    path.write_bytes(b"old")
+    tiny.save(path)
+    assert path.read_bytes() == tiny.to_bytes()
+    with pytest.raises(OSError, match="not a regular file"):
+        tiny.save("/dev/null")
+    assert sorted(os.listdir(tmp_path)) == ["t.rgt"]
+
+
 def test_bad_tables_are_table_errors_with_the_reader_message(tiny, tmp_path):
     data = bytearray(tiny.to_bytes())
     data[200] ^= 1

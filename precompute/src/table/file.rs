@@ -13,6 +13,9 @@ use railgreen_core::{Table, TableError, TableSet, TableSetError};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
+/// The path errors name for bytes given in memory ([`TableBytes::from_bytes`]).
+pub const IN_MEMORY: &str = "<bytes>";
+
 /// Whether a file holds one table or a table set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TableKind {
@@ -79,7 +82,7 @@ impl TableBytes {
     /// Validates `bytes` (a table or a table set, by its magic), copying
     /// them once into aligned memory.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, FileError> {
-        Self::from_bytes_named(bytes, Path::new("<bytes>"))
+        Self::from_bytes_named(bytes, Path::new(IN_MEMORY))
     }
 
     fn from_bytes_named(bytes: &[u8], path: &Path) -> Result<Self, FileError> {
