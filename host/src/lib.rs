@@ -143,6 +143,7 @@ pub fn main() -> ExitCode {
         }
     };
     limits::set(cli.max_memory, cli.max_time);
+    output::install_signal_cleanup();
     match commands::run(&cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -1099,6 +1099,120 @@ fn batch_builds_every_table_as_precompute_would_and_indexes_them() {
     assert_eq!(tables[1]["speed_m_per_s"], serde_json::json!(40.0));
 }
 
+/// The names in `dir` of railgreen's temporary files and work folders.
+fn leftovers(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .map(|d| {
+            d.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(".railgreen-"))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+#[test]
+fn sigint_or_sigterm_during_demo_leaves_no_work_folder() {
+    for (signal, code) in [("TERM", 143), ("INT", 130)] {
+        let root = tmp(&format!("demo_{signal}"));
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(&root).unwrap();
+        let out = root.join("demo");
+        let mut child = railgreen()
+            .args(["demo", "--quick", "--quiet", "--out"])
+            .arg(&out)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Wait until the work folder exists (the demo is under way).
+        let t0 = std::time::Instant::now();
+        while leftovers(&out).is_empty() {
+            assert!(t0.elapsed().as_secs() < 60, "no work folder appeared");
+            assert!(child.try_wait().unwrap().is_none(), "the demo ended first");
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        let st = Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(st.success());
+        let o = child.wait_with_output().unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(code),
+            "{signal}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert_eq!(leftovers(&out), Vec::<String>::new(), "{signal}");
+        // the folder the demo made is gone with its work folder
+        assert!(!out.exists(), "{signal}");
+    }
+}
+
+#[test]
+fn stale_work_folders_of_ended_runs_are_removed_by_the_next() {
+    let dir = tmp("stale");
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.join("tables");
+    std::fs::create_dir_all(&out).unwrap();
+    // as an interrupted run leaves it: a pid above any pid_max, partial files
+    let stale = out.join(".railgreen-4199999-Ab12Cd");
+    std::fs::create_dir(&stale).unwrap();
+    std::fs::write(stale.join("x.rgt"), b"partial").unwrap();
+    let batch = dir.join("b.toml");
+    std::fs::write(
+        &batch,
+        format!("[[scenario]]\nname = \"a\"\nspeed = 20.0\nloads = [0.0]\n{CHEAP}"),
+    )
+    .unwrap();
+    let o = railgreen()
+        .args(["precompute", "--quiet", "--batch"])
+        .arg(&batch)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(leftovers(&out), Vec::<String>::new());
+    assert!(out.join("a.rgt").exists());
+}
+
+#[test]
+fn a_failed_batch_leaves_no_out_folder_it_made() {
+    let dir = tmp("batch_fail_folder");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let batch = dir.join("b.toml");
+    // the second scenario fails in its build, after the first was built
+    std::fs::write(
+        &batch,
+        format!(
+            "[[scenario]]\nname = \"ok\"\nspeed = 20.0\nloads = [0.0]\n{CHEAP}\n\
+             [[scenario]]\nname = \"big\"\nspeed = 20.0\nloads = [0.0]\n{}",
+            CHEAP
+                .replace("memory = 0.002", "memory = 1.0")
+                .replace("samples_per_period = 4.0", "samples_per_period = 64.0")
+        ),
+    )
+    .unwrap();
+    let out = dir.join("new/tables");
+    let o = railgreen()
+        .args(["precompute", "--quiet", "--max-memory", "300M", "--batch"])
+        .arg(&batch)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(!dir.join("new").exists());
+}
+
 #[test]
 fn a_batch_over_max_time_is_refused_before_any_build() {
     let dir = tmp("batch_time");
