@@ -175,7 +175,7 @@ pub fn encode(spec: &Spec, weights: &[f64]) -> Vec<u8> {
         // The modes in the order the reader requires (fast ones first, then
         // increasing arg z), each row's coefficients permuted with them.
         let order = kernel_order(poles, spec.dt_s);
-        for part in 0..2 {
+        for part in [0, 1] {
             for &j in &order {
                 b.extend_from_slice(&poles[j][part].to_le_bytes());
             }

@@ -185,7 +185,7 @@ pub fn install_signal_cleanup() {
 /// processes and has no entry for it).
 fn alive(pid: u32) -> bool {
     let proc = Path::new("/proc");
-    !(proc.join("self").exists() && !proc.join(pid.to_string()).exists())
+    !proc.join("self").exists() || proc.join(pid.to_string()).exists()
 }
 
 /// Remove from `dir` the temporary files and work folders of earlier
