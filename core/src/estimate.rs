@@ -195,9 +195,10 @@ pub struct EstimateStep<const N: usize> {
     pub in_contact: [bool; N],
 }
 
-/// The onboard estimator of N wheels on a table (module docs): the kernel and
-/// the wheels (configuration) with the filter states, running on a kernel
-/// state the caller owns and lends as a [`StateView`].
+/// The onboard estimator of N wheels on a [`Convolution`] (module docs): a
+/// table's kernel, or a table set's along a speed profile, and the wheels
+/// (configuration) with the filter states, running on a convolution state
+/// the caller owns and lends as a size-erased view.
 ///
 /// ```
 /// use railgreen_core::estimate::{Estimator, EstimatorConfig};

@@ -58,8 +58,7 @@ pub use dot::row_pair_dot;
 #[cfg(feature = "std")]
 pub use state::HeapState;
 pub use state::{Cursor, State, StateView};
-pub use tail::FAST_MODE_DECAY_PER_S;
-pub(crate) use tail::{fast_modulus2, split_angle};
+pub(crate) use tail::split_angle;
 
 use crate::convolution::Convolution;
 use crate::error::KernelError;

@@ -5,6 +5,7 @@ use core::ops::Range;
 
 use super::dot::*;
 use super::{Kernel, Parts};
+use crate::table::fast_modulus2;
 
 /// One step of a tail recursion s ← z·s + x (x real, the sample leaving
 /// the head): `(Re s, Im s)` after the step.
@@ -197,7 +198,7 @@ impl Kernel<'_> {
     /// count the speed kernel takes, for reports that estimate its error.
     ///
     /// [`SpeedBlend::Interpolated`]: crate::SpeedBlend::Interpolated
-    /// [`FAST_MODE_DECAY_PER_S`]: crate::kernel::FAST_MODE_DECAY_PER_S
+    /// [`FAST_MODE_DECAY_PER_S`]: crate::table::FAST_MODE_DECAY_PER_S
     ///
     /// ```
     /// # #[repr(C, align(4))]
@@ -248,18 +249,6 @@ impl Kernel<'_> {
     }
 }
 
-/// Tail modes decaying faster than this (1/s: gone within about a
-/// millisecond) are blended by [`SpeedBlend::Interpolated`](crate::SpeedBlend::Interpolated) whatever their
-/// frequency: they shape the first lags after the head, and a fit may build
-/// that shape from terms of any frequency that cancel each other (a
-/// 17 kHz and a 0 Hz one of 0.19 of the response each), which only stay
-/// cancelled if blended together.
-///
-/// ```
-/// assert_eq!(railgreen_core::kernel::FAST_MODE_DECAY_PER_S, 2000.0);
-/// ```
-pub const FAST_MODE_DECAY_PER_S: f64 = 2000.0;
-
 /// The pole angle θ = 2π·f·dt of a split at `frequency_hz` (0 ≤ f ≤ the
 /// Nyquist frequency) as `(cos θ, sin θ)`.
 pub(crate) fn split_angle(frequency_hz: f32, dt_s: f32) -> (f32, f32) {
@@ -267,9 +256,4 @@ pub(crate) fn split_angle(frequency_hz: f32, dt_s: f32) -> (f32, f32) {
     // θ ≤ π; at the Nyquist frequency f32 rounding may put sin θ below 0
     let sin = libm::sinf(theta);
     (libm::cosf(theta), if sin > 0.0 { sin } else { 0.0 })
-}
-
-/// |z|² of a mode decaying at [`FAST_MODE_DECAY_PER_S`] over a step of `dt_s`.
-pub(crate) fn fast_modulus2(dt_s: f64) -> f32 {
-    libm::exp(-2.0 * FAST_MODE_DECAY_PER_S * dt_s) as f32
 }

@@ -37,7 +37,7 @@ mod state;
 #[cfg(test)]
 mod tests;
 
-pub use crate::kernel::FAST_MODE_DECAY_PER_S;
+pub use crate::table::FAST_MODE_DECAY_PER_S;
 pub use heads::DEFAULT_HEAD_REFRESH_S;
 #[cfg(feature = "std")]
 pub use state::HeapSpeedState;
@@ -45,8 +45,9 @@ pub use state::{SpeedCursor, SpeedState, SpeedStateView};
 
 use crate::convolution::Convolution;
 use crate::error::KernelError;
-use crate::kernel::{Kernel, fast_modulus2, fit_shape, split_angle};
+use crate::kernel::{Kernel, fit_shape, split_angle};
 use crate::table::PHASE_ONE_F32;
+use crate::table::fast_modulus2;
 
 /// How the output is taken from the two tables whose speeds bracket the
 /// train's.

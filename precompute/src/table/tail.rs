@@ -138,7 +138,7 @@ fn kernel_poles(z: &[Complex64], dt_s: f64) -> Vec<[f32; 2]> {
         .collect();
     let angle = |p: &[f32; 2]| f64::from(p[1]).atan2(f64::from(p[0]));
     let modulus = |p: &[f32; 2]| f64::from(p[0]).hypot(f64::from(p[1]));
-    let fast = (-railgreen_core::schedule::FAST_MODE_DECAY_PER_S * dt_s).exp();
+    let fast = (-railgreen_core::table::FAST_MODE_DECAY_PER_S * dt_s).exp();
     let slow = |p: &[f32; 2]| modulus(p) > fast;
     out.sort_by(|a, b| {
         slow(a)

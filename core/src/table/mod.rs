@@ -1,0 +1,436 @@
+//! Zero-copy reader of the railgreen table format, versions 1 and 2.
+//!
+//! The byte layout is specified in `docs/TABLE_FORMAT.md`; this module is its
+//! reference reader. [`Table::from_bytes`] validates *everything* (size,
+//! CRC-32, every header field, every payload value, zero padding) and then
+//! hands out views into the original bytes: no allocation, no copy, no panic
+//! on any input.
+//!
+//! The input must be 4-byte aligned so that the payload can be viewed in
+//! place as `f32` / `i16`. For a table in flash:
+//!
+//! ```
+//! #[repr(C, align(4))]
+//! struct Aligned<B: ?Sized>(B);
+//! // static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!("track.rgt"));
+//! static TABLE: &Aligned<[u8]> = &Aligned([0u8; 12]);
+//! let bytes: &[u8] = &TABLE.0;
+//! assert_eq!(bytes.as_ptr() as usize % 4, 0);
+//! assert!(railgreen_core::Table::from_bytes(bytes).is_err()); // 12 zero bytes are no table
+//! ```
+
+mod header;
+mod payload;
+mod read;
+#[cfg(test)]
+mod tests;
+
+pub use header::{Header, Layout, Quantity, Storage};
+pub(crate) use payload::fast_modulus2;
+pub use payload::{FAST_MODE_DECAY_PER_S, Modes, Payload, Row};
+pub use read::{crc32, fnv1a64};
+
+/// The eight magic bytes at offset 0.
+///
+/// ```
+/// use railgreen_core::table::MAGIC;
+/// let bytes = include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt"));
+/// assert_eq!(bytes[..8], MAGIC);
+/// assert_eq!(&MAGIC, b"RAILGRN\0");
+/// ```
+pub const MAGIC: [u8; 8] = *b"RAILGRN\0";
+/// The format version written by this crate (version 1 is still read).
+///
+/// ```
+/// # #[repr(C, align(4))]
+/// # struct Aligned<B: ?Sized>(B);
+/// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+/// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/modal_f32.rgt")));
+/// use railgreen_core::{Table, table::VERSION};
+/// let table = Table::from_bytes(&TABLE.0)?; // tests/data/modal_f32.rgt
+/// assert_eq!(table.header().version, VERSION); // a table with a modal tail
+/// assert_eq!(table.n_modes(), 1);
+/// # Ok::<(), railgreen_core::TableError>(())
+/// ```
+pub const VERSION: u16 = 2;
+/// The first format version: a full-rate memory only (no modal tail).
+///
+/// ```
+/// # #[repr(C, align(4))]
+/// # struct Aligned<B: ?Sized>(B);
+/// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+/// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+/// use railgreen_core::{Table, table::VERSION_1};
+/// let table = Table::from_bytes(&TABLE.0)?; // tests/data/tiny_i16.rgt
+/// assert_eq!(table.header().version, VERSION_1);
+/// assert_eq!((table.n_modes(), table.memory_lags()), (0, table.n_lags()));
+/// # Ok::<(), railgreen_core::TableError>(())
+/// ```
+pub const VERSION_1: u16 = 1;
+/// Length of the fixed part of the header (bytes).
+///
+/// ```
+/// use railgreen_core::table::FIXED_HEADER_LEN;
+/// use railgreen_core::{Table, TableError};
+/// let e = Table::from_bytes(&[0u8; 64]).err(); // shorter than the fixed header
+/// assert_eq!(e, Some(TableError::Truncated { expected: FIXED_HEADER_LEN, actual: 64 }));
+/// ```
+pub const FIXED_HEADER_LEN: usize = 128;
+/// Length of the NUL-padded ASCII producer field (bytes).
+///
+/// ```
+/// # #[repr(C, align(4))]
+/// # struct Aligned<B: ?Sized>(B);
+/// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+/// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+/// use railgreen_core::{Table, table::PRODUCER_LEN};
+/// let table = Table::from_bytes(&TABLE.0)?; // tests/data/tiny_i16.rgt
+/// let header = table.header();
+/// assert_eq!(header.producer.len(), PRODUCER_LEN);
+/// assert_eq!(header.producer_str(), "railgreen-core test"); // up to the first NUL
+/// # Ok::<(), railgreen_core::TableError>(())
+/// ```
+pub const PRODUCER_LEN: usize = 32;
+/// 2^32 as `f64`: one sleeper bay in Q0.32 phase units.
+///
+/// ```
+/// # #[repr(C, align(4))]
+/// # struct Aligned<B: ?Sized>(B);
+/// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+/// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+/// use railgreen_core::{Table, table::PHASE_ONE};
+/// let table = Table::from_bytes(&TABLE.0)?; // tests/data/tiny_i16.rgt
+/// // the phase step is V·dt/d of a bay, in units of 2^-32 bays
+/// let step = table.speed_m_per_s() * table.dt_s() / table.sleeper_bay_m() * PHASE_ONE;
+/// assert_eq!(f64::from(table.phase_step()), step.round());
+/// # Ok::<(), railgreen_core::TableError>(())
+/// ```
+pub const PHASE_ONE: f64 = 4_294_967_296.0;
+/// [`PHASE_ONE`] in `f32` (exactly representable), for the kernel's single-precision phase arithmetic.
+///
+/// ```
+/// use railgreen_core::table::{PHASE_ONE, PHASE_ONE_F32};
+/// assert_eq!(f64::from(PHASE_ONE_F32), PHASE_ONE);
+/// let half_bay = (1u32 << 31) as f32 / PHASE_ONE_F32; // q = 2^31 is half a bay
+/// assert_eq!(half_bay, 0.5);
+/// ```
+pub const PHASE_ONE_F32: f32 = 4_294_967_296.0;
+#[cfg(not(target_endian = "little"))]
+compile_error!(
+    "railgreen-core reads little-endian tables in place and needs a little-endian target"
+);
+
+/// A validated, zero-copy view of a railgreen table.
+///
+/// ```
+/// use railgreen_core::Table;
+/// #[repr(C, align(4))]
+/// struct Aligned<B: ?Sized>(B);
+/// static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+///     env!("CARGO_MANIFEST_DIR"),
+///     "/tests/data/tiny_i16.rgt"
+/// )));
+/// let table = Table::from_bytes(&TABLE.0)?; // `Copy`: a few words, no copy of the bytes
+/// assert_eq!((table.n_loads(), table.n_phases(), table.n_lags()), (3, 3, 5));
+/// assert!(table.row(0, 2, 1).is_some() && table.row(0, 3, 0).is_none());
+/// # Ok::<(), railgreen_core::TableError>(())
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct Table<'a> {
+    header: Header,
+    positions: &'a [u8],
+    payload: Payload<'a>,
+    modes: Modes<'a>,
+}
+
+impl<'a> Table<'a> {
+    /// The validated header.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+    /// use railgreen_core::Table;
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/tiny_i16.rgt
+    /// let header = table.header();
+    /// assert_eq!((header.n_loads, header.n_lags), (3, 5));
+    /// assert_eq!(header.track_hash, 0x0123_4567_89ab_cdef);
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn header(&self) -> &Header {
+        &self.header
+    }
+
+    /// Number of loads N.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+    /// use railgreen_core::Table;
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/tiny_i16.rgt
+    /// assert_eq!(table.n_loads(), 3);
+    /// assert_eq!(table.load_positions_m().len(), table.n_loads());
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn n_loads(&self) -> usize {
+        self.header.n_loads as usize
+    }
+
+    /// Number of stored phases P.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+    /// use railgreen_core::Table;
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/tiny_i16.rgt
+    /// assert_eq!(table.n_phases(), 3); // rows at φ_p = p·d/3
+    /// assert!(table.row(2, 0, 0).is_some() && table.row(3, 0, 0).is_none());
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn n_phases(&self) -> usize {
+        self.header.n_phases as usize
+    }
+
+    /// Number of full-rate lags H (the head of the memory).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+    /// use railgreen_core::Table;
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/tiny_i16.rgt
+    /// assert_eq!(table.n_lags(), 5);
+    /// assert_eq!(table.row(0, 0, 0).map(|r| r.len()), Some(table.n_lags()));
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn n_lags(&self) -> usize {
+        self.header.n_lags as usize
+    }
+
+    /// Number of modes M of the recursive tail (0 for a version-1 table).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/modal_f32.rgt")));
+    /// use railgreen_core::Table;
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/modal_f32.rgt
+    /// assert_eq!(table.n_modes(), 1);
+    /// assert_eq!(table.n_modes(), table.header().n_modes as usize);
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn n_modes(&self) -> usize {
+        self.header.n_modes as usize
+    }
+
+    /// Lags the table represents, L ≥ H (the memory: after L steps the
+    /// start of a run is forgotten to the table's memory error).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/modal_f32.rgt")));
+    /// use railgreen_core::Table;
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/modal_f32.rgt
+    /// // H = 2 stored lags, then a tail that stands for 400 more
+    /// assert_eq!((table.n_lags(), table.memory_lags()), (2, 402));
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn memory_lags(&self) -> usize {
+        self.header.memory_lags as usize
+    }
+
+    /// The recursive tail: poles and coefficients, viewed in place.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/modal_f32.rgt")));
+    /// use railgreen_core::Table;
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/modal_f32.rgt
+    /// let modes = table.modes();
+    /// assert_eq!(modes.len(), table.n_modes());
+    /// assert!(modes.poles_re.iter().zip(modes.poles_im).all(|(re, im)| re * re + im * im < 1.0));
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn modes(&self) -> Modes<'a> {
+        self.modes
+    }
+
+    /// Phase advance per step (Q0.32 fraction of the sleeper bay).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+    /// use railgreen_core::Table;
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/tiny_i16.rgt
+    /// // V·dt = 2 mm per step in a 0.6 m bay: round(2^32 / 300)
+    /// assert_eq!(table.phase_step(), 14_316_558);
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn phase_step(&self) -> u32 {
+        self.header.phase_step
+    }
+
+    /// Time step dt (s).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+    /// use railgreen_core::Table;
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/tiny_i16.rgt
+    /// assert_eq!(table.dt_s(), 1e-4); // 10 kHz
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn dt_s(&self) -> f64 {
+        self.header.dt_s
+    }
+
+    /// Load speed V (m/s).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+    /// use railgreen_core::Table;
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/tiny_i16.rgt
+    /// assert_eq!(table.speed_m_per_s(), 20.0); // 72 km/h
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn speed_m_per_s(&self) -> f64 {
+        self.header.speed_m_per_s
+    }
+
+    /// Sleeper bay d (m).
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+    /// use railgreen_core::Table;
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/tiny_i16.rgt
+    /// assert_eq!(table.sleeper_bay_m(), 0.6);
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn sleeper_bay_m(&self) -> f64 {
+        self.header.sleeper_bay_m
+    }
+
+    /// Payload storage.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+    /// use railgreen_core::{Table, table::Storage};
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/tiny_i16.rgt
+    /// assert_eq!(table.storage(), Storage::I16);
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn storage(&self) -> Storage {
+        self.header.storage
+    }
+
+    /// The initial load positions a_i (m), i = 0..N; load i is at a_i + V·t.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+    /// use railgreen_core::Table;
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/tiny_i16.rgt
+    /// let a: Vec<f64> = table.load_positions_m().collect();
+    /// assert_eq!(a, [0.0, 1.8, 3.6]);
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn load_positions_m(&self) -> impl ExactSizeIterator<Item = f64> + 'a {
+        self.positions
+            .chunks_exact(8)
+            .map(|c| c.try_into().map(f64::from_le_bytes).unwrap_or(f64::NAN))
+    }
+
+    /// The initial position a_i of load `i` (m), `None` if `i ≥ N`.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+    /// use railgreen_core::Table;
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/tiny_i16.rgt
+    /// assert_eq!(table.load_position_m(1), Some(1.8));
+    /// assert_eq!(table.load_position_m(3), None); // N = 3
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn load_position_m(&self, i: usize) -> Option<f64> {
+        let start = i.checked_mul(8)?;
+        let b: [u8; 8] = self.positions.get(start..start + 8)?.try_into().ok()?;
+        Some(f64::from_le_bytes(b))
+    }
+
+    /// The whole payload, viewed in place.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/modal_f32.rgt")));
+    /// use railgreen_core::{Table, table::Payload};
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/modal_f32.rgt
+    /// // P·N·N·H = 2·1·1·2 weights, order [p][k][i][l]
+    /// assert!(matches!(table.payload(), Payload::F32(w) if w == [4e-9, 2e-9, 3e-9, 2e-9]));
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn payload(&self) -> Payload<'a> {
+        self.payload
+    }
+
+    /// Row `W_{k,i}(φ_p, ·)`: receiver load `k`, source load `i`, stored
+    /// phase `p` (φ_p = p·d/P). `None` if an index is out of range.
+    ///
+    /// ```
+    /// # #[repr(C, align(4))]
+    /// # struct Aligned<B: ?Sized>(B);
+    /// # static TABLE: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+    /// #     env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny_i16.rgt")));
+    /// use railgreen_core::Table;
+    /// let table = Table::from_bytes(&TABLE.0)?; // tests/data/tiny_i16.rgt
+    /// // the displacement under load 0 per newton on load 1, at φ_2 = 2d/3
+    /// let row = table.row(2, 0, 1).expect("every index is in range");
+    /// assert_eq!(row.len(), table.n_lags());
+    /// assert!(table.row(0, 0, 3).is_none()); // N = 3
+    /// # Ok::<(), railgreen_core::TableError>(())
+    /// ```
+    pub fn row(&self, p: usize, k: usize, i: usize) -> Option<Row<'a>> {
+        let (n, l) = (self.n_loads(), self.n_lags());
+        if p >= self.n_phases() || k >= n || i >= n {
+            return None;
+        }
+        let r = (p * n + k) * n + i;
+        let lags = r * l..(r + 1) * l;
+        match self.payload {
+            Payload::F32(w) => w.get(lags).map(Row::F32),
+            Payload::I16 { scales, values } => Some(Row::I16 {
+                values: values.get(lags)?,
+                scale: *scales.get(r)?,
+            }),
+        }
+    }
+}
