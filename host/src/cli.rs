@@ -30,7 +30,7 @@ pub struct Cli {
     ///
     /// Estimated before the work starts: a command that would need more is refused up front.
     #[arg(long, global = true, value_name = "BYTES", display_order = LAST,
-          value_parser = crate::limits::parse_bytes)]
+          value_parser = parse_max_memory)]
     pub(crate) max_memory: Option<f64>,
     /// Longest a command may run, s [default: 600]
     ///
@@ -38,6 +38,20 @@ pub struct Cli {
     #[arg(long, global = true, value_name = "S", display_order = LAST,
           value_parser = crate::limits::parse_seconds)]
     pub(crate) max_time: Option<f64>,
+}
+
+/// `--max-memory`, also the most bytes an input file may have (checked
+/// before it is read; a command sets the default itself).
+fn parse_max_memory(text: &str) -> Result<f64, String> {
+    let bytes = crate::limits::parse_bytes(text)?;
+    railgreen_precompute::model::input::set_max_bytes(bytes);
+    Ok(bytes)
+}
+
+/// Makes `--max-memory` (or its default) the most bytes an input file may
+/// have; every command that reads input files calls it first.
+pub fn limit_inputs() {
+    railgreen_precompute::model::input::set_max_bytes(crate::limits::get().max_bytes);
 }
 
 /// The place of the limits (global options) in every subcommand's help: after its own options.
@@ -139,7 +153,7 @@ pub struct FrequencyArgs {
     /// A scenario's time step is 1 / (--samples-per-period x this) unless
     /// --dt is given. A scenario file's `frequency_hz` is the default when it
     /// has one, else the rail's pinned-pinned frequency.
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, value_name = "HZ", value_parser = values::parse_finite)]
     pub frequency: Option<f64>,
 }
 
@@ -150,7 +164,7 @@ pub struct ScenarioArgs {
     #[arg(long, value_name = "FILE", conflicts_with_all = ["speed", "loads", "dt"])]
     pub scenario: Option<PathBuf>,
     /// Speed V, m/s
-    #[arg(long, value_name = "M_PER_S")]
+    #[arg(long, value_name = "M_PER_S", value_parser = values::parse_finite)]
     pub speed: Option<f64>,
     /// Initial load positions, m, comma separated (e.g. -1.8,0)
     #[arg(long, value_name = "LIST", allow_hyphen_values = true, value_parser = values::parse_list)]
@@ -158,15 +172,15 @@ pub struct ScenarioArgs {
     /// Time step, s [default: 1 / (--samples-per-period x --frequency)]
     ///
     /// Not together with --samples-per-period.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = values::parse_finite)]
     pub dt: Option<f64>,
     #[command(flatten)]
     pub frequency: FrequencyArgs,
     /// Time steps per period of --frequency [default: 32, or the scenario file's]
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = values::parse_finite)]
     pub samples_per_period: Option<f64>,
     /// Relative accuracy the table's memory and phases are chosen for [default: 1e-3, or the scenario file's]
-    #[arg(long, value_name = "REL")]
+    #[arg(long, value_name = "REL", value_parser = values::parse_finite)]
     pub accuracy: Option<f64>,
     /// Weight storage [default: f32, or the scenario file's]
     #[arg(long, value_name = "STORAGE", value_enum)]
@@ -175,7 +189,7 @@ pub struct ScenarioArgs {
     #[arg(long, value_name = "N", hide_short_help = true)]
     pub phases: Option<usize>,
     /// Memory length T, s [default: the shortest that reaches --accuracy, at most 1 s]
-    #[arg(long, value_name = "S", hide_short_help = true)]
+    #[arg(long, value_name = "S", hide_short_help = true, value_parser = values::parse_finite)]
     pub memory: Option<f64>,
     /// Green's-function receiver points per bay [default: 64, or the scenario file's]
     #[arg(long, value_name = "N", hide_short_help = true)]
@@ -207,7 +221,7 @@ pub struct DurationArgs {
     ///
     /// On a table set the memory is its longest table's, the travel along
     /// --speed-profile.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = values::parse_finite)]
     pub duration: Option<f64>,
 }
 
@@ -227,9 +241,10 @@ pub struct WheelsArgs {
 /// The speed history of a run on a table set and how the kernel blends its tables.
 #[derive(clap::Args)]
 pub struct SpeedArgs {
-    /// Speed history of a run on a table set: ramp:from=V0,to=V1,accel=A or csv:FILE
+    /// Speed history of a run on a table set: ramp:from=V0,to=V1,accel=A, constant:V or csv:FILE
     ///
-    /// A ramp goes from V0 to V1 m/s at A m/s², then stays at V1. A CSV has
+    /// A ramp goes from V0 to V1 m/s at A m/s² (no accel when V0 = V1), then
+    /// stays at V1; constant:V stays at V m/s. A CSV has
     /// the columns `time_s,speed_m_per_s`, linear between rows, constant
     /// after the last.
     #[arg(long, value_name = "SPEC", value_parser = values::parse_profile)]
@@ -240,7 +255,7 @@ pub struct SpeedArgs {
     /// With a table set: speeds below this are a standstill (the static response), m/s [default: only 0]
     ///
     /// A speed that leaves the set's range is otherwise an error.
-    #[arg(long, value_name = "M_PER_S")]
+    #[arg(long, value_name = "M_PER_S", value_parser = values::parse_standstill)]
     pub standstill_below: Option<f32>,
     /// With --blend interpolated: longest period of a full re-blend of the head cache, ms [default: 60]
     ///
@@ -306,13 +321,13 @@ pub struct ReceptanceArgs {
           allow_hyphen_values = true, value_parser = values::parse_list)]
     pub distances: List,
     /// Lowest frequency, Hz
-    #[arg(long, value_name = "HZ", default_value_t = 10.0)]
+    #[arg(long, value_name = "HZ", default_value_t = 10.0, value_parser = values::parse_finite)]
     pub f_min: f64,
     /// Highest frequency, Hz
-    #[arg(long, value_name = "HZ", default_value_t = 3000.0)]
+    #[arg(long, value_name = "HZ", default_value_t = 3000.0, value_parser = values::parse_finite)]
     pub f_max: f64,
     /// Frequency step, Hz
-    #[arg(long, value_name = "HZ", default_value_t = 1.0)]
+    #[arg(long, value_name = "HZ", default_value_t = 1.0, value_parser = values::parse_finite)]
     pub df: f64,
     /// How the track is solved
     #[arg(long, value_name = "METHOD", value_enum, default_value_t = MethodArg::Periodic)]
@@ -452,7 +467,7 @@ pub struct CompareArgs {
     /// The default is the memory after which the track's responses keep less
     /// than 1e-3 of their RMS, so the reference includes what the table's
     /// memory cuts off.
-    #[arg(long, value_name = "S", hide_short_help = true)]
+    #[arg(long, value_name = "S", hide_short_help = true, value_parser = values::parse_finite)]
     pub reference_memory: Option<f64>,
     #[command(flatten)]
     pub output: OutArgs,
@@ -503,7 +518,7 @@ pub struct EstimateArgs {
     /// High-pass (drift-free integration) wavelength, m
     ///
     /// The roughness is estimated for wavelengths below about a third of it.
-    #[arg(long, value_name = "M", default_value_t = 1.0)]
+    #[arg(long, value_name = "M", default_value_t = 1.0, value_parser = values::parse_finite)]
     pub highpass_wavelength: f64,
     #[command(flatten)]
     pub output: OutArgs,

@@ -4,6 +4,7 @@
 
 use railgreen_core::{Harmonic, SpeedBlend};
 use railgreen_precompute::model::roughness::Roughness;
+use railgreen_precompute::model::{input, short};
 use railgreen_precompute::run::speed::SpeedProfile;
 use railgreen_precompute::table::scenario::{Storage, TailKind};
 use std::path::{Path, PathBuf};
@@ -105,7 +106,25 @@ fn finite(text: &str) -> Result<f64, String> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(format!("{v} is not finite"))
+        Err(format!("`{t}` is not finite: give a finite number"))
+    }
+}
+
+/// A finite number (a flag's value; its range is checked where it is used).
+pub fn parse_finite(text: &str) -> Result<f64, String> {
+    finite(text)
+}
+
+/// A speed of 0 m/s or more (`--standstill-below`), within f32.
+pub fn parse_standstill(text: &str) -> Result<f32, String> {
+    let v = finite(text)?;
+    if (0.0..=f64::from(f32::MAX)).contains(&v) {
+        Ok(v as f32)
+    } else {
+        Err(format!(
+            "{} is not a speed: give one of 0 m/s or more",
+            short(v)
+        ))
     }
 }
 
@@ -179,8 +198,8 @@ pub fn parse_load(spec: &str) -> Result<LoadArg, String> {
         |name: &str, text: &str| finite(text).map_err(|e| format!("`{name}={}`: {e}", text.trim()));
     match kind {
         "constant" => Ok(LoadArg::Constant(number("constant", rest)?)),
-        "csv" if !rest.is_empty() => Ok(LoadArg::Csv(PathBuf::from(rest))),
-        "csv" => Err("csv: needs a file name".into()),
+        "csv" if !rest.trim().is_empty() => Ok(LoadArg::Csv(PathBuf::from(rest))),
+        "csv" => Err("csv: needs a file name (csv:FILE)".into()),
         "harmonic" => {
             let (mut freq, mut amp, mut phase) = (None, 1.0, 0.0);
             for kv in rest.split(',') {
@@ -198,7 +217,7 @@ pub fn parse_load(spec: &str) -> Result<LoadArg, String> {
             }
             let freq = freq.ok_or_else(|| "harmonic needs freq=HZ".to_string())?;
             if freq < 0.0 {
-                return Err(format!("freq must be >= 0, got {freq}"));
+                return Err(format!("freq={}: must be >= 0 Hz", short(freq)));
             }
             Ok(LoadArg::Harmonic(Harmonic {
                 amplitude_n: amp,
@@ -213,69 +232,128 @@ pub fn parse_load(spec: &str) -> Result<LoadArg, String> {
 /// A `--speed-profile`: its spec and the speed history it gives.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ProfileArg {
-    /// The file of a `csv:FILE` spec.
+    /// The file of a `csv:FILE` spec (read by [`ProfileArg::profile`], when
+    /// the run's limits are known).
     pub file: Option<PathBuf>,
-    /// The history, validated.
-    pub profile: SpeedProfile,
+    /// The history of a `ramp:` or `constant:` spec, validated.
+    pub given: Option<SpeedProfile>,
 }
 
-/// Parses a [`ProfileArg`]: `ramp:from=V0,to=V1,accel=A` or `csv:FILE`
-/// (`time_s,speed_m_per_s`), reading the file.
+impl ProfileArg {
+    /// The speed history: the spec's, or the CSV's, read now (its size
+    /// checked against `--max-memory` first), validated.
+    pub fn profile(&self) -> Result<SpeedProfile, String> {
+        match (&self.given, &self.file) {
+            (Some(p), _) => Ok(p.clone()),
+            (None, Some(file)) => read_profile(file),
+            (None, None) => Err("no speed profile".into()),
+        }
+    }
+}
+
+/// Parses a [`ProfileArg`]: `ramp:from=V0,to=V1,accel=A` (no `accel` when
+/// V0 = V1), `constant:V` or `csv:FILE` (`time_s,speed_m_per_s`, read later).
 pub fn parse_profile(spec: &str) -> Result<ProfileArg, String> {
-    let (profile, file) = if let Some(args) = spec.strip_prefix("ramp:") {
+    const KINDS: &str = "give `ramp:from=V0,to=V1,accel=A`, `constant:V` or `csv:FILE`";
+    let profile = if let Some(args) = spec.strip_prefix("ramp:") {
         let (mut from, mut to, mut accel) = (None, None, None);
         for kv in args.split(',') {
             let (k, v) = kv
                 .split_once('=')
-                .ok_or_else(|| format!("`{kv}` is not KEY=VALUE"))?;
-            let v = finite(v)?;
-            match k.trim() {
+                .ok_or_else(|| format!("ramp: `{kv}` is not KEY=VALUE (from, to, accel)"))?;
+            let k = k.trim();
+            let v = finite(v).map_err(|e| format!("ramp {k}=: {e}"))?;
+            match k {
                 "from" => from = Some(v),
                 "to" => to = Some(v),
                 "accel" => accel = Some(v),
-                other => return Err(format!("unknown key `{other}` (from, to, accel)")),
+                other => return Err(format!("ramp: unknown key `{other}` (from, to, accel)")),
             }
         }
         match (from, to, accel) {
-            (Some(from), Some(to), Some(accel)) => (SpeedProfile::Ramp { from, to, accel }, None),
-            _ => return Err("a ramp needs from=, to= and accel=".into()),
+            (Some(from), Some(to), Some(accel)) => SpeedProfile::Ramp { from, to, accel },
+            (Some(from), Some(to), None) if from == to => SpeedProfile::Constant(from),
+            (Some(_), Some(_), None) => {
+                return Err("a ramp from one speed to another needs accel=A (m/s², > 0)".into());
+            }
+            _ => {
+                return Err("a ramp needs from= and to= (and accel= unless they are equal)".into());
+            }
         }
+    } else if let Some(v) = spec.strip_prefix("constant:") {
+        SpeedProfile::Constant(finite(v).map_err(|e| format!("constant:V: {e}"))?)
     } else if let Some(file) = spec.strip_prefix("csv:") {
-        (read_profile(Path::new(file))?, Some(PathBuf::from(file)))
+        if file.trim().is_empty() {
+            return Err("csv: needs a file name (csv:FILE)".into());
+        }
+        return Ok(ProfileArg {
+            file: Some(PathBuf::from(file)),
+            given: None,
+        });
     } else {
-        return Err("give `ramp:from=V0,to=V1,accel=A` or `csv:FILE`".into());
+        return Err(KINDS.into());
     };
     profile.validate()?;
-    Ok(ProfileArg { file, profile })
+    Ok(ProfileArg {
+        file: None,
+        given: Some(profile),
+    })
 }
 
-/// A speed profile CSV `time_s,speed_m_per_s`.
+/// A speed profile CSV `time_s,speed_m_per_s` (its size checked first).
 fn read_profile(path: &Path) -> Result<SpeedProfile, String> {
     let bad = |e: String| format!("{}: {e}", path.display());
-    let mut reader = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
-    let headers = reader.headers().map_err(|e| bad(e.to_string()))?.clone();
+    let text = input::read_text(path)?;
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .from_reader(text.as_bytes());
+    let mut records = reader.records();
+    let headers = match records.next() {
+        Some(r) => r.map_err(|e| bad(e.to_string()))?,
+        None => {
+            return Err(bad(
+                "empty: needs the header `time_s,speed_m_per_s` and rows".into(),
+            ));
+        }
+    };
     let names: Vec<&str> = headers.iter().map(str::trim).collect();
-    if names != ["time_s", "speed_m_per_s"] {
+    let want = ["time_s", "speed_m_per_s"];
+    input::check_header(
+        &names,
+        "time_s",
+        &|h| want.contains(&h),
+        "time_s,speed_m_per_s",
+    )
+    .map_err(bad)?;
+    if names != want {
         return Err(bad(format!(
             "the header must be `time_s,speed_m_per_s`, got `{}`",
             names.join(",")
         )));
     }
     let mut points = Vec::new();
-    for (j, record) in reader.records().enumerate() {
+    for (j, record) in records.enumerate() {
+        let row = j + 2;
         let record = record.map_err(|e| bad(e.to_string()))?;
+        if record.len() != 2 {
+            return Err(bad(format!(
+                "row {row}: needs 2 columns (time_s,speed_m_per_s), has {}",
+                record.len()
+            )));
+        }
         let value = |c: usize| -> Result<f64, String> {
-            record
-                .get(c)
-                .and_then(|x| x.trim().parse().ok())
-                .ok_or_else(|| bad(format!("row {}: column {} is not a number", j + 2, c + 1)))
+            let text = record.get(c).unwrap_or("").trim();
+            match text.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                _ => Err(bad(format!(
+                    "row {row}, column `{}`: `{text}` is not a finite number",
+                    want[c]
+                ))),
+            }
         };
         points.push((value(0)?, value(1)?));
-        if points.len() > 10_000_000 {
-            return Err(bad("more than 10 million rows".into()));
-        }
     }
-    Ok(SpeedProfile::Points(points))
+    SpeedProfile::from_points(points).map_err(bad)
 }
 
 /// A `--roughness`: its spec and the profile it gives.
@@ -283,8 +361,8 @@ fn read_profile(path: &Path) -> Result<SpeedProfile, String> {
 pub struct RoughnessArg {
     /// The spec as given.
     pub spec: String,
-    /// The roughness, read and validated.
-    pub roughness: Roughness,
+    /// The roughness of a spec that reads no file, validated.
+    pub parsed: Option<Roughness>,
 }
 
 impl RoughnessArg {
@@ -302,14 +380,31 @@ impl RoughnessArg {
             .map(Path::new)
             .collect()
     }
+
+    /// The roughness: the spec's, or read now from its files (their sizes
+    /// checked against `--max-memory` first), validated.
+    pub fn roughness(&self) -> Result<Roughness, String> {
+        match &self.parsed {
+            Some(r) => Ok(r.clone()),
+            None => Roughness::parse(&self.spec).map_err(|e| e.to_string()),
+        }
+    }
 }
 
-/// Parses a [`RoughnessArg`], reading its files.
+/// Parses a [`RoughnessArg`]; a spec that reads files is read later, by
+/// [`RoughnessArg::roughness`].
 pub fn parse_roughness(spec: &str) -> Result<RoughnessArg, String> {
-    Ok(RoughnessArg {
+    let mut arg = RoughnessArg {
         spec: spec.to_string(),
-        roughness: Roughness::parse(spec).map_err(|e| e.to_string())?,
-    })
+        parsed: None,
+    };
+    if arg.files().iter().any(|f| f.as_os_str().is_empty()) {
+        return Err("the spec names an empty file name: give csv:FILE or spectrum=FILE".into());
+    }
+    if arg.files().is_empty() {
+        arg.parsed = Some(Roughness::parse(spec).map_err(|e| e.to_string())?);
+    }
+    Ok(arg)
 }
 
 /// A share from 0 to 1.

@@ -69,6 +69,7 @@ fn reference_memory(
 
 /// Run and report.
 pub fn run(a: &Args) -> Result<(), CliError> {
+    crate::cli::limit_inputs();
     let (csv_name, json_name) = ("compare.csv", "metrics.json");
     let (out, quiet, given_duration) = (&a.output.out, a.progress.quiet, a.duration.duration);
     let mut inputs = a.scenario.inputs(&a.track);

@@ -14,6 +14,7 @@ use std::path::Path;
 
 /// Run and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
+    crate::cli::limit_inputs();
     let (path, out) = (&a.table.table, &a.output.out);
     let mut outputs = vec![("--out", out.as_path())];
     outputs.extend(a.plot.plot.as_deref().map(|p| ("--plot", p)));
@@ -85,7 +86,11 @@ fn wheels_and_roughness(
 ) -> Result<(Vec<railgreen_core::Wheel>, Roughness), CliError> {
     let wheels =
         load_wheels(&a.wheels.wheels, n).map_err(|e| CliError::input(format!("--wheels: {e}")))?;
-    Ok((wheels, a.roughness.roughness.clone()))
+    let roughness = a
+        .roughness
+        .roughness()
+        .map_err(|e| CliError::input(format!("--roughness: {e}")))?;
+    Ok((wheels, roughness))
 }
 
 /// The coupled run on a table set along `--speed-profile`: the run, the wheels, notes.

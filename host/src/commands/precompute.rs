@@ -6,6 +6,7 @@ use crate::cli::{PrecomputeArgs as Args, ScenarioArgs, TrackArgs};
 use crate::output::{check_outputs, write_atomic};
 use indicatif::{ProgressBar, ProgressStyle};
 use railgreen_precompute::Track;
+use railgreen_precompute::model::short;
 use railgreen_precompute::table::build::{BuildReport, build_table_within};
 use railgreen_precompute::table::scenario::Scenario;
 use railgreen_precompute::table::set::{
@@ -27,6 +28,7 @@ impl ScenarioArgs {
     pub fn scenario(&self, track: &Track) -> Result<Scenario, CliError> {
         let d = track.support.d;
         if let (Some(dt), Some(n)) = (self.dt, self.samples_per_period) {
+            let (dt, n) = (short(dt), short(n));
             return Err(CliError::input(format!(
                 "--dt {dt} and --samples-per-period {n} both set the time step \
                  (dt = 1 / (samples per period x frequency)): give one of them"
@@ -34,7 +36,8 @@ impl ScenarioArgs {
         }
         let mut s = match &self.scenario {
             Some(path) => {
-                let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
+                let text = railgreen_precompute::model::input::read_text(path)
+                    .map_err(|e| CliError::input(format!("--scenario {e}")))?;
                 Scenario::from_toml_str(&text, d)
                     .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?
             }
@@ -137,6 +140,16 @@ pub fn build_with_progress(
     scenario: &Scenario,
     quiet: bool,
 ) -> Result<(Vec<u8>, BuildReport), CliError> {
+    build_with_progress_within(track, scenario, quiet, &crate::limits::get())
+}
+
+/// [`build_with_progress`] within `limits`.
+pub fn build_with_progress_within(
+    track: &Track,
+    scenario: &Scenario,
+    quiet: bool,
+    limits: &railgreen_precompute::table::cost::Limits,
+) -> Result<(Vec<u8>, BuildReport), CliError> {
     let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
         let b = ProgressBar::new(1);
         b.set_style(
@@ -155,7 +168,7 @@ pub fn build_with_progress(
             }
         }
     };
-    let result = build_table_within(track, scenario, &crate::limits::get(), &progress);
+    let result = build_table_within(track, scenario, limits, &progress);
     if let Ok(Some(b)) = bar.into_inner() {
         b.finish_and_clear();
     }
@@ -185,6 +198,7 @@ pub fn accuracy_warning(scenario: &Scenario, report: &BuildReport) -> Option<Str
 
 /// Build and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
+    crate::cli::limit_inputs();
     let (out, quiet) = (&a.output.out, a.progress.quiet);
     if let Some(batch) = &a.batch {
         return super::batch::run(batch, &a.track.track, out, quiet);
@@ -204,18 +218,59 @@ pub fn run(a: &Args) -> Result<(), CliError> {
 /// `--speeds`: one table per speed, assembled into a set, with the speed-step report.
 fn run_set(a: &Args, track: &Track, speeds: &[f64]) -> Result<(), CliError> {
     let (out, quiet) = (&a.output.out, a.progress.quiet);
+    for &v in speeds {
+        railgreen_precompute::table::scenario::validate_speed_on(track, v)
+            .map_err(|e| CliError::input(format!("--speeds: speed {}: {}", short(v), e.message)))?;
+    }
     let mut flags = a.scenario.clone();
     if flags.scenario.is_none() {
         flags.speed = speeds.first().copied();
     }
     let base = flags.scenario(track)?;
-    let mut tables = Vec::with_capacity(speeds.len());
-    let mut worst_table = 0.0f64;
+    // Every speed checked by the rules of a single --speed, and the whole
+    // set's cost estimated, before the first table is built.
+    let mut scenarios = Vec::with_capacity(speeds.len());
+    let mut floor = railgreen_precompute::table::cost::Cost::default();
     for &v in speeds {
         let mut scenario = base.clone();
         scenario.speed_m_per_s = v;
-        let (bytes, report) = build_with_progress(track, &scenario, quiet)
-            .map_err(|e| CliError::input(format!("speed {v} m/s: {e}")))?;
+        scenario.validate_for(track).map_err(|e| {
+            let e = match &a.scenario.scenario {
+                Some(_) => e.to_string(),
+                None => flag_names(&e),
+            };
+            CliError::input(format!("--speeds: speed {}: {e}", short(v)))
+        })?;
+        let c = scenario.build_cost_floor(track.support.d)?;
+        floor = railgreen_precompute::table::cost::Cost {
+            bytes: floor.bytes.max(c.bytes),
+            seconds: floor.seconds + c.seconds,
+        };
+        scenarios.push(scenario);
+    }
+    crate::limits::get().check(
+        &format!("building a set of {} tables (at least)", speeds.len()),
+        floor,
+        "give fewer --speeds, a larger --dt or a shorter --memory, or a larger --max-time",
+    )?;
+    let started = std::time::Instant::now();
+    let mut tables = Vec::with_capacity(speeds.len());
+    let mut worst_table = 0.0f64;
+    for (i, scenario) in scenarios.iter().enumerate() {
+        let v = scenario.speed_m_per_s;
+        // The time left for this table and the floors of those after it.
+        let after: f64 = scenarios[i + 1..]
+            .iter()
+            .filter_map(|s| s.build_cost_floor(track.support.d).ok())
+            .map(|c| c.seconds)
+            .sum();
+        let limits = crate::limits::get();
+        let limits = railgreen_precompute::table::cost::Limits {
+            max_seconds: limits.max_seconds - started.elapsed().as_secs_f64() - after,
+            ..limits
+        };
+        let (bytes, report) = build_with_progress_within(track, scenario, quiet, &limits)
+            .map_err(|e| CliError::input(format!("speed {} m/s: {e}", short(v))))?;
         if !quiet {
             eprintln!("railgreen: {v} m/s: {report}");
         }

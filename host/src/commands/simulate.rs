@@ -227,6 +227,7 @@ pub fn steps_for(duration: f64, dt: f64, rows_per_step: usize) -> Result<usize, 
 
 /// Run and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
+    crate::cli::limit_inputs();
     let (path, out) = (&a.table.table, &a.output.out);
     let mut outputs = vec![("--out", out.as_path())];
     outputs.extend(a.plot.plot.as_deref().map(|p| ("--plot", p)));

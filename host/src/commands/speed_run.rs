@@ -5,6 +5,7 @@ use crate::cli::SpeedArgs;
 use crate::cli::values::Blend;
 use crate::table_file::TableFile;
 use railgreen_core::{Kernel, TableSet};
+use railgreen_precompute::model::short;
 use railgreen_precompute::run::speed::{SpeedOptions, SpeedProfile};
 use std::path::Path;
 
@@ -108,12 +109,12 @@ pub fn open_set_run<'a>(
         .as_ref()
         .ok_or_else(|| {
             CliError::input(format!(
-                "{} is a table set: give --speed-profile (ramp:from=V0,to=V1,accel=A or csv:FILE)",
+                "{} is a table set: give --speed-profile (ramp:from=V0,to=V1,accel=A, constant:V or csv:FILE)",
                 path.display()
             ))
         })?
-        .profile
-        .clone();
+        .profile()
+        .map_err(|e| CliError::input(format!("--speed-profile: {e}")))?;
     let dt = set.dt_s();
     let options = flags.options(dt)?;
     let duration = match duration {
@@ -130,11 +131,21 @@ pub fn open_set_run<'a>(
     let (lo, hi) = profile.speed_range_m_per_s(steps as f64 * dt);
     let speeds: Vec<f64> = set.speeds_m_per_s().collect();
     let (v_min, v_max) = (speeds[0], speeds[speeds.len() - 1]);
-    let standstill = flags.standstill_below.map_or(0.0, f64::from);
-    if hi > v_max * (1.0 + 1e-5) || (lo < v_min * (1.0 - 1e-5) && lo > standstill) {
+    if !speeds_covered(lo, hi, v_min, v_max, flags.standstill_below.map(f64::from)) {
+        let crawl = match flags.standstill_below {
+            Some(s) => format!(
+                "speeds below --standstill-below {} are a standstill",
+                short(f64::from(s))
+            ),
+            None => "only 0 m/s is a standstill".into(),
+        };
         return Err(CliError::input(format!(
-            "--speed-profile reaches {lo}..{hi} m/s, outside the set's {v_min}..{v_max} m/s \
-             (build the set over the whole range, or set --standstill-below for the crawl)"
+            "--speed-profile reaches {}..{} m/s, outside the set's {}..{} m/s ({crawl}): build \
+             the set over the whole range, or set --standstill-below for the crawl",
+            short(lo),
+            short(hi),
+            short(v_min),
+            short(v_max)
         )));
     }
     let head_note = head_note(&set, &options, flags.blend)?;
@@ -146,6 +157,24 @@ pub fn open_set_run<'a>(
         duration,
         head_note,
     })
+}
+
+/// Whether a continuous speed history over `lo..=hi` m/s stays within a
+/// set's `v_min..=v_max` or below the standstill speed (`None`: only 0 is
+/// a standstill): the speeds between `lo` and `hi` are all passed through.
+pub fn speeds_covered(lo: f64, hi: f64, v_min: f64, v_max: f64, standstill: Option<f64>) -> bool {
+    let tol = 1e-5;
+    if hi > v_max * (1.0 + tol) {
+        return false;
+    }
+    if lo >= v_min * (1.0 - tol) {
+        return true;
+    }
+    match standstill {
+        // everything up to hi is a standstill, or the standstill reaches the set
+        Some(s) => hi < s || s >= v_min * (1.0 - tol),
+        None => hi == 0.0,
+    }
 }
 
 /// For a blend with a head cache: the cache's size, the weights re-blended
@@ -169,4 +198,21 @@ fn head_note(
          {period_ms:.3} ms",
         blend.name()
     )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::speeds_covered;
+
+    #[test]
+    fn a_profile_through_the_gap_below_the_set_is_not_covered() {
+        assert!(speeds_covered(20.0, 30.0, 20.0, 30.0, None));
+        assert!(!speeds_covered(20.0, 31.0, 20.0, 30.0, None));
+        // braking to a stop passes every speed below the set's lowest
+        assert!(!speeds_covered(0.0, 30.0, 20.0, 30.0, None));
+        assert!(!speeds_covered(0.0, 30.0, 20.0, 30.0, Some(5.0)));
+        assert!(speeds_covered(0.0, 30.0, 20.0, 30.0, Some(20.0)));
+        assert!(speeds_covered(0.0, 0.0, 20.0, 30.0, None));
+        assert!(speeds_covered(0.0, 4.0, 20.0, 30.0, Some(5.0)));
+    }
 }

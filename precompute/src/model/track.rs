@@ -13,6 +13,8 @@
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+use crate::model::short;
+
 pub use crate::model::support::{Ballast, Pad, Sleeper, Subgrade, Support};
 
 /// The uniform rail (one rail; the loads are per rail).
@@ -172,6 +174,12 @@ impl Track {
             return Ok(t);
         }
         let path = Path::new(spec);
+        if path.is_file() {
+            crate::model::input::check_size(path).map_err(|message| ConfigError {
+                field: String::new(),
+                message: format!("track {message}"),
+            })?;
+        }
         let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
             field: String::new(),
             message: format!(
@@ -279,44 +287,227 @@ impl Track {
 
     /// Values of the right sign but outside what a railway track can have,
     /// where the model's arithmetic breaks down (a bay whose waves overflow,
-    /// a stiffness that cancels the others out of the static system).
+    /// a stiffness that cancels the others out of the static system, a
+    /// density or modulus so small that the rail's waves have no finite
+    /// speed): every value within [`RANGES`] (a zero is accepted where the
+    /// field may be 0).
     fn validate_magnitudes(&self) -> Result<(), ConfigError> {
-        let r = &self.rail;
-        let s = &self.support;
-        within("rail.kappa", r.kappa, 0.0, 1.0, "(a shear coefficient)")?;
-        within("rail.h", r.h, 0.0, 1.0, "m")?;
-        within(
-            "support.d",
-            s.d,
-            0.0,
-            MAX_BAY_M,
-            "m (a sleeper bay; over longer bays the rail's evanescent waves overflow)",
-        )?;
-        let p = &s.pad;
-        let mut stiffnesses = vec![
-            ("support.pad.kr", p.kr),
-            ("support.pad.kx", p.kx),
-            ("support.pad.k_alpha", p.k_alpha),
-        ];
-        if let Some(b) = &s.ballast {
-            stiffnesses.extend([
-                ("support.ballast.kb", b.kb),
-                ("support.ballast.kl", b.kl),
-                ("support.ballast.k_beta", b.k_beta),
-            ]);
+        for (field, value) in self.values() {
+            let Some(range) = RANGES.iter().find(|r| r.field == field) else {
+                continue;
+            };
+            if value == 0.0 && range.zero_ok {
+                continue;
+            }
+            within(field, value, range.lo, range.hi, range.unit)?;
         }
-        if let Some(g) = &s.subgrade {
-            stiffnesses.extend([
-                ("support.subgrade.ks", g.ks),
-                ("support.subgrade.ks1", g.ks1),
-            ]);
-        }
-        for (field, k) in stiffnesses {
-            within(field, k, 0.0, MAX_STIFFNESS, "N/m (or N m/rad)")?;
+        if let Some(g) = &self.support.subgrade {
+            if g.ks1 > 0.0 {
+                within(
+                    "support.subgrade.cs1",
+                    g.cs1,
+                    1.0,
+                    MAX_DAMPING,
+                    "N s/m (the dashpot of a Maxwell element with ks1 > 0)",
+                )?;
+            }
         }
         Ok(())
     }
+
+    /// Every numeric field with its dotted TOML name (the optional layers' when present).
+    pub fn values(&self) -> Vec<(&'static str, f64)> {
+        let r = &self.rail;
+        let s = &self.support;
+        let p = &s.pad;
+        let mut v = vec![
+            ("rail.m", r.m),
+            ("rail.S", r.s),
+            ("rail.I", r.i),
+            ("rail.rho", r.rho),
+            ("rail.E", r.e),
+            ("rail.mu", r.mu),
+            ("rail.kappa", r.kappa),
+            ("rail.h", r.h),
+            ("rail.eta", r.eta),
+            ("support.d", s.d),
+            ("support.eta", s.eta),
+            ("support.pad.kx", p.kx),
+            ("support.pad.cx", p.cx),
+            ("support.pad.kr", p.kr),
+            ("support.pad.cr", p.cr),
+            ("support.pad.k_alpha", p.k_alpha),
+            ("support.pad.c_alpha", p.c_alpha),
+        ];
+        if let Some(sl) = &s.sleeper {
+            v.extend([
+                ("support.sleeper.Ms", sl.ms),
+                ("support.sleeper.Js", sl.js),
+                ("support.sleeper.h1", sl.h1),
+            ]);
+        }
+        if let Some(b) = &s.ballast {
+            v.extend([
+                ("support.ballast.Mb", b.mb),
+                ("support.ballast.kb", b.kb),
+                ("support.ballast.cb", b.cb),
+                ("support.ballast.kl", b.kl),
+                ("support.ballast.cl", b.cl),
+                ("support.ballast.k_beta", b.k_beta),
+                ("support.ballast.c_beta", b.c_beta),
+            ]);
+        }
+        if let Some(g) = &s.subgrade {
+            v.extend([
+                ("support.subgrade.ks", g.ks),
+                ("support.subgrade.cs", g.cs),
+                ("support.subgrade.ks1", g.ks1),
+                ("support.subgrade.cs1", g.cs1),
+            ]);
+        }
+        v
+    }
 }
+
+/// The accepted range of a track field.
+#[derive(Debug, Clone, Copy)]
+pub struct Range {
+    /// Dotted TOML name.
+    pub field: &'static str,
+    /// Smallest accepted value (other than 0 when `zero_ok`).
+    pub lo: f64,
+    /// Largest accepted value.
+    pub hi: f64,
+    /// 0 is accepted too (the element is absent).
+    pub zero_ok: bool,
+    /// The unit and what the value is, for messages.
+    pub unit: &'static str,
+}
+
+const fn range(field: &'static str, lo: f64, hi: f64, zero_ok: bool, unit: &'static str) -> Range {
+    Range {
+        field,
+        lo,
+        hi,
+        zero_ok,
+        unit,
+    }
+}
+
+/// Largest support damping accepted, N s/m or N m s/rad.
+pub const MAX_DAMPING: f64 = 1e10;
+/// Smallest non-zero support stiffness accepted, N/m or N m/rad.
+pub const MIN_STIFFNESS: f64 = 1.0;
+/// Smallest vertical stiffness of a layer that carries the load, N/m.
+pub const MIN_VERTICAL_STIFFNESS: f64 = 1e3;
+
+/// The physically meaningful range of every numeric track field: a rail
+/// of steel or any material within a factor ~100 of it, supports from a
+/// soft mat to a rigid fastening. Beyond these the model's arithmetic
+/// (waves over a bay, the static system of the support) breaks down.
+pub const RANGES: &[Range] = &[
+    range("rail.m", 1.0, 1e3, false, "kg/m (a rail's mass per metre)"),
+    range("rail.S", 1e-5, 1.0, false, "m² (a rail's cross-section)"),
+    range(
+        "rail.I",
+        1e-9,
+        1e-2,
+        false,
+        "m⁴ (a rail's second moment of area)",
+    ),
+    range("rail.rho", 100.0, 1e5, false, "kg/m³ (a density)"),
+    range("rail.E", 1e8, 1e13, false, "Pa (a Young's modulus)"),
+    range("rail.mu", 1e7, 1e13, false, "Pa (a shear modulus)"),
+    range("rail.kappa", 1e-3, 1.0, false, "(a shear coefficient)"),
+    range("rail.h", 0.0, 1.0, true, "m"),
+    range(
+        "support.d",
+        0.01,
+        MAX_BAY_M,
+        false,
+        "m (a sleeper bay; over longer bays the rail's evanescent waves overflow)",
+    ),
+    range("support.pad.kx", MIN_STIFFNESS, MAX_STIFFNESS, true, "N/m"),
+    range("support.pad.cx", 0.0, MAX_DAMPING, true, "N s/m"),
+    range(
+        "support.pad.kr",
+        MIN_VERTICAL_STIFFNESS,
+        MAX_STIFFNESS,
+        false,
+        "N/m",
+    ),
+    range("support.pad.cr", 0.0, MAX_DAMPING, true, "N s/m"),
+    range(
+        "support.pad.k_alpha",
+        MIN_STIFFNESS,
+        MAX_STIFFNESS,
+        true,
+        "N m/rad",
+    ),
+    range("support.pad.c_alpha", 0.0, MAX_DAMPING, true, "N m s/rad"),
+    range(
+        "support.sleeper.Ms",
+        1.0,
+        1e4,
+        false,
+        "kg (a sleeper's mass per rail)",
+    ),
+    range(
+        "support.sleeper.Js",
+        1e-3,
+        1e3,
+        false,
+        "kg m² (a sleeper's rotary inertia)",
+    ),
+    range("support.sleeper.h1", 0.0, 1.0, true, "m"),
+    range("support.ballast.Mb", 1.0, 1e6, true, "kg"),
+    range(
+        "support.ballast.kb",
+        MIN_VERTICAL_STIFFNESS,
+        MAX_STIFFNESS,
+        false,
+        "N/m",
+    ),
+    range("support.ballast.cb", 0.0, MAX_DAMPING, true, "N s/m"),
+    range(
+        "support.ballast.kl",
+        MIN_STIFFNESS,
+        MAX_STIFFNESS,
+        true,
+        "N/m",
+    ),
+    range("support.ballast.cl", 0.0, MAX_DAMPING, true, "N s/m"),
+    range(
+        "support.ballast.k_beta",
+        MIN_STIFFNESS,
+        MAX_STIFFNESS,
+        true,
+        "N m/rad",
+    ),
+    range(
+        "support.ballast.c_beta",
+        0.0,
+        MAX_DAMPING,
+        true,
+        "N m s/rad",
+    ),
+    range(
+        "support.subgrade.ks",
+        MIN_VERTICAL_STIFFNESS,
+        MAX_STIFFNESS,
+        false,
+        "N/m",
+    ),
+    range("support.subgrade.cs", 0.0, MAX_DAMPING, true, "N s/m"),
+    range(
+        "support.subgrade.ks1",
+        MIN_STIFFNESS,
+        MAX_STIFFNESS,
+        true,
+        "N/m",
+    ),
+    range("support.subgrade.cs1", 0.0, MAX_DAMPING, true, "N s/m"),
+];
 
 /// A TOML error of `text` as `line L, column C, key `a.b`: message`: where
 /// the error's span starts, and the key of that line under the table header in
@@ -369,7 +560,7 @@ fn check(field: &str, value: f64, ok: bool, rule: &str) -> Result<(), ConfigErro
     if !ok {
         return Err(ConfigError {
             field: field.into(),
-            message: format!("must be {rule}, got {value:e}"),
+            message: format!("must be {rule}, got {}", short(value)),
         });
     }
     Ok(())
@@ -387,7 +578,12 @@ fn within(field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), Confi
     }
     Err(ConfigError {
         field: field.into(),
-        message: format!("{v:e} is outside the physically meaningful range [{lo}, {hi:e}] {unit}"),
+        message: format!(
+            "{} is outside the physically meaningful range [{}, {}] {unit}",
+            short(v),
+            short(lo),
+            short(hi)
+        ),
     })
 }
 

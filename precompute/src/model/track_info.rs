@@ -132,7 +132,7 @@ impl TrackInfo {
             }
         }
         resonances.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
-        Ok(TrackInfo {
+        let info = TrackInfo {
             static_stiffness_n_per_m: StaticStiffness {
                 mid_span: k_mid,
                 sleeper: k_sl,
@@ -145,7 +145,74 @@ impl TrackInfo {
             resonances,
             cut_off_hz: beam.cut_off_hz(),
             sleeper_bay_m: d,
-        })
+        };
+        info.check()?;
+        Ok(info)
+    }
+
+    /// Fails unless every derived quantity is physical (finite, and > 0
+    /// where it must be): a track whose values are each within range but
+    /// whose combination the solver cannot resolve is an error naming the
+    /// inputs it comes from, never output.
+    fn check(&self) -> Result<(), SolveError> {
+        let s = &self.static_stiffness_n_per_m;
+        let positive = [
+            (
+                "static stiffness at mid-span, N/m",
+                s.mid_span,
+                "support.pad.kr, support.ballast.kb, support.subgrade.ks",
+            ),
+            (
+                "static stiffness above a sleeper, N/m",
+                s.sleeper,
+                "support.pad.kr, support.ballast.kb, support.subgrade.ks",
+            ),
+            (
+                "pinned-pinned frequency, Hz",
+                self.pinned_pinned_hz,
+                "rail.E, rail.I, rail.m, support.d",
+            ),
+            (
+                "pinned-pinned span frequency, Hz",
+                self.pinned_pinned_span_hz,
+                "rail.E, rail.I, rail.m, support.d",
+            ),
+            (
+                "cut-off frequency, Hz",
+                self.cut_off_hz,
+                "rail.kappa, rail.mu, rail.S, rail.rho, rail.I",
+            ),
+            (
+                "critical speed, m/s",
+                self.critical_speed_m_per_s,
+                "rail.E, rail.I, rail.m and the support stiffnesses",
+            ),
+            (
+                "shear-wave speed, m/s",
+                self.shear_wave_speed_m_per_s,
+                "rail.kappa, rail.mu, rail.rho",
+            ),
+        ];
+        for (what, v, inputs) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(SolveError::general(&format!(
+                    "the track's {what} comes out as {}, not a finite value > 0: the inputs it \
+                     depends on ({inputs}) are outside what the solver resolves together",
+                    crate::model::short(v)
+                )));
+            }
+        }
+        for r in &self.resonances {
+            if !(r.frequency_hz.is_finite() && r.receptance_m_per_n.is_finite()) {
+                return Err(SolveError::general(&format!(
+                    "a resonance of the track comes out as {} Hz, {} m/N: the rail and support \
+                     values are outside what the solver resolves together",
+                    crate::model::short(r.frequency_hz),
+                    crate::model::short(r.receptance_m_per_n)
+                )));
+            }
+        }
+        Ok(())
     }
 }
 

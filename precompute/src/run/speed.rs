@@ -3,69 +3,213 @@
 use railgreen_core::{HeapSpeedState, Kernel, KernelError, SpeedBlend, SpeedKernel, TableSet};
 
 use super::simulate::KernelRun;
+use crate::model::short;
 
 /// A speed history V(t) ≥ 0 (m/s) from t = 0.
+///
+/// [`SpeedProfile::from_points`] builds a piecewise-linear profile that is
+/// integrated once: its speed and distance at any time cost O(log rows).
 #[derive(Debug, Clone, PartialEq)]
 pub enum SpeedProfile {
     /// Piecewise linear through `(time_s, speed_m_per_s)` points (times
     /// strictly increasing, from ≤ 0), constant beyond the last point.
+    ///
+    /// Integrated at every call (O(rows)); long profiles belong in
+    /// [`SpeedProfile::Knots`], from [`SpeedProfile::from_points`].
     Points(Vec<(f64, f64)>),
+    /// The same piecewise-linear history with its distances integrated
+    /// once at the knots.
+    Knots(SpeedKnots),
     /// From `from` to `to` m/s at a constant |`accel`| (m/s²), then constant.
     Ramp {
         /// Speed at t = 0, m/s.
         from: f64,
         /// Final speed, m/s.
         to: f64,
-        /// Magnitude of the acceleration, m/s² (> 0).
+        /// Magnitude of the acceleration, m/s² (> 0; any ≥ 0 when `from == to`).
         accel: f64,
     },
+    /// One speed all along, m/s.
+    Constant(f64),
+}
+
+/// A piecewise-linear speed history and the distance travelled from the
+/// first knot to every knot (the trapezoids summed once).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeedKnots {
+    /// `(time_s, speed_m_per_s)`, times strictly increasing.
+    points: Vec<(f64, f64)>,
+    /// Distance from the first knot to each knot, m.
+    cumulative_m: Vec<f64>,
+}
+
+impl SpeedKnots {
+    /// The knots `points` (checked as [`SpeedProfile::validate`] does) with
+    /// their distances integrated.
+    ///
+    /// ```
+    /// use railgreen_precompute::run::speed::SpeedKnots;
+    /// let k = SpeedKnots::new(vec![(0.0, 20.0), (1.0, 21.0)]).unwrap();
+    /// assert_eq!(k.points().len(), 2);
+    /// assert!(SpeedKnots::new(vec![(0.0, 20.0), (0.0, 21.0)]).is_err());
+    /// ```
+    pub fn new(points: Vec<(f64, f64)>) -> Result<Self, String> {
+        validate_points(&points)?;
+        let cumulative_m = cumulative_of(&points);
+        Ok(Self {
+            points,
+            cumulative_m,
+        })
+    }
+
+    /// The knots, `(time_s, speed_m_per_s)`.
+    pub fn points(&self) -> &[(f64, f64)] {
+        &self.points
+    }
+}
+
+/// V(t) of the piecewise-linear `p` (constant before the first and after the last knot).
+fn knot_speed(p: &[(f64, f64)], t_s: f64) -> f64 {
+    let j = p.partition_point(|&(t, _)| t <= t_s);
+    match j {
+        0 => p.first().map_or(0.0, |&(_, v)| v),
+        j if j == p.len() => p.last().map_or(0.0, |&(_, v)| v),
+        j => {
+            let ((t0, v0), (t1, v1)) = (p[j - 1], p[j]);
+            v0 + (v1 - v0) * (t_s - t0) / (t1 - t0)
+        }
+    }
+}
+
+/// The distance from the first knot of `p` to `t_s` (negative before it),
+/// with `cumulative[i]` the distance to knot i.
+fn knot_position(p: &[(f64, f64)], cumulative: &[f64], t_s: f64) -> f64 {
+    let j = p.partition_point(|&(t, _)| t <= t_s);
+    if j == 0 {
+        let Some(&(t0, v0)) = p.first() else {
+            return 0.0;
+        };
+        return v0 * (t_s - t0);
+    }
+    let (t0, v0) = p[j - 1];
+    let v = knot_speed(p, t_s);
+    cumulative[j - 1] + 0.5 * (v0 + v) * (t_s - t0)
+}
+
+/// The distance to every knot of `p` from its first.
+fn cumulative_of(p: &[(f64, f64)]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(p.len());
+    let mut sum = 0.0;
+    out.push(0.0);
+    for w in p.windows(2) {
+        sum += 0.5 * (w[0].1 + w[1].1) * (w[1].0 - w[0].0);
+        out.push(sum);
+    }
+    out
+}
+
+/// A speed is finite and ≥ 0.
+fn speed_ok(v: f64) -> bool {
+    v.is_finite() && v >= 0.0
+}
+
+/// The checks of a piecewise-linear profile's rows (numbered from 1).
+fn validate_points(p: &[(f64, f64)]) -> Result<(), String> {
+    let Some(&(t0, _)) = p.first() else {
+        return Err("a speed profile needs at least one row".into());
+    };
+    if !(t0.is_finite() && t0 <= 0.0) {
+        return Err(format!(
+            "row 1: the first row must be at a time ≤ 0 s, got {}",
+            short(t0)
+        ));
+    }
+    for (j, &(t, v)) in p.iter().enumerate() {
+        if !t.is_finite() {
+            return Err(format!(
+                "row {}: time_s must be finite, got {}",
+                j + 1,
+                short(t)
+            ));
+        }
+        if !speed_ok(v) {
+            return Err(format!(
+                "row {}: speed_m_per_s must be finite and ≥ 0, got {}",
+                j + 1,
+                short(v)
+            ));
+        }
+    }
+    if let Some(j) = p.windows(2).position(|w| w[1].0 <= w[0].0) {
+        return Err(format!(
+            "row {}: time_s must be strictly increasing ({} after {})",
+            j + 2,
+            short(p[j + 1].0),
+            short(p[j].0)
+        ));
+    }
+    Ok(())
 }
 
 impl SpeedProfile {
-    /// Checks the profile: finite, non-negative speeds, increasing times, a positive acceleration.
+    /// The piecewise-linear profile through `points`, checked and
+    /// integrated once ([`SpeedProfile::Knots`]).
+    ///
+    /// ```
+    /// use railgreen_precompute::run::speed::SpeedProfile;
+    /// let p = SpeedProfile::from_points(vec![(0.0, 20.0), (1.0, 21.0)]).unwrap();
+    /// assert!((p.distance_m(2.0) - 41.5).abs() < 1e-12);
+    /// ```
+    pub fn from_points(points: Vec<(f64, f64)>) -> Result<Self, String> {
+        SpeedKnots::new(points).map(Self::Knots)
+    }
+
+    /// Checks the profile: finite, non-negative speeds, increasing times, a
+    /// positive acceleration (unless the ramp's speeds are equal).
     ///
     /// ```
     /// use railgreen_precompute::run::speed::SpeedProfile;
     /// assert!(SpeedProfile::Ramp { from: 20.0, to: 30.0, accel: 1.0 }.validate().is_ok());
     /// assert!(SpeedProfile::Ramp { from: 20.0, to: 30.0, accel: 0.0 }.validate().is_err());
+    /// assert!(SpeedProfile::Ramp { from: 24.0, to: 24.0, accel: 0.0 }.validate().is_ok());
     /// assert!(SpeedProfile::Points(vec![(0.0, 20.0), (0.0, 21.0)]).validate().is_err());
+    /// assert!(SpeedProfile::Constant(f64::NAN).validate().is_err());
     /// ```
     pub fn validate(&self) -> Result<(), String> {
-        let speed_ok = |v: f64| v.is_finite() && v >= 0.0;
         match self {
             Self::Ramp { from, to, accel } => {
-                if !(speed_ok(*from) && speed_ok(*to)) {
-                    return Err(format!(
-                        "ramp speeds must be finite and ≥ 0, got {from} and {to}"
-                    ));
+                for (key, v) in [("from", *from), ("to", *to)] {
+                    if !speed_ok(v) {
+                        return Err(format!(
+                            "ramp {key}={}: speeds must be finite and ≥ 0 m/s",
+                            short(v)
+                        ));
+                    }
                 }
-                if !(accel.is_finite() && *accel > 0.0) {
+                if from == to {
+                    if !(accel.is_finite() && *accel >= 0.0) {
+                        return Err(format!(
+                            "ramp accel={}: must be finite and ≥ 0 m/s²",
+                            short(*accel)
+                        ));
+                    }
+                } else if !(accel.is_finite() && *accel > 0.0) {
                     return Err(format!(
-                        "ramp accel must be finite and > 0 m/s², got {accel}"
+                        "ramp accel={}: must be finite and > 0 m/s² (or give from = to, or constant:V)",
+                        short(*accel)
                     ));
                 }
             }
-            Self::Points(p) => {
-                let Some(&(t0, _)) = p.first() else {
-                    return Err("a speed profile needs at least one row".into());
-                };
-                if !(t0.is_finite() && t0 <= 0.0) {
-                    return Err(format!("the first row must be at time ≤ 0 s, got {t0}"));
-                }
-                if let Some((j, _)) = p
-                    .iter()
-                    .enumerate()
-                    .find(|(_, (t, v))| !(t.is_finite() && speed_ok(*v)))
-                {
+            Self::Constant(v) => {
+                if !speed_ok(*v) {
                     return Err(format!(
-                        "row {}: times must be finite and speeds finite and ≥ 0",
-                        j + 1
+                        "constant:{}: the speed must be finite and ≥ 0 m/s",
+                        short(*v)
                     ));
                 }
-                if let Some(j) = p.windows(2).position(|w| w[1].0 <= w[0].0) {
-                    return Err(format!("row {}: times must be strictly increasing", j + 2));
-                }
             }
+            Self::Points(p) => validate_points(p)?,
+            Self::Knots(k) => validate_points(&k.points)?,
         }
         Ok(())
     }
@@ -81,17 +225,15 @@ impl SpeedProfile {
     pub fn speed_m_per_s(&self, t_s: f64) -> f64 {
         match self {
             Self::Ramp { from, to, accel } => {
+                if from == to {
+                    return *from;
+                }
                 let change = (to - from).abs().min(accel * t_s.max(0.0));
                 from + change * (to - from).signum()
             }
-            Self::Points(p) => match p.iter().position(|&(t, _)| t > t_s) {
-                None => p.last().map_or(0.0, |&(_, v)| v),
-                Some(0) => p.first().map_or(0.0, |&(_, v)| v),
-                Some(j) => {
-                    let ((t0, v0), (t1, v1)) = (p[j - 1], p[j]);
-                    v0 + (v1 - v0) * (t_s - t0) / (t1 - t0)
-                }
-            },
+            Self::Constant(v) => *v,
+            Self::Points(p) => knot_speed(p, t_s),
+            Self::Knots(k) => knot_speed(&k.points, t_s),
         }
     }
 
@@ -110,22 +252,22 @@ impl SpeedProfile {
         let t_s = t_s.max(0.0);
         match self {
             Self::Ramp { from, to, accel } => {
+                if from == to {
+                    return from * t_s;
+                }
                 let t_ramp = (to - from).abs() / accel;
                 let a = accel * (to - from).signum();
                 let t = t_s.min(t_ramp);
                 from * t + 0.5 * a * t * t + to * (t_s - t)
             }
+            Self::Constant(v) => v * t_s,
             Self::Points(p) => {
-                // Trapezoids between the knots within [0, t_s].
-                let mut knots: Vec<f64> = vec![0.0];
-                knots.extend(p.iter().map(|&(t, _)| t).filter(|&t| t > 0.0 && t < t_s));
-                knots.push(t_s);
-                knots
-                    .windows(2)
-                    .map(|w| {
-                        0.5 * (self.speed_m_per_s(w[0]) + self.speed_m_per_s(w[1])) * (w[1] - w[0])
-                    })
-                    .sum()
+                let cumulative = cumulative_of(p);
+                knot_position(p, &cumulative, t_s) - knot_position(p, &cumulative, 0.0)
+            }
+            Self::Knots(k) => {
+                knot_position(&k.points, &k.cumulative_m, t_s)
+                    - knot_position(&k.points, &k.cumulative_m, 0.0)
             }
         }
     }
@@ -138,17 +280,17 @@ impl SpeedProfile {
     /// assert_eq!(p.speed_range_m_per_s(1.5), (20.0, 30.0));
     /// ```
     pub fn speed_range_m_per_s(&self, t_end_s: f64) -> (f64, f64) {
-        let mut times = vec![0.0, t_end_s];
-        if let Self::Points(p) = self {
-            times.extend(
-                p.iter()
-                    .map(|&(t, _)| t)
-                    .filter(|&t| t > 0.0 && t < t_end_s),
-            );
-        }
-        times
+        let ends = [0.0, t_end_s].map(|t| self.speed_m_per_s(t));
+        let inner: &[(f64, f64)] = match self {
+            Self::Points(p) => p,
+            Self::Knots(k) => &k.points,
+            _ => &[],
+        };
+        inner
             .iter()
-            .map(|&t| self.speed_m_per_s(t))
+            .filter(|&&(t, _)| t > 0.0 && t < t_end_s)
+            .map(|&(_, v)| v)
+            .chain(ends)
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
                 (lo.min(v), hi.max(v))
             })

@@ -1,6 +1,8 @@
 //! A moving-load scenario: speed, initial load positions, time step and table resolution.
 
+use crate::model::short;
 use crate::model::track::{ConfigError, Track};
+use crate::table::cost::{self, Cost};
 use serde::{Deserialize, Serialize};
 
 /// How a table stores its weights (core's own type: `"f32"` or `"i16"` in a scenario file).
@@ -153,17 +155,7 @@ impl Scenario {
             )
         };
         let mut warnings = sampling(&what, f, self.dt_s()?)?;
-        let shear = crate::model::track_info::shear_wave_speed_m_per_s(track);
-        if self.speed_m_per_s >= shear {
-            return Err(err(
-                "speed",
-                &format!(
-                    "{} m/s is at or above the rail's shear-wave speed {shear:.0} m/s: no rail \
-                     vehicle moves that fast and the Timoshenko rail model does not hold there",
-                    self.speed_m_per_s
-                ),
-            ));
-        }
+        validate_speed_on(track, self.speed_m_per_s)?;
         if let Ok(critical) = crate::model::track_info::critical_speed_m_per_s(track) {
             if self.speed_m_per_s >= 0.5 * critical {
                 warnings.push(format!(
@@ -190,13 +182,36 @@ impl Scenario {
         Ok(warnings)
     }
 
-    /// Check every value.
+    /// Check every value: finite and within [`SPEED_RANGE_M_PER_S`],
+    /// [`DT_RANGE_S`], [`FREQUENCY_RANGE_HZ`], [`SAMPLES_PER_PERIOD_RANGE`],
+    /// [`MEMORY_RANGE_S`], [`ACCURACY_RANGE`] and the load position range
+    /// [`MAX_LOAD_POSITION_M`]; the same rules for every speed of a set.
     pub fn validate(&self, bay_m: f64) -> Result<(), ConfigError> {
-        if !(self.speed_m_per_s.is_finite() && self.speed_m_per_s > 0.0) {
-            return Err(err(
-                "speed",
-                &format!("must be > 0 m/s, got {}", self.speed_m_per_s),
-            ));
+        validate_speed(self.speed_m_per_s)?;
+        for (name, v, (lo, hi), unit) in [
+            ("dt", self.dt_s, DT_RANGE_S, "s"),
+            (
+                "samples_per_period",
+                self.samples_per_period,
+                SAMPLES_PER_PERIOD_RANGE,
+                "steps",
+            ),
+            ("frequency_hz", self.frequency_hz, FREQUENCY_RANGE_HZ, "Hz"),
+            ("memory", self.memory_s, MEMORY_RANGE_S, "s"),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && (lo..=hi).contains(&v)) {
+                    return Err(err(
+                        name,
+                        &format!(
+                            "{} is outside [{}, {}] {unit}",
+                            short(v),
+                            short(lo),
+                            short(hi)
+                        ),
+                    ));
+                }
+            }
         }
         if self.load_positions_m.is_empty() {
             return Err(err("loads", "needs at least one load position"));
@@ -211,27 +226,30 @@ impl Scenario {
             .load_positions_m
             .iter()
             .enumerate()
-            .find(|(_, a)| !a.is_finite())
+            .find(|(_, a)| !(a.is_finite() && a.abs() <= MAX_LOAD_POSITION_M))
         {
             return Err(err(
                 &format!("loads[{k}]"),
-                &format!("must be finite, got {a}"),
+                &format!(
+                    "must be finite and within ±{} m, got {}",
+                    short(MAX_LOAD_POSITION_M),
+                    short(*a)
+                ),
             ));
         }
-        for (name, v) in [
-            ("samples_per_period", self.samples_per_period),
-            ("frequency_hz", self.frequency_hz),
-            ("memory", self.memory_s),
-        ] {
-            if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(err(name, &format!("must be > 0, got {v}")));
-                }
-            }
-        }
         let dt = self.dt_s()?;
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(err("dt", &format!("must be > 0 s, got {dt}")));
+        if !(dt.is_finite() && (DT_RANGE_S.0..=DT_RANGE_S.1).contains(&dt)) {
+            // Only a time step from the frequency and steps per period gets here.
+            return Err(err(
+                "frequency_hz",
+                &format!(
+                    "the time step 1 / (`samples_per_period` x `frequency_hz`) = {} s is outside \
+                     [{}, {}] s",
+                    short(dt),
+                    short(DT_RANGE_S.0),
+                    short(DT_RANGE_S.1)
+                ),
+            ));
         }
         if let Some(f) = self.frequency_hz {
             sampling(&format!("`frequency_hz` = {f} Hz"), f, dt)?;
@@ -245,10 +263,18 @@ impl Scenario {
                 ),
             ));
         }
-        if !(self.accuracy.is_finite() && self.accuracy > 0.0 && self.accuracy < 0.5) {
+        if !(self.accuracy.is_finite()
+            && self.accuracy >= ACCURACY_RANGE.0
+            && self.accuracy < ACCURACY_RANGE.1)
+        {
             return Err(err(
                 "accuracy",
-                &format!("must be in (0, 0.5), got {}", self.accuracy),
+                &format!(
+                    "must be in [{}, {}), got {}",
+                    short(ACCURACY_RANGE.0),
+                    short(ACCURACY_RANGE.1),
+                    short(self.accuracy)
+                ),
             ));
         }
         if let Some(p) = self.phases {
@@ -263,6 +289,94 @@ impl Scenario {
             ));
         }
         Ok(())
+    }
+}
+
+/// The speeds a table is built for, m/s: a crawl to well above any train
+/// (the rail's shear-wave speed is checked on the track, by
+/// [`Scenario::validate_for`]). Below the lowest a load barely moves over a
+/// step; a set's kernel takes such speeds as a standstill.
+pub const SPEED_RANGE_M_PER_S: (f64, f64) = (0.1, 1e4);
+/// Time steps accepted, s.
+pub const DT_RANGE_S: (f64, f64) = (1e-7, 0.1);
+/// Reference frequencies accepted, Hz.
+pub const FREQUENCY_RANGE_HZ: (f64, f64) = (1.0, 1e5);
+/// Steps per period of the reference frequency accepted (at or below 2 is
+/// refused as at or above Nyquist).
+pub const SAMPLES_PER_PERIOD_RANGE: (f64, f64) = (1e-3, 1e4);
+/// Memory lengths accepted, s.
+pub const MEMORY_RANGE_S: (f64, f64) = (1e-6, 10.0);
+/// Accuracy targets accepted (relative), from the smallest to the largest (excluded).
+pub const ACCURACY_RANGE: (f64, f64) = (1e-9, 0.5);
+/// Farthest initial load position accepted, m from 0.
+pub const MAX_LOAD_POSITION_M: f64 = 1e4;
+
+/// Checks one speed of a scenario or a set against [`SPEED_RANGE_M_PER_S`]
+/// (field `speed`).
+pub fn validate_speed(v: f64) -> Result<(), ConfigError> {
+    let (lo, hi) = SPEED_RANGE_M_PER_S;
+    if !(v.is_finite() && v > 0.0) {
+        return Err(err("speed", &format!("must be > 0 m/s, got {}", short(v))));
+    }
+    if !(lo..=hi).contains(&v) {
+        return Err(err(
+            "speed",
+            &format!(
+                "{} m/s is outside [{}, {}] m/s (a table's speed; lower speeds are a standstill \
+                 for a set's kernel)",
+                short(v),
+                short(lo),
+                short(hi)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// [`validate_speed`], and the speed below the rail's shear-wave speed on `track`.
+pub fn validate_speed_on(track: &Track, v: f64) -> Result<(), ConfigError> {
+    validate_speed(v)?;
+    let shear = crate::model::track_info::shear_wave_speed_m_per_s(track);
+    if v >= shear {
+        return Err(err(
+            "speed",
+            &format!(
+                "{} m/s is at or above the rail's shear-wave speed {} m/s: no rail vehicle \
+                 moves that fast and the Timoshenko rail model does not hold there",
+                short(v),
+                short(shear.round())
+            ),
+        ));
+    }
+    Ok(())
+}
+
+impl Scenario {
+    /// A lower bound of what building this scenario's table costs, known
+    /// before any solve (the memory probes and the Green's matrices of the
+    /// given memory, or of 10 ms, at the given phases or 4): what a set of
+    /// many speeds is checked against before its first table is built.
+    pub fn build_cost_floor(&self, bay_m: f64) -> Result<Cost, ConfigError> {
+        let dt = self.dt_s()?;
+        let positions = &self.load_positions_m;
+        let receivers = 2.0 * crate::green::matrix::load_distances(positions).len() as f64;
+        let observe_s = crate::table::build::MAX_MEMORY_S.max(2.0 * self.memory_s.unwrap_or(0.0));
+        let probes = cost::memory_probes(observe_s, dt, receivers);
+        let lags = (self.memory_s.unwrap_or(0.01) / dt).ceil().max(2.0);
+        let matrices = cost::green_matrices(
+            positions.len(),
+            crate::green::matrix::load_span_m(positions),
+            self.speed_m_per_s,
+            dt,
+            lags,
+            self.phases.unwrap_or(4) as f64,
+            bay_m,
+            self.points_per_bay,
+        );
+        Ok(Cost {
+            bytes: probes.bytes.max(matrices.bytes),
+            seconds: probes.seconds + matrices.seconds,
+        })
     }
 }
 
