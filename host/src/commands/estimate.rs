@@ -16,10 +16,15 @@ struct Measurements {
     force_n: Option<Vec<Vec<f64>>>,
 }
 
+/// Largest axle-box acceleration accepted, m/s² (some 100,000 g).
+const MAX_ACCEL_M_PER_S2: f64 = 1e6;
+
 /// Reads and checks the measurements of `n` wheels taken every `dt` s.
 fn read_measurements(path: &Path, n: usize, dt: f64) -> Result<Measurements, CliError> {
-    let bad = |msg: String| CliError::input(format!("{}: {msg}", path.display()));
-    let mut r = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
+    let bad = |msg: String| CliError::input(format!("--measurements {}: {msg}", path.display()));
+    let text = railgreen_precompute::model::input::read_text(path)
+        .map_err(|e| CliError::input(format!("--measurements {e}")))?;
+    let mut r = csv::ReaderBuilder::new().from_reader(text.as_bytes());
     let header: Vec<String> = r
         .headers()
         .map_err(|e| bad(e.to_string()))?
@@ -27,6 +32,19 @@ fn read_measurements(path: &Path, n: usize, dt: f64) -> Result<Measurements, Cli
         .map(|h| h.trim().to_string())
         .collect();
     let column = |name: &str| header.iter().position(|h| h == name);
+    let names_of: Vec<&str> = header.iter().map(String::as_str).collect();
+    let indexed = |h: &str, stem: &str, unit: &str| {
+        h.strip_prefix(stem)
+            .and_then(|r| r.strip_suffix(unit))
+            .is_some_and(|k| !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()))
+    };
+    railgreen_precompute::model::input::check_header(
+        &names_of,
+        "time_s",
+        &|h| h == "time_s" || indexed(h, "accel_", "_m_per_s2") || indexed(h, "force_", "_n"),
+        "time_s,accel_0_m_per_s2[,accel_1_m_per_s2..][,force_0_n..]",
+    )
+    .map_err(bad)?;
     if header.first().map(String::as_str) != Some("time_s") {
         return Err(bad("the first column must be `time_s`".into()));
     }
@@ -54,6 +72,12 @@ fn read_measurements(path: &Path, n: usize, dt: f64) -> Result<Measurements, Cli
             n - 1
         )));
     }
+    // The largest magnitude of column c: time, acceleration (m/s²) or force (N).
+    let limit = |c: usize| match header[c].as_str() {
+        h if h.starts_with("accel_") => MAX_ACCEL_M_PER_S2,
+        h if h.starts_with("force_") => super::simulate::MAX_LOAD_N,
+        _ => 1e9,
+    };
     let mut m = Measurements {
         times_s: Vec::new(),
         accel_m_per_s2: Vec::new(),
@@ -65,7 +89,15 @@ fn read_measurements(path: &Path, n: usize, dt: f64) -> Result<Measurements, Cli
         let value = |c: usize| -> Result<f64, CliError> {
             let text = rec.get(c).unwrap_or("");
             match text.trim().parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
+                // beyond these no axle box is measured (and the estimator's f32 overflows)
+                Ok(v) if v.is_finite() && v.abs() <= limit(c) => Ok(v),
+                Ok(v) if v.is_finite() => Err(bad(format!(
+                    "row {row}, column `{}`: {} is beyond what an axle box measures (at most {} \
+                     in magnitude)",
+                    header[c],
+                    railgreen_precompute::model::short(v),
+                    railgreen_precompute::model::short(limit(c))
+                ))),
                 _ => Err(bad(format!(
                     "row {row}, column `{}`: `{text}` is not a finite number",
                     header[c]
@@ -77,8 +109,11 @@ fn read_measurements(path: &Path, n: usize, dt: f64) -> Result<Measurements, Cli
             let want = t0 + i as f64 * dt;
             if (t - want).abs() > 1e-3 * dt {
                 return Err(bad(format!(
-                    "row {row}: time_s = {t} but one row per table time step needs {want} \
-                     (dt = {dt:e} s): resample the measurements to the table's time step"
+                    "row {row}: time_s = {} but one row per table time step needs {} \
+                     (dt = {} s): resample the measurements to the table's time step",
+                    railgreen_precompute::model::short(t),
+                    railgreen_precompute::model::short(want),
+                    railgreen_precompute::model::short(dt)
                 )));
             }
         }
@@ -109,8 +144,8 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     check_outputs(&[("--out", out.as_path())], &inputs)?;
     if !(a.highpass_wavelength.is_finite() && a.highpass_wavelength > 0.0) {
         return Err(CliError::input(format!(
-            "--highpass-wavelength: must be finite and > 0, got {}",
-            a.highpass_wavelength
+            "--highpass-wavelength: must be finite and > 0 m, got {}",
+            railgreen_precompute::model::short(a.highpass_wavelength)
         )));
     }
     let file = TableFile::read(path)?;

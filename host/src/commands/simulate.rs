@@ -7,6 +7,7 @@ use crate::output::{Csv, check_outputs};
 use crate::plot::{Axes, Series, line_plot};
 use crate::table_file::TableFile;
 use railgreen_core::Harmonic;
+use railgreen_precompute::model::short;
 use railgreen_precompute::run::simulate::run_kernel;
 use railgreen_precompute::run::speed::run_speed_kernel;
 
@@ -81,12 +82,22 @@ pub fn parse_loads(specs: &[LoadArg], n: usize, duration: f64) -> Result<Vec<Loa
         let peak = l.peak_n();
         if peak > MAX_LOAD_N {
             return Err(CliError::input(format!(
-                "--load: load {k} reaches {peak:e} N, more than {MAX_LOAD_N:e} N: outside what a \
-                 linear track model means (a wheel load is ~1e5 N)"
+                "--load: load {k} reaches {} N, more than {} N: outside what a linear track \
+                 model means (a wheel load is ~1e5 N)",
+                short(peak),
+                short(MAX_LOAD_N)
             )));
         }
     }
     Ok(out)
+}
+
+/// The load index of a column name `load_<k>_n`.
+fn load_index(name: &str) -> Option<usize> {
+    let k = name.strip_prefix("load_")?.strip_suffix("_n")?;
+    (!k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()))
+        .then(|| k.parse().ok())
+        .flatten()
 }
 
 /// A load CSV: the time column and every load column with its header name.
@@ -98,13 +109,32 @@ struct LoadCsv {
 
 impl LoadCsv {
     fn read(path: &Path, duration: f64) -> Result<Self, CliError> {
-        let bad = |msg: String| CliError::input(format!("{}: {msg}", path.display()));
-        let mut r = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
+        let bad = |msg: String| CliError::input(format!("--load {}: {msg}", path.display()));
+        let text = railgreen_precompute::model::input::read_text(path)
+            .map_err(|e| CliError::input(format!("--load {e}")))?;
+        let mut r = csv::ReaderBuilder::new().from_reader(text.as_bytes());
         let header = r.headers().map_err(|e| bad(e.to_string()))?.clone();
+        let names: Vec<&str> = header.iter().map(str::trim).collect();
+        let want = "time_s,load_n or time_s,load_0_n,load_1_n,..";
+        railgreen_precompute::model::input::check_header(
+            &names,
+            "time_s",
+            &|h| h == "time_s" || h == "load_n" || load_index(h).is_some(),
+            want,
+        )
+        .map_err(|e| bad(e))?;
         if header.len() < 2 {
             return Err(bad(format!(
-                "needs a time column and at least one load column, header has {} column(s)",
+                "needs a time column and at least one load column (`{want}`), header has {} \
+                 column(s)",
                 header.len()
+            )));
+        }
+        if names[1..].contains(&"time_s") || (names.len() > 2 && names.contains(&"load_n")) {
+            return Err(bad(format!(
+                "the header `{}` mixes its columns: give `time_s,load_n` (one history for every \
+                 load) or `time_s,load_0_n,load_1_n,..` (one per load)",
+                names.join(",")
             )));
         }
         let mut times = Vec::new();
@@ -120,19 +150,26 @@ impl LoadCsv {
                 let text = rec
                     .get(c)
                     .ok_or_else(|| bad(format!("row {row}: missing column {}", c + 1)))?;
-                let v: f64 = text
-                    .trim()
-                    .parse()
-                    .map_err(|_| bad(format!("row {row}: `{text}` is not a number")))?;
+                let column = names.get(c).copied().unwrap_or("?");
+                let v: f64 = text.trim().parse().map_err(|_| {
+                    bad(format!(
+                        "row {row}, column `{column}`: `{text}` is not a number"
+                    ))
+                })?;
                 if v.is_finite() {
                     Ok(v)
                 } else {
-                    Err(bad(format!("row {row}: {v} is not finite")))
+                    Err(bad(format!(
+                        "row {row}, column `{column}`: `{}` is not finite",
+                        text.trim()
+                    )))
                 }
             };
             let t = field(0)?;
             if times.last().is_some_and(|&p| t <= p) {
-                return Err(bad(format!("row {row}: time_s must increase")));
+                return Err(bad(format!(
+                    "row {row}: time_s must increase (a row per time)"
+                )));
             }
             times.push(t);
             for (c, (_, col)) in columns.iter_mut().enumerate() {
@@ -143,7 +180,8 @@ impl LoadCsv {
             (Some(&a), Some(&b)) if times.len() >= 2 && a <= 0.0 && b >= duration => {}
             _ => {
                 return Err(bad(format!(
-                    "needs at least two rows covering 0 ..= {duration} s"
+                    "needs at least two rows covering 0 ..= {} s",
+                    short(duration)
                 )));
             }
         }

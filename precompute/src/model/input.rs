@@ -24,12 +24,16 @@ pub fn max_bytes() -> f64 {
 /// Fails unless `path` exists, is a file, and has at most [`max_bytes`]
 /// bytes; the message names the file.
 pub fn check_size(path: &Path) -> Result<u64, String> {
+    check_size_within(path, max_bytes())
+}
+
+/// [`check_size`] against `max` bytes.
+fn check_size_within(path: &Path, max: f64) -> Result<u64, String> {
     let meta = std::fs::metadata(path).map_err(|e| format!("{}: {e}", path.display()))?;
     if meta.is_dir() {
         return Err(format!("{}: a folder, not a file", path.display()));
     }
     let len = meta.len();
-    let max = max_bytes();
     if len as f64 > max {
         return Err(format!(
             "{}: {} bytes, more than --max-memory ({} bytes): give a smaller file or a larger \
@@ -62,13 +66,13 @@ pub fn check_header(
         .is_some_and(|h| h.trim().parse::<f64>().is_ok())
     {
         return Err(format!(
-            "the first row `{}` is numbers, not a header: the file needs the header row `{want}`",
+            "the first row `{}` is numbers, not a header: the header must be `{want}`",
             header.join(",")
         ));
     }
     if header.first().map(|h| h.trim()) != Some(first) {
         return Err(format!(
-            "the header must start with `{first}` (`{want}`), got `{}`",
+            "the header must be `{want}` (first column `{first}`), got `{}`",
             header.join(",")
         ));
     }
@@ -114,9 +118,8 @@ mod tests {
         assert!(read_text(&f).is_ok());
         let e = read_text(&dir.join("missing.csv")).unwrap_err();
         assert!(e.contains("missing.csv"), "{e}");
-        set_max_bytes(4.0);
-        let e = read_text(&f).unwrap_err();
-        set_max_bytes(f64::INFINITY);
+        let e = check_size_within(&f, 4.0).unwrap_err();
         assert!(e.contains("big.csv") && e.contains("--max-memory"), "{e}");
+        assert!(check_size_within(&dir, 1e9).unwrap_err().contains("folder"));
     }
 }

@@ -222,7 +222,10 @@ fn number(
     if v.is_finite() && ok(v) {
         Ok(v)
     } else {
-        Err(spec_error(spec, format!("{key} must be {want}, got {v}")))
+        Err(spec_error(
+            spec,
+            format!("{key} must be {want}, got {}", crate::model::short(v)),
+        ))
     }
 }
 
@@ -232,7 +235,16 @@ fn read_pairs(path: &Path, columns: [&str; 2]) -> Result<Vec<(f64, f64)>, Config
         field: "roughness".into(),
         message: format!("{}: {message}", path.display()),
     };
-    let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+    if path.as_os_str().is_empty() {
+        return Err(ConfigError {
+            field: "roughness".into(),
+            message: "the spec names no file: give csv:FILE or spectrum=FILE".into(),
+        });
+    }
+    let text = crate::model::input::read_text(path).map_err(|message| ConfigError {
+        field: "roughness".into(),
+        message,
+    })?;
     let mut lines = text
         .lines()
         .enumerate()
@@ -241,6 +253,9 @@ fn read_pairs(path: &Path, columns: [&str; 2]) -> Result<Vec<(f64, f64)>, Config
         .next()
         .map(|(_, l)| l.split(',').map(str::trim).collect())
         .unwrap_or_default();
+    let want = columns.join(",");
+    crate::model::input::check_header(&header, columns[0], &|h| columns.contains(&h), &want)
+        .map_err(bad)?;
     if header != columns {
         return Err(bad(format!(
             "the header must be `{}`, got `{}`",
@@ -346,8 +361,10 @@ impl Roughness {
                             return Err(spec_error(
                                 spec,
                                 format!(
-                                    "{name}: band ({w} m, {l} dB) is not at a one-third-octave \
-                                     band centre 10^(-b/10) m with a level within ±100 dB"
+                                    "{name}: band ({} m, {} dB) is not at a one-third-octave \
+                                     band centre 10^(-b/10) m with a level within ±100 dB",
+                                    crate::model::short(w),
+                                    crate::model::short(l)
                                 ),
                             ));
                         }
@@ -410,8 +427,12 @@ impl Roughness {
                     Err(ConfigError {
                         field: "roughness".into(),
                         message: format!(
-                            "the profile covers {a} ..= {b} m but the wheels travel over \
-                             {from_m} ..= {to_m} m"
+                            "the profile covers {} ..= {} m but the wheels travel over \
+                             {} ..= {} m",
+                            crate::model::short(a),
+                            crate::model::short(b),
+                            crate::model::short(from_m),
+                            crate::model::short(to_m)
                         ),
                     })
                 }

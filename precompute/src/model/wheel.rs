@@ -37,6 +37,7 @@
 //! load (static load 75 kN per wheel) and new profiles (rolling radius
 //! 0.46 m, rail crown radius 0.3 m as on a UIC 60 rail): C = 9.43·10^10 N/m^1.5.
 
+use super::short;
 use super::track::{ConfigError, toml_error};
 use railgreen_core::Wheel;
 use serde::Deserialize;
@@ -54,8 +55,14 @@ pub const DEFAULT_UNSPRUNG_MASS_KG: f64 = 600.0;
 /// Static load of the default wheel (15 t axle load), N.
 pub const DEFAULT_STATIC_LOAD_N: f64 = 75e3;
 
-/// Largest radius accepted, m (a wheel is ~0.5 m, a flat rail head ~1 m).
-const MAX_RADIUS_M: f64 = 100.0;
+/// Radii accepted, m (a wheel is ~0.5 m, a flat rail head ~1 m).
+pub const RADIUS_RANGE_M: (f64, f64) = (1e-3, 100.0);
+/// Unsprung masses accepted, kg.
+pub const MASS_RANGE_KG: (f64, f64) = (0.1, 1e6);
+/// Static loads accepted, N.
+pub const LOAD_RANGE_N: (f64, f64) = (1.0, 1e8);
+/// Hertz constants accepted, N/m^1.5 (a steel wheel on a rail: ~1e11).
+pub const HERTZ_RANGE: (f64, f64) = (1e6, 1e14);
 
 /// Hertz constant C (N/m^1.5) of a steel wheel of rolling radius
 /// `wheel_radius_m` on a steel rail head of crown radius
@@ -115,29 +122,56 @@ impl WheelEntry {
             field: format!("wheel[{k}].{field}"),
             message,
         };
-        let positive = |field: &str, v: f64, max: f64| {
-            if v.is_finite() && v > 0.0 && v <= max {
+        let within = |field: &str, v: f64, (lo, hi): (f64, f64), unit: &str| {
+            if v.is_finite() && (lo..=hi).contains(&v) {
                 Ok(v)
             } else {
                 Err(bad(
                     field,
-                    format!("must be finite, > 0 and <= {max:e}, got {v}"),
+                    format!(
+                        "must be finite and within [{}, {}] {unit}, got {}",
+                        short(lo),
+                        short(hi),
+                        short(v)
+                    ),
                 ))
             }
         };
         // f32 holds the kernel's values: keep them well inside its range.
-        let mass = positive("unsprung_mass_kg", self.unsprung_mass_kg, 1e6)?;
-        let load = positive("static_load_n", self.static_load_n, 1e8)?;
+        let mass = within(
+            "unsprung_mass_kg",
+            self.unsprung_mass_kg,
+            MASS_RANGE_KG,
+            "kg",
+        )?;
+        let load = within("static_load_n", self.static_load_n, LOAD_RANGE_N, "N")?;
         let hertz = match (
             self.hertz_n_per_m1_5,
             self.wheel_radius_m,
             self.rail_head_radius_m,
         ) {
-            (Some(c), None, None) => positive("hertz_n_per_m1_5", c, 1e14)?,
-            (None, Some(rw), Some(rr)) => hertz_from_radii_n_per_m1_5(
-                positive("wheel_radius_m", rw, MAX_RADIUS_M)?,
-                positive("rail_head_radius_m", rr, MAX_RADIUS_M)?,
-            ),
+            (Some(c), None, None) => within("hertz_n_per_m1_5", c, HERTZ_RANGE, "N/m^1.5")?,
+            (None, Some(rw), Some(rr)) => {
+                let rw = within("wheel_radius_m", rw, RADIUS_RANGE_M, "m")?;
+                let rr = within("rail_head_radius_m", rr, RADIUS_RANGE_M, "m")?;
+                let c = hertz_from_radii_n_per_m1_5(rw, rr);
+                if !(c.is_finite() && (HERTZ_RANGE.0..=HERTZ_RANGE.1).contains(&c)) {
+                    return Err(ConfigError {
+                        field: format!("wheel[{k}]"),
+                        message: format!(
+                            "`wheel_radius_m` = {} m and `rail_head_radius_m` = {} m give a \
+                             Hertz constant of {} N/m^1.5, outside [{}, {}]: give radii of a \
+                             wheel on a rail (their ratio at most about 10)",
+                            short(rw),
+                            short(rr),
+                            short(c),
+                            short(HERTZ_RANGE.0),
+                            short(HERTZ_RANGE.1)
+                        ),
+                    });
+                }
+                c
+            }
             _ => {
                 return Err(ConfigError {
                     field: format!("wheel[{k}]"),
@@ -191,6 +225,13 @@ pub fn wheels_from_toml_str(text: &str, n_loads: usize) -> Result<Vec<Wheel>, Co
 pub fn load_wheels(spec: &str, n_loads: usize) -> Result<Vec<Wheel>, ConfigError> {
     if spec == "default" {
         return Ok(vec![default_wheel(); n_loads]);
+    }
+    let path = std::path::Path::new(spec);
+    if path.is_file() {
+        super::input::check_size(path).map_err(|message| ConfigError {
+            field: String::new(),
+            message: format!("wheels {message}"),
+        })?;
     }
     let text = std::fs::read_to_string(spec).map_err(|e| ConfigError {
         field: String::new(),
