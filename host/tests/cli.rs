@@ -406,7 +406,7 @@ fn dt_together_with_samples_per_period_is_a_conflict() {
              --phases 1 --memory 0.001 --points-per-bay 8 --quiet --out {}",
             out.display()
         ),
-        "--dt 0.0001 and --samples-per-period 16 both set the time step",
+        "--dt 1e-4 and --samples-per-period 16 both set the time step",
     );
     assert!(!out.exists());
     let scenario = tmp("conflict_scenario.toml");

@@ -273,11 +273,12 @@ pub fn parse_profile(spec: &str) -> Result<ProfileArg, String> {
         match (from, to, accel) {
             (Some(from), Some(to), Some(accel)) => SpeedProfile::Ramp { from, to, accel },
             (Some(from), Some(to), None) if from == to => SpeedProfile::Constant(from),
-            (Some(_), Some(_), None) => {
-                return Err("a ramp from one speed to another needs accel=A (m/s², > 0)".into());
-            }
             _ => {
-                return Err("a ramp needs from= and to= (and accel= unless they are equal)".into());
+                return Err(
+                    "a ramp needs from=, to= and accel= (accel may be left out when from = to; \
+                     constant:V for one speed)"
+                        .into(),
+                );
             }
         }
     } else if let Some(v) = spec.strip_prefix("constant:") {

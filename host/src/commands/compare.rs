@@ -67,6 +67,35 @@ fn reference_memory(
     Ok(m.memory_s)
 }
 
+/// The FE track for loads starting at `loads_m` and running `duration_s`
+/// at `v` m/s on bays of `d` m, and the loads' start positions on it: the
+/// loads behind x = 0 moved forward by whole bays (the same scenario on the
+/// periodic track), whole bays of offset ahead of the margin (keeping the
+/// loads' phase in the bay), and the track long enough that every load stays
+/// in the measuring zone for the whole run, whatever the loads' offset.
+fn fe_layout(
+    loads_m: &[f64],
+    v: f64,
+    duration_s: f64,
+    d: f64,
+    elements_per_bay: usize,
+    dt_s: f64,
+) -> (FeConfig, Vec<f64>) {
+    let lowest = loads_m.iter().fold(0.0f64, |m, &x| m.min(x));
+    let ahead = (-lowest / d).ceil() * d;
+    let start: Vec<f64> = loads_m.iter().map(|x| x + ahead).collect();
+    let span = start.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let lead_bays = (span / d).ceil();
+    // The margin FeConfig gives a long track.
+    let margin = FeConfig::new(usize::MAX / 4, elements_per_bay, dt_s).margin_bays;
+    // From the zone's start: the lead, the loads' span, the travel, a span beyond.
+    let run_m = lead_bays * d + 2.0 * span + v * duration_s;
+    let n_bays = 2 * margin + (run_m / d).ceil().max(1.0) as usize + 1;
+    let cfg = FeConfig::new(n_bays, elements_per_bay, dt_s);
+    let offset = (cfg.margin_bays as f64 + lead_bays) * d;
+    (cfg, start.iter().map(|x| x + offset).collect())
+}
+
 /// Run and report.
 pub fn run(a: &Args) -> Result<(), CliError> {
     crate::cli::limit_inputs();
@@ -111,9 +140,15 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     if fe_on {
         // The run the FE will need (the memory is not known yet: 0.2 s).
         let t = given_duration.unwrap_or(0.2 + 3.0 * d / v);
-        let span = railgreen_precompute::green::matrix::load_span_m(&scenario.load_positions_m);
-        let bays = FeConfig::bays_for_run(v * t + 2.0 * span, d) as f64;
-        let elements = bays * a.fe_elements_per_bay as f64;
+        let (cfg, _) = fe_layout(
+            &scenario.load_positions_m,
+            v,
+            t,
+            d,
+            a.fe_elements_per_bay,
+            1.0,
+        );
+        let elements = cfg.n_bays as f64 * a.fe_elements_per_bay as f64;
         let substeps = (t / dt_c).ceil() * a.fe_substeps as f64;
         crate::limits::get().check(
             &format!("the FE run ({elements:.3e} elements, {substeps:.3e} steps)"),
@@ -185,30 +220,16 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         results.insert("direct", (run.w_m, run.elapsed_s));
     }
     if fe_on {
-        // Loads behind x = 0 are moved forward by whole bays (the same
-        // scenario on the periodic track) so that the FE track holds them.
-        let lowest = scenario
-            .load_positions_m
-            .iter()
-            .fold(0.0f64, |m, &x| m.min(x));
-        let ahead = (-lowest / d).ceil() * d;
-        let start: Vec<f64> = scenario
-            .load_positions_m
-            .iter()
-            .map(|x| x + ahead)
-            .collect();
-        let span = start.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let run_m = v * duration + 2.0 * span;
-        let cfg = FeConfig::new(
-            FeConfig::bays_for_run(run_m, d),
+        let (cfg, pos) = fe_layout(
+            &scenario.load_positions_m,
+            v,
+            duration,
+            d,
             a.fe_elements_per_bay,
             dt / a.fe_substeps as f64,
         );
         let t0 = Instant::now();
         let model = FeModel::new(&track, &cfg).map_err(|e| CliError::input(format!("FE: {e}")))?;
-        // Whole bays of offset keep the loads' phase in the bay.
-        let offset = (cfg.margin_bays as f64 + (span / d).ceil()) * d;
-        let pos: Vec<f64> = start.iter().map(|x| x + offset).collect();
         let sub = a.fe_substeps;
         let fe = model
             .run_moving_loads(v, &pos, |k, t| loads[k].at(t), steps * sub)
@@ -297,4 +318,42 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         serde_json::to_string(&out).map_err(CliError::internal)?
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fe_layout;
+
+    #[test]
+    fn the_fe_zone_holds_the_loads_whatever_their_offset() {
+        for d in [0.6, 0.65, 1.0] {
+            for loads in [
+                vec![0.0],
+                vec![0.3],
+                vec![-5.3, -3.5],
+                vec![7.1, 8.9],
+                vec![100.0],
+                vec![-40.0, 40.0],
+            ] {
+                for (v, t) in [(20.0, 0.3), (80.0, 1.2), (0.5, 0.01)] {
+                    let (cfg, pos) = fe_layout(&loads, v, t, d, 4, 1e-4);
+                    let zone = (
+                        cfg.margin_bays as f64 * d,
+                        (cfg.n_bays - cfg.margin_bays) as f64 * d,
+                    );
+                    for x in &pos {
+                        assert!(
+                            *x >= zone.0 && x + v * t <= zone.1,
+                            "d {d}, loads {loads:?}, v {v}, t {t}: {x} in {zone:?}"
+                        );
+                    }
+                    // the loads keep their phase in the bay
+                    for (x, a) in pos.iter().zip(&loads) {
+                        let bays = (x - a) / d;
+                        assert!((bays - bays.round()).abs() < 1e-9, "{x} {a}");
+                    }
+                }
+            }
+        }
+    }
 }

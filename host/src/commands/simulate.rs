@@ -119,7 +119,7 @@ impl LoadCsv {
         railgreen_precompute::model::input::check_header(
             &names,
             "time_s",
-            &|h| h == "time_s" || h == "load_n" || load_index(h).is_some(),
+            &|h| !h.is_empty(),
             want,
         )
         .map_err(|e| bad(e))?;
@@ -202,7 +202,14 @@ impl LoadCsv {
                 .join(", ")
         };
         let column = match self.columns.as_slice() {
-            [(_, only)] => only,
+            [(name, only)] if name == "load_n" || load_index(name).is_some() => only,
+            [(name, _)] => {
+                return Err(CliError::input(format!(
+                    "--load {}: the load column is `{name}`: name it `load_n` (that history for \
+                     every load it is given for) or `load_<i>_n`",
+                    self.path.display()
+                )));
+            }
             cols if cols.len() == n => {
                 let want = format!("load_{k}_n");
                 &cols

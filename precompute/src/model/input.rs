@@ -72,7 +72,7 @@ pub fn check_header(
     }
     if header.first().map(|h| h.trim()) != Some(first) {
         return Err(format!(
-            "the header must be `{want}` (first column `{first}`), got `{}`",
+            "the header must be `{want}`: the first column must be `{first}`, got `{}`",
             header.join(",")
         ));
     }

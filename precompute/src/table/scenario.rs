@@ -305,7 +305,8 @@ pub const FREQUENCY_RANGE_HZ: (f64, f64) = (1.0, 1e5);
 /// refused as at or above Nyquist).
 pub const SAMPLES_PER_PERIOD_RANGE: (f64, f64) = (1e-3, 1e4);
 /// Memory lengths accepted, s.
-pub const MEMORY_RANGE_S: (f64, f64) = (1e-6, 10.0);
+/// (a long one is refused by the build's cost estimate before any work).
+pub const MEMORY_RANGE_S: (f64, f64) = (1e-6, 1e9);
 /// Accuracy targets accepted (relative), from the smallest to the largest (excluded).
 pub const ACCURACY_RANGE: (f64, f64) = (1e-9, 0.5);
 /// Farthest initial load position accepted, m from 0.
