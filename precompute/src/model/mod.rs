@@ -1,6 +1,8 @@
 //! The track (Timoshenko rail, discrete 5-DOF supports, derived data), the wheels on it and the roughness between them.
 
 pub mod beam;
+#[cfg(test)]
+mod hostile_tests;
 pub mod input;
 pub mod roughness;
 pub mod support;

@@ -297,13 +297,15 @@ impl Scenario {
 /// [`Scenario::validate_for`]). Below the lowest a load barely moves over a
 /// step; a set's kernel takes such speeds as a standstill.
 pub const SPEED_RANGE_M_PER_S: (f64, f64) = (0.1, 1e4);
-/// Time steps accepted, s.
-pub const DT_RANGE_S: (f64, f64) = (1e-7, 0.1);
+/// Time steps accepted, s (within these a step too fine or too coarse for
+/// the scenario is refused by the Nyquist and bay checks, or by the build's
+/// cost estimate before any work).
+pub const DT_RANGE_S: (f64, f64) = (1e-12, 1.0);
 /// Reference frequencies accepted, Hz.
-pub const FREQUENCY_RANGE_HZ: (f64, f64) = (1.0, 1e5);
+pub const FREQUENCY_RANGE_HZ: (f64, f64) = (1e-3, 1e12);
 /// Steps per period of the reference frequency accepted (at or below 2 is
 /// refused as at or above Nyquist).
-pub const SAMPLES_PER_PERIOD_RANGE: (f64, f64) = (1e-3, 1e4);
+pub const SAMPLES_PER_PERIOD_RANGE: (f64, f64) = (1e-3, 1e6);
 /// Memory lengths accepted, s.
 /// (a long one is refused by the build's cost estimate before any work).
 pub const MEMORY_RANGE_S: (f64, f64) = (1e-6, 1e9);
