@@ -52,12 +52,13 @@ fn refused(args: &[&str], needles: &[&str]) -> String {
     err
 }
 
-/// No number in `text` is written with more than 12 digits.
+/// No number in `text` is written with more than 20 digits (a user's own
+/// text echoed back may have 17).
 fn assert_short_numbers(text: &str) {
     let mut run = 0;
     for c in text.chars() {
         run = if c.is_ascii_digit() { run + 1 } else { 0 };
-        assert!(run <= 12, "a long number in: {text}");
+        assert!(run <= 20, "a long number in: {text}");
     }
 }
 
@@ -245,18 +246,14 @@ fn extreme_flags_are_refused_naming_the_flag_the_user_wrote() {
     assert!(!e.contains("--dt"), "{e}");
     for flag in ["--speed", "--dt", "--frequency", "--accuracy", "--memory"] {
         for v in ["nan", "inf", "-inf"] {
+            let arg = format!("{flag}={v}");
+            let speed = if flag == "--speed" {
+                "--quiet"
+            } else {
+                "--speed=20"
+            };
             refused(
-                &[
-                    "precompute",
-                    "--speed",
-                    "20",
-                    "--loads",
-                    "0",
-                    flag,
-                    v,
-                    "--out",
-                    s(&out),
-                ],
+                &["precompute", speed, "--loads", "0", &arg, "--out", s(&out)],
                 &[flag],
             );
         }
@@ -466,7 +463,7 @@ fn csv_headers_are_required_and_checked_by_name() {
     );
     let f = file(
         "meas2.csv",
-        "time_s,accel_0_m_per_s2,accel_1_m_per_s2\n0,0,0\n6.25e-5,4e38,0\n",
+        "time_s,accel_0_m_per_s2,accel_1_m_per_s2\n0,4e38,0\n1,0,0\n",
     );
     refused(
         &[
@@ -478,7 +475,7 @@ fn csv_headers_are_required_and_checked_by_name() {
             "--out",
             s(&out),
         ],
-        &[s(&f), "row 3", "accel_0_m_per_s2", "4e38"],
+        &[s(&f), "row 2", "accel_0_m_per_s2", "4e38"],
     );
     assert!(!out.exists());
 }

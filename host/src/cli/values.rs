@@ -303,58 +303,8 @@ pub fn parse_profile(spec: &str) -> Result<ProfileArg, String> {
 
 /// A speed profile CSV `time_s,speed_m_per_s` (its size checked first).
 fn read_profile(path: &Path) -> Result<SpeedProfile, String> {
-    let bad = |e: String| format!("{}: {e}", path.display());
     let text = input::read_text(path)?;
-    let mut reader = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .from_reader(text.as_bytes());
-    let mut records = reader.records();
-    let headers = match records.next() {
-        Some(r) => r.map_err(|e| bad(e.to_string()))?,
-        None => {
-            return Err(bad(
-                "empty: needs the header `time_s,speed_m_per_s` and rows".into(),
-            ));
-        }
-    };
-    let names: Vec<&str> = headers.iter().map(str::trim).collect();
-    let want = ["time_s", "speed_m_per_s"];
-    input::check_header(
-        &names,
-        "time_s",
-        &|h| want.contains(&h),
-        "time_s,speed_m_per_s",
-    )
-    .map_err(bad)?;
-    if names != want {
-        return Err(bad(format!(
-            "the header must be `time_s,speed_m_per_s`, got `{}`",
-            names.join(",")
-        )));
-    }
-    let mut points = Vec::new();
-    for (j, record) in records.enumerate() {
-        let row = j + 2;
-        let record = record.map_err(|e| bad(e.to_string()))?;
-        if record.len() != 2 {
-            return Err(bad(format!(
-                "row {row}: needs 2 columns (time_s,speed_m_per_s), has {}",
-                record.len()
-            )));
-        }
-        let value = |c: usize| -> Result<f64, String> {
-            let text = record.get(c).unwrap_or("").trim();
-            match text.parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
-                _ => Err(bad(format!(
-                    "row {row}, column `{}`: `{text}` is not a finite number",
-                    want[c]
-                ))),
-            }
-        };
-        points.push((value(0)?, value(1)?));
-    }
-    SpeedProfile::from_points(points).map_err(bad)
+    SpeedProfile::from_csv(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// A `--roughness`: its spec and the profile it gives.

@@ -152,6 +152,58 @@ fn validate_points(p: &[(f64, f64)]) -> Result<(), String> {
 }
 
 impl SpeedProfile {
+    /// The profile of a CSV text with the header `time_s,speed_m_per_s`
+    /// (required, checked by name) and one row per knot; errors name the
+    /// row and the column.
+    ///
+    /// ```
+    /// use railgreen_precompute::run::speed::SpeedProfile;
+    /// let p = SpeedProfile::from_csv("time_s,speed_m_per_s\n0,20\n1,21\n").unwrap();
+    /// assert!((p.distance_m(1.0) - 20.5).abs() < 1e-12);
+    /// assert!(SpeedProfile::from_csv("0,20\n1,21\n").unwrap_err().contains("not a header"));
+    /// ```
+    pub fn from_csv(text: &str) -> Result<Self, String> {
+        const COLUMNS: [&str; 2] = ["time_s", "speed_m_per_s"];
+        let want = COLUMNS.join(",");
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty());
+        let Some((_, header)) = lines.next() else {
+            return Err(format!("empty: needs the header `{want}` and rows"));
+        };
+        let names: Vec<&str> = header.split(',').map(str::trim).collect();
+        crate::model::input::check_header(&names, COLUMNS[0], &|h| COLUMNS.contains(&h), &want)?;
+        if names != COLUMNS {
+            return Err(format!(
+                "the header must be `{want}`, got `{}`",
+                names.join(",")
+            ));
+        }
+        let mut points = Vec::new();
+        for (i, line) in lines {
+            let row = i + 1;
+            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+            if fields.len() != 2 {
+                return Err(format!(
+                    "row {row}: needs 2 columns ({want}), has {}",
+                    fields.len()
+                ));
+            }
+            let value = |c: usize| -> Result<f64, String> {
+                match fields[c].parse::<f64>() {
+                    Ok(v) if v.is_finite() => Ok(v),
+                    _ => Err(format!(
+                        "row {row}, column `{}`: `{}` is not a finite number",
+                        COLUMNS[c], fields[c]
+                    )),
+                }
+            };
+            points.push((value(0)?, value(1)?));
+        }
+        Self::from_points(points)
+    }
+
     /// The piecewise-linear profile through `points`, checked and
     /// integrated once ([`SpeedProfile::Knots`]).
     ///
