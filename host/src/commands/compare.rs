@@ -69,8 +69,8 @@ fn reference_memory(
 
 /// The FE track for loads starting at `loads_m` and running `duration_s`
 /// at `v` m/s on bays of `d` m, and the loads' start positions on it: the
-/// loads behind x = 0 moved forward by whole bays (the same scenario on the
-/// periodic track), whole bays of offset ahead of the margin (keeping the
+/// loads moved by whole bays so that the rearmost is in the first bay (the
+/// same scenario on the periodic track), whole bays ahead of the margin (keeping the
 /// loads' phase in the bay), and the track long enough that every load stays
 /// in the measuring zone for the whole run, whatever the loads' offset.
 fn fe_layout(
@@ -81,8 +81,8 @@ fn fe_layout(
     elements_per_bay: usize,
     dt_s: f64,
 ) -> (FeConfig, Vec<f64>) {
-    let lowest = loads_m.iter().fold(0.0f64, |m, &x| m.min(x));
-    let ahead = (-lowest / d).ceil() * d;
+    let lowest = loads_m.iter().fold(f64::INFINITY, |m, &x| m.min(x));
+    let ahead = -(lowest / d).floor() * d;
     let start: Vec<f64> = loads_m.iter().map(|x| x + ahead).collect();
     let span = start.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let lead_bays = (span / d).ceil();

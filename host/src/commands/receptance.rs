@@ -12,6 +12,9 @@ use railgreen_precompute::receptance::{Method, frequency_grid, solver, sweep};
 use railgreen_precompute::table::cost;
 use std::path::Path;
 
+/// Highest frequency of a sweep, Hz (far above the rail's cut-off).
+const MAX_FREQUENCY_HZ: f64 = 1e6;
+
 /// Compute and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
     crate::cli::limit_inputs();
@@ -23,15 +26,39 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     let d = track.support.d;
     let xi = a.source.metres(d);
     let distances = &a.distances.0;
-    require(a.f_min >= 0.0 && a.f_min.is_finite(), || {
-        format!("--f-min: must be >= 0, got {}", a.f_min)
+    use railgreen_precompute::model::short;
+    use railgreen_precompute::table::scenario::MAX_LOAD_POSITION_M as FAR;
+    require((0.0..=MAX_FREQUENCY_HZ).contains(&a.f_min), || {
+        format!(
+            "--f-min: must be in [0, {}] Hz, got {}",
+            short(MAX_FREQUENCY_HZ),
+            short(a.f_min)
+        )
     })?;
-    require(a.f_max >= a.f_min && a.f_max.is_finite(), || {
-        format!("--f-max: must be >= --f-min, got {}", a.f_max)
+    require((a.f_min..=MAX_FREQUENCY_HZ).contains(&a.f_max), || {
+        format!(
+            "--f-max: must be in [--f-min, {}] Hz, got {}",
+            short(MAX_FREQUENCY_HZ),
+            short(a.f_max)
+        )
     })?;
     require(a.df > 0.0 && a.df.is_finite(), || {
-        format!("--df: must be > 0, got {}", a.df)
+        format!("--df: must be > 0 Hz, got {}", short(a.df))
     })?;
+    require(xi.abs() <= FAR, || {
+        format!(
+            "--source: must be within ±{} m of a sleeper, got {}",
+            short(FAR),
+            short(xi)
+        )
+    })?;
+    if let Some(r) = distances.iter().find(|r| r.abs() > FAR) {
+        return Err(CliError::input(format!(
+            "--distances: must be within ±{} m, got {}",
+            short(FAR),
+            short(*r)
+        )));
+    }
     let method = match a.method {
         MethodArg::Periodic => Method::Periodic,
         MethodArg::Direct => {

@@ -122,7 +122,7 @@ impl LoadCsv {
             &|h| !h.is_empty(),
             want,
         )
-        .map_err(|e| bad(e))?;
+        .map_err(&bad)?;
         if header.len() < 2 {
             return Err(bad(format!(
                 "needs a time column and at least one load column (`{want}`), header has {} \
