@@ -427,4 +427,56 @@ mod tests {
         assert!(parse_refresh_ms("0").is_err());
         assert_eq!(Blend::default().core(), SpeedBlend::Interpolated);
     }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 256, ..Default::default() })]
+
+        /// Any spec text: a value whose numbers are finite, or an error that
+        /// says what is wrong in a short message; never a panic.
+        #[test]
+        fn any_spec_string_parses_to_finite_values_or_a_short_error(
+            kind in proptest::sample::select(vec![
+                "harmonic:", "constant:", "csv:", "ramp:", "dip:", "random:", "", "x:",
+            ]),
+            body in "[a-z_=0-9.,:e+-]{0,40}",
+        ) {
+            let spec = format!("{kind}{body}");
+            let short_error = |e: &str| e.len() < 300 && !e.contains("0000000000000");
+            match parse_load(&spec) {
+                Ok(LoadArg::Harmonic(h)) => proptest::prop_assert!(
+                    h.amplitude_n.is_finite() && h.frequency_hz.is_finite() && h.phase_rad.is_finite()
+                ),
+                Ok(LoadArg::Constant(v)) => proptest::prop_assert!(v.is_finite()),
+                Ok(LoadArg::Csv(f)) => proptest::prop_assert!(!f.as_os_str().is_empty()),
+                Err(e) => proptest::prop_assert!(short_error(&e), "{e}"),
+            }
+            match parse_profile(&spec) {
+                Ok(p) => {
+                    if let Some(p) = p.given {
+                        proptest::prop_assert!(p.validate().is_ok());
+                        for t in [0.0, 0.5, 1e3] {
+                            proptest::prop_assert!(p.speed_m_per_s(t).is_finite());
+                            proptest::prop_assert!(p.distance_m(t).is_finite());
+                        }
+                    }
+                }
+                Err(e) => proptest::prop_assert!(short_error(&e), "{e}"),
+            }
+            if !spec.starts_with("csv:") && !spec.contains("spectrum=") {
+                match parse_roughness(&spec) {
+                    Ok(r) => proptest::prop_assert!(r.roughness().is_ok_and(|r| r.at_m(0.3).is_finite())),
+                    Err(e) => proptest::prop_assert!(short_error(&e), "{e}"),
+                }
+            }
+            if let Ok(l) = parse_list(&body) {
+                proptest::prop_assert!(l.0.iter().all(|v| v.is_finite()));
+            }
+            if let Ok(v) = parse_standstill(&body) {
+                proptest::prop_assert!(v.is_finite() && v >= 0.0);
+            }
+            if let Ok(speeds) = parse_speeds(&body) {
+                proptest::prop_assert!(speeds.0.iter().all(|v| v.is_finite()));
+            }
+        }
+    }
 }
