@@ -221,7 +221,7 @@ pub struct DurationArgs {
     ///
     /// On a table set the memory is its longest table's, the travel along
     /// --speed-profile.
-    #[arg(long, value_name = "S", value_parser = values::parse_finite)]
+    #[arg(long, value_name = "S", value_parser = values::parse_duration)]
     pub duration: Option<f64>,
 }
 

@@ -115,6 +115,24 @@ pub fn parse_finite(text: &str) -> Result<f64, String> {
     finite(text)
 }
 
+/// Longest simulated time accepted, s (a longer run is refused as it is
+/// read; a long one by the run's cost estimate).
+pub const MAX_DURATION_S: f64 = 1e7;
+
+/// A simulated time: finite, > 0 and at most [`MAX_DURATION_S`].
+pub fn parse_duration(text: &str) -> Result<f64, String> {
+    let v = finite(text)?;
+    if v > 0.0 && v <= MAX_DURATION_S {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{} is not a duration: give one in (0, {}] s",
+            short(v),
+            short(MAX_DURATION_S)
+        ))
+    }
+}
+
 /// A speed of 0 m/s or more (`--standstill-below`), within f32.
 pub fn parse_standstill(text: &str) -> Result<f32, String> {
     let v = finite(text)?;
@@ -189,6 +207,9 @@ pub enum LoadArg {
     Csv(PathBuf),
 }
 
+/// Highest frequency of a harmonic load, Hz.
+pub const MAX_LOAD_FREQUENCY_HZ: f64 = 1e6;
+
 /// Parses a [`LoadArg`].
 pub fn parse_load(spec: &str) -> Result<LoadArg, String> {
     let (kind, rest) = spec
@@ -216,8 +237,12 @@ pub fn parse_load(spec: &str) -> Result<LoadArg, String> {
                 }
             }
             let freq = freq.ok_or_else(|| "harmonic needs freq=HZ".to_string())?;
-            if freq < 0.0 {
-                return Err(format!("freq={}: must be >= 0 Hz", short(freq)));
+            if !(0.0..=MAX_LOAD_FREQUENCY_HZ).contains(&freq) {
+                return Err(format!(
+                    "freq={}: must be >= 0 and at most {} Hz",
+                    short(freq),
+                    short(MAX_LOAD_FREQUENCY_HZ)
+                ));
             }
             Ok(LoadArg::Harmonic(Harmonic {
                 amplitude_n: amp,

@@ -15,6 +15,9 @@ use std::path::Path;
 /// Highest frequency of a sweep, Hz (far above the rail's cut-off).
 const MAX_FREQUENCY_HZ: f64 = 1e6;
 
+/// Most frequencies of a sweep (a sweep of more is refused before its cost is estimated).
+const MAX_FREQUENCIES: f64 = 1e12;
+
 /// Compute and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
     crate::cli::limit_inputs();
@@ -68,6 +71,15 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     };
     // Sized before anything is allocated.
     let n_freqs = ((a.f_max - a.f_min) / a.df).floor() + 1.0;
+    require(n_freqs <= MAX_FREQUENCIES, || {
+        format!(
+            "--df {}: {} frequencies from --f-min to --f-max, more than {}: raise --df or \
+             narrow --f-min..--f-max",
+            short(a.df),
+            short(n_freqs),
+            short(MAX_FREQUENCIES)
+        )
+    })?;
     let bays = match method {
         Method::Direct { bays } => Some(bays),
         Method::Periodic => None,

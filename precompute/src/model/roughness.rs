@@ -51,6 +51,10 @@ const ISO3095_EXTENDED: std::ops::RangeInclusive<i32> = 2..=30;
 
 /// Largest roughness magnitude accepted, m (a deep wheel flat is ~2 mm).
 pub const MAX_ROUGHNESS_M: f64 = 0.05;
+/// Wavelengths and dip lengths accepted, m (0.1 mm up to 10 km).
+pub const LENGTH_RANGE_M: (f64, f64) = (1e-4, 1e4);
+/// Farthest track position a spec may name, m.
+pub const MAX_POSITION_M: f64 = 1e6;
 
 /// Centre wavelength of one-third-octave band `b`, m (`10^(−b/10)`).
 pub fn band_centre_m(b: i32) -> f64 {
@@ -303,11 +307,19 @@ impl Roughness {
         })?;
         let magnitude = |v: f64| v.abs() <= MAX_ROUGHNESS_M;
         let max = format!("at most {MAX_ROUGHNESS_M} m in magnitude");
+        let (lo, hi) = LENGTH_RANGE_M;
+        let length_ok = |v: f64| (lo..=hi).contains(&v);
+        let length = format!(
+            "> 0 and within [{}, {}] m",
+            crate::model::short(lo),
+            crate::model::short(hi)
+        );
+        let at = format!("within ±{} m", crate::model::short(MAX_POSITION_M));
         match kind {
             "harmonic" => {
                 let kv = key_values(spec, body, &["wavelength", "amplitude"])?;
                 Ok(Roughness::Harmonic {
-                    wavelength_m: number(spec, &kv, "wavelength", |v| v > 0.0, "> 0 (m)")?,
+                    wavelength_m: number(spec, &kv, "wavelength", length_ok, &length)?,
                     amplitude_m: number(spec, &kv, "amplitude", magnitude, &max)?,
                 })
             }
@@ -315,8 +327,8 @@ impl Roughness {
                 let kv = key_values(spec, body, &["depth", "length", "at"])?;
                 Ok(Roughness::Dip {
                     depth_m: number(spec, &kv, "depth", magnitude, &max)?,
-                    length_m: number(spec, &kv, "length", |v| v > 0.0, "> 0 (m)")?,
-                    at_m: number(spec, &kv, "at", |_| true, "finite (m)")?,
+                    length_m: number(spec, &kv, "length", length_ok, &length)?,
+                    at_m: number(spec, &kv, "at", |v| v.abs() <= MAX_POSITION_M, &at)?,
                 })
             }
             "csv" => {

@@ -5,6 +5,9 @@ use railgreen_core::{HeapSpeedState, Kernel, KernelError, SpeedBlend, SpeedKerne
 use super::simulate::KernelRun;
 use crate::model::short;
 
+/// Largest ramp acceleration accepted, m/s² (a train brakes at ~1.5).
+pub const MAX_ACCEL_M_PER_S2: f64 = 1e3;
+
 /// A speed history V(t) ≥ 0 (m/s) from t = 0.
 ///
 /// [`SpeedProfile::from_points`] builds a piecewise-linear profile that is
@@ -249,6 +252,14 @@ impl SpeedProfile {
                     return Err(format!(
                         "ramp accel={}: must be finite and > 0 m/s² (or give from = to, or constant:V)",
                         short(*accel)
+                    ));
+                }
+                if *accel > MAX_ACCEL_M_PER_S2 {
+                    return Err(format!(
+                        "ramp accel={}: at most {} m/s² (a change of speed within a step: give \
+                         the speeds as a CSV)",
+                        short(*accel),
+                        short(MAX_ACCEL_M_PER_S2)
                     ));
                 }
             }
