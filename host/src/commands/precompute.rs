@@ -230,6 +230,7 @@ fn run_set(a: &Args, track: &Track, speeds: &[f64]) -> Result<(), CliError> {
     // Every speed checked by the rules of a single --speed, and the whole
     // set's cost estimated, before the first table is built.
     let mut scenarios = Vec::with_capacity(speeds.len());
+    let mut floors = Vec::with_capacity(speeds.len());
     let mut floor = railgreen_precompute::table::cost::Cost::default();
     for &v in speeds {
         let mut scenario = base.clone();
@@ -246,6 +247,7 @@ fn run_set(a: &Args, track: &Track, speeds: &[f64]) -> Result<(), CliError> {
             bytes: floor.bytes.max(c.bytes),
             seconds: floor.seconds + c.seconds,
         };
+        floors.push(c.seconds);
         scenarios.push(scenario);
     }
     crate::limits::get().check(
@@ -259,11 +261,7 @@ fn run_set(a: &Args, track: &Track, speeds: &[f64]) -> Result<(), CliError> {
     for (i, scenario) in scenarios.iter().enumerate() {
         let v = scenario.speed_m_per_s;
         // The time left for this table and the floors of those after it.
-        let after: f64 = scenarios[i + 1..]
-            .iter()
-            .filter_map(|s| s.build_cost_floor(track.support.d).ok())
-            .map(|c| c.seconds)
-            .sum();
+        let after: f64 = floors[i + 1..].iter().sum();
         let limits = crate::limits::get();
         let limits = railgreen_precompute::table::cost::Limits {
             max_seconds: limits.max_seconds - started.elapsed().as_secs_f64() - after,
