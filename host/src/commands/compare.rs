@@ -127,7 +127,10 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     })?;
     if let Some(t) = a.reference_memory {
         super::require(t.is_finite() && t > 0.0 && t <= MAX_MEMORY_S, || {
-            format!("--reference-memory must be in (0, {MAX_MEMORY_S}] s, got {t}")
+            format!(
+                "--reference-memory must be in (0, {MAX_MEMORY_S}] s, got {}",
+                railgreen_precompute::model::short(t)
+            )
         })?;
     }
     // Everything that can be checked before the table is built.

@@ -270,7 +270,7 @@ fn run_set(a: &Args, track: &Track, speeds: &[f64]) -> Result<(), CliError> {
         let (bytes, report) = build_with_progress_within(track, scenario, quiet, &limits)
             .map_err(|e| CliError::input(format!("speed {} m/s: {e}", short(v))))?;
         if !quiet {
-            eprintln!("railgreen: {v} m/s: {report}");
+            eprintln!("railgreen: {} m/s: {report}", short(v));
         }
         worst_table = worst_table.max(report.estimated_error);
         tables.push(bytes);

@@ -105,8 +105,10 @@ impl Scenario {
             return Err(err(
                 "dt",
                 &format!(
-                    "{dt} conflicts with `samples_per_period` = {n}: both set the time step \
-                     (dt = 1 / (samples_per_period x frequency_hz)); give one of them"
+                    "{} conflicts with `samples_per_period` = {}: both set the time step \
+                     (dt = 1 / (samples_per_period x frequency_hz)); give one of them",
+                    short(dt),
+                    short(n)
                 ),
             ));
         }
@@ -148,7 +150,7 @@ impl Scenario {
         self.validate(track.support.d)?;
         let f = self.reference_frequency_hz(track);
         let what = if self.frequency_hz.is_some() {
-            format!("`frequency_hz` = {f} Hz")
+            format!("`frequency_hz` = {} Hz", short(f))
         } else {
             format!(
                 "{f:.1} Hz (the rail's pinned-pinned frequency, as `frequency_hz` is not given)"
@@ -252,7 +254,7 @@ impl Scenario {
             ));
         }
         if let Some(f) = self.frequency_hz {
-            sampling(&format!("`frequency_hz` = {f} Hz"), f, dt)?;
+            sampling(&format!("`frequency_hz` = {} Hz", short(f)), f, dt)?;
         }
         if self.speed_m_per_s * dt >= bay_m {
             return Err(err(
