@@ -421,7 +421,7 @@ fn dt_together_with_samples_per_period_is_a_conflict() {
             scenario.display(),
             out.display()
         ),
-        "dt: 0.0001 conflicts with `samples_per_period` = 16",
+        "dt: 1e-4 conflicts with `samples_per_period` = 16",
     );
     assert!(!out.exists());
 }
