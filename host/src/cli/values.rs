@@ -4,6 +4,7 @@
 
 use railgreen_core::{Harmonic, SpeedBlend};
 use railgreen_precompute::model::roughness::Roughness;
+use railgreen_precompute::model::{input, short};
 use railgreen_precompute::run::speed::SpeedProfile;
 use railgreen_precompute::table::scenario::{Storage, TailKind};
 use std::path::{Path, PathBuf};
@@ -105,7 +106,43 @@ fn finite(text: &str) -> Result<f64, String> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(format!("{v} is not finite"))
+        Err(format!("`{t}` is not finite: give a finite number"))
+    }
+}
+
+/// A finite number (a flag's value; its range is checked where it is used).
+pub fn parse_finite(text: &str) -> Result<f64, String> {
+    finite(text)
+}
+
+/// Longest simulated time accepted, s (a longer run is refused as it is
+/// read; a long one by the run's cost estimate).
+pub const MAX_DURATION_S: f64 = 1e7;
+
+/// A simulated time: finite, > 0 and at most [`MAX_DURATION_S`].
+pub fn parse_duration(text: &str) -> Result<f64, String> {
+    let v = finite(text)?;
+    if v > 0.0 && v <= MAX_DURATION_S {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{} is not a duration: give one in (0, {}] s",
+            short(v),
+            short(MAX_DURATION_S)
+        ))
+    }
+}
+
+/// A speed of 0 m/s or more (`--standstill-below`), within f32.
+pub fn parse_standstill(text: &str) -> Result<f32, String> {
+    let v = finite(text)?;
+    if (0.0..=f64::from(f32::MAX)).contains(&v) {
+        Ok(v as f32)
+    } else {
+        Err(format!(
+            "{} is not a speed: give one of 0 m/s or more",
+            short(v)
+        ))
     }
 }
 
@@ -170,6 +207,9 @@ pub enum LoadArg {
     Csv(PathBuf),
 }
 
+/// Highest frequency of a harmonic load, Hz.
+pub const MAX_LOAD_FREQUENCY_HZ: f64 = 1e6;
+
 /// Parses a [`LoadArg`].
 pub fn parse_load(spec: &str) -> Result<LoadArg, String> {
     let (kind, rest) = spec
@@ -179,8 +219,8 @@ pub fn parse_load(spec: &str) -> Result<LoadArg, String> {
         |name: &str, text: &str| finite(text).map_err(|e| format!("`{name}={}`: {e}", text.trim()));
     match kind {
         "constant" => Ok(LoadArg::Constant(number("constant", rest)?)),
-        "csv" if !rest.is_empty() => Ok(LoadArg::Csv(PathBuf::from(rest))),
-        "csv" => Err("csv: needs a file name".into()),
+        "csv" if !rest.trim().is_empty() => Ok(LoadArg::Csv(PathBuf::from(rest))),
+        "csv" => Err("csv: needs a file name (csv:FILE)".into()),
         "harmonic" => {
             let (mut freq, mut amp, mut phase) = (None, 1.0, 0.0);
             for kv in rest.split(',') {
@@ -197,8 +237,12 @@ pub fn parse_load(spec: &str) -> Result<LoadArg, String> {
                 }
             }
             let freq = freq.ok_or_else(|| "harmonic needs freq=HZ".to_string())?;
-            if freq < 0.0 {
-                return Err(format!("freq must be >= 0, got {freq}"));
+            if !(0.0..=MAX_LOAD_FREQUENCY_HZ).contains(&freq) {
+                return Err(format!(
+                    "freq={}: must be >= 0 and at most {} Hz",
+                    short(freq),
+                    short(MAX_LOAD_FREQUENCY_HZ)
+                ));
             }
             Ok(LoadArg::Harmonic(Harmonic {
                 amplitude_n: amp,
@@ -213,69 +257,79 @@ pub fn parse_load(spec: &str) -> Result<LoadArg, String> {
 /// A `--speed-profile`: its spec and the speed history it gives.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ProfileArg {
-    /// The file of a `csv:FILE` spec.
+    /// The file of a `csv:FILE` spec (read by [`ProfileArg::profile`], when
+    /// the run's limits are known).
     pub file: Option<PathBuf>,
-    /// The history, validated.
-    pub profile: SpeedProfile,
+    /// The history of a `ramp:` or `constant:` spec, validated.
+    pub given: Option<SpeedProfile>,
 }
 
-/// Parses a [`ProfileArg`]: `ramp:from=V0,to=V1,accel=A` or `csv:FILE`
-/// (`time_s,speed_m_per_s`), reading the file.
+impl ProfileArg {
+    /// The speed history: the spec's, or the CSV's, read now (its size
+    /// checked against `--max-memory` first), validated.
+    pub fn profile(&self) -> Result<SpeedProfile, String> {
+        match (&self.given, &self.file) {
+            (Some(p), _) => Ok(p.clone()),
+            (None, Some(file)) => read_profile(file),
+            (None, None) => Err("no speed profile".into()),
+        }
+    }
+}
+
+/// Parses a [`ProfileArg`]: `ramp:from=V0,to=V1,accel=A` (no `accel` when
+/// V0 = V1), `constant:V` or `csv:FILE` (`time_s,speed_m_per_s`, read later).
 pub fn parse_profile(spec: &str) -> Result<ProfileArg, String> {
-    let (profile, file) = if let Some(args) = spec.strip_prefix("ramp:") {
+    const KINDS: &str = "give `ramp:from=V0,to=V1,accel=A`, `constant:V` or `csv:FILE`";
+    let profile = if let Some(args) = spec.strip_prefix("ramp:") {
         let (mut from, mut to, mut accel) = (None, None, None);
         for kv in args.split(',') {
             let (k, v) = kv
                 .split_once('=')
-                .ok_or_else(|| format!("`{kv}` is not KEY=VALUE"))?;
-            let v = finite(v)?;
-            match k.trim() {
+                .ok_or_else(|| format!("ramp: `{kv}` is not KEY=VALUE (from, to, accel)"))?;
+            let k = k.trim();
+            let v = finite(v).map_err(|e| format!("ramp {k}=: {e}"))?;
+            match k {
                 "from" => from = Some(v),
                 "to" => to = Some(v),
                 "accel" => accel = Some(v),
-                other => return Err(format!("unknown key `{other}` (from, to, accel)")),
+                other => return Err(format!("ramp: unknown key `{other}` (from, to, accel)")),
             }
         }
         match (from, to, accel) {
-            (Some(from), Some(to), Some(accel)) => (SpeedProfile::Ramp { from, to, accel }, None),
-            _ => return Err("a ramp needs from=, to= and accel=".into()),
+            (Some(from), Some(to), Some(accel)) => SpeedProfile::Ramp { from, to, accel },
+            (Some(from), Some(to), None) if from == to => SpeedProfile::Constant(from),
+            _ => {
+                return Err(
+                    "a ramp needs from=, to= and accel= (accel may be left out when from = to; \
+                     constant:V for one speed)"
+                        .into(),
+                );
+            }
         }
+    } else if let Some(v) = spec.strip_prefix("constant:") {
+        SpeedProfile::Constant(finite(v).map_err(|e| format!("constant:V: {e}"))?)
     } else if let Some(file) = spec.strip_prefix("csv:") {
-        (read_profile(Path::new(file))?, Some(PathBuf::from(file)))
+        if file.trim().is_empty() {
+            return Err("csv: needs a file name (csv:FILE)".into());
+        }
+        return Ok(ProfileArg {
+            file: Some(PathBuf::from(file)),
+            given: None,
+        });
     } else {
-        return Err("give `ramp:from=V0,to=V1,accel=A` or `csv:FILE`".into());
+        return Err(KINDS.into());
     };
     profile.validate()?;
-    Ok(ProfileArg { file, profile })
+    Ok(ProfileArg {
+        file: None,
+        given: Some(profile),
+    })
 }
 
-/// A speed profile CSV `time_s,speed_m_per_s`.
+/// A speed profile CSV `time_s,speed_m_per_s` (its size checked first).
 fn read_profile(path: &Path) -> Result<SpeedProfile, String> {
-    let bad = |e: String| format!("{}: {e}", path.display());
-    let mut reader = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
-    let headers = reader.headers().map_err(|e| bad(e.to_string()))?.clone();
-    let names: Vec<&str> = headers.iter().map(str::trim).collect();
-    if names != ["time_s", "speed_m_per_s"] {
-        return Err(bad(format!(
-            "the header must be `time_s,speed_m_per_s`, got `{}`",
-            names.join(",")
-        )));
-    }
-    let mut points = Vec::new();
-    for (j, record) in reader.records().enumerate() {
-        let record = record.map_err(|e| bad(e.to_string()))?;
-        let value = |c: usize| -> Result<f64, String> {
-            record
-                .get(c)
-                .and_then(|x| x.trim().parse().ok())
-                .ok_or_else(|| bad(format!("row {}: column {} is not a number", j + 2, c + 1)))
-        };
-        points.push((value(0)?, value(1)?));
-        if points.len() > 10_000_000 {
-            return Err(bad("more than 10 million rows".into()));
-        }
-    }
-    Ok(SpeedProfile::Points(points))
+    let text = input::read_text(path)?;
+    SpeedProfile::from_csv(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// A `--roughness`: its spec and the profile it gives.
@@ -283,8 +337,8 @@ fn read_profile(path: &Path) -> Result<SpeedProfile, String> {
 pub struct RoughnessArg {
     /// The spec as given.
     pub spec: String,
-    /// The roughness, read and validated.
-    pub roughness: Roughness,
+    /// The roughness of a spec that reads no file, validated.
+    pub parsed: Option<Roughness>,
 }
 
 impl RoughnessArg {
@@ -302,14 +356,31 @@ impl RoughnessArg {
             .map(Path::new)
             .collect()
     }
+
+    /// The roughness: the spec's, or read now from its files (their sizes
+    /// checked against `--max-memory` first), validated.
+    pub fn roughness(&self) -> Result<Roughness, String> {
+        match &self.parsed {
+            Some(r) => Ok(r.clone()),
+            None => Roughness::parse(&self.spec).map_err(|e| e.to_string()),
+        }
+    }
 }
 
-/// Parses a [`RoughnessArg`], reading its files.
+/// Parses a [`RoughnessArg`]; a spec that reads files is read later, by
+/// [`RoughnessArg::roughness`].
 pub fn parse_roughness(spec: &str) -> Result<RoughnessArg, String> {
-    Ok(RoughnessArg {
+    let mut arg = RoughnessArg {
         spec: spec.to_string(),
-        roughness: Roughness::parse(spec).map_err(|e| e.to_string())?,
-    })
+        parsed: None,
+    };
+    if arg.files().iter().any(|f| f.as_os_str().is_empty()) {
+        return Err("the spec names an empty file name: give csv:FILE or spectrum=FILE".into());
+    }
+    if arg.files().is_empty() {
+        arg.parsed = Some(Roughness::parse(spec).map_err(|e| e.to_string())?);
+    }
+    Ok(arg)
 }
 
 /// A share from 0 to 1.
@@ -380,5 +451,57 @@ mod tests {
         assert!(parse_split_hz("-1").is_err());
         assert!(parse_refresh_ms("0").is_err());
         assert_eq!(Blend::default().core(), SpeedBlend::Interpolated);
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 256, ..Default::default() })]
+
+        /// Any spec text: a value whose numbers are finite, or an error that
+        /// says what is wrong in a short message; never a panic.
+        #[test]
+        fn any_spec_string_parses_to_finite_values_or_a_short_error(
+            kind in proptest::sample::select(vec![
+                "harmonic:", "constant:", "csv:", "ramp:", "dip:", "random:", "", "x:",
+            ]),
+            body in "[a-z_=0-9.,:e+-]{0,40}",
+        ) {
+            let spec = format!("{kind}{body}");
+            let short_error = |e: &str| e.len() < 300 && !e.contains("0000000000000");
+            match parse_load(&spec) {
+                Ok(LoadArg::Harmonic(h)) => proptest::prop_assert!(
+                    h.amplitude_n.is_finite() && h.frequency_hz.is_finite() && h.phase_rad.is_finite()
+                ),
+                Ok(LoadArg::Constant(v)) => proptest::prop_assert!(v.is_finite()),
+                Ok(LoadArg::Csv(f)) => proptest::prop_assert!(!f.as_os_str().is_empty()),
+                Err(e) => proptest::prop_assert!(short_error(&e), "{e}"),
+            }
+            match parse_profile(&spec) {
+                Ok(p) => {
+                    if let Some(p) = p.given {
+                        proptest::prop_assert!(p.validate().is_ok());
+                        for t in [0.0, 0.5, 1e3] {
+                            proptest::prop_assert!(p.speed_m_per_s(t).is_finite());
+                            proptest::prop_assert!(p.distance_m(t).is_finite());
+                        }
+                    }
+                }
+                Err(e) => proptest::prop_assert!(short_error(&e), "{e}"),
+            }
+            if !spec.starts_with("csv:") && !spec.contains("spectrum=") {
+                match parse_roughness(&spec) {
+                    Ok(r) => proptest::prop_assert!(r.roughness().is_ok_and(|r| r.at_m(0.3).is_finite())),
+                    Err(e) => proptest::prop_assert!(short_error(&e), "{e}"),
+                }
+            }
+            if let Ok(l) = parse_list(&body) {
+                proptest::prop_assert!(l.0.iter().all(|v| v.is_finite()));
+            }
+            if let Ok(v) = parse_standstill(&body) {
+                proptest::prop_assert!(v.is_finite() && v >= 0.0);
+            }
+            if let Ok(speeds) = parse_speeds(&body) {
+                proptest::prop_assert!(speeds.0.iter().all(|v| v.is_finite()));
+            }
+        }
     }
 }

@@ -51,6 +51,10 @@ const ISO3095_EXTENDED: std::ops::RangeInclusive<i32> = 2..=30;
 
 /// Largest roughness magnitude accepted, m (a deep wheel flat is ~2 mm).
 pub const MAX_ROUGHNESS_M: f64 = 0.05;
+/// Wavelengths and dip lengths accepted, m (0.1 mm up to 10 km).
+pub const LENGTH_RANGE_M: (f64, f64) = (1e-4, 1e4);
+/// Farthest track position a spec may name, m.
+pub const MAX_POSITION_M: f64 = 1e6;
 
 /// Centre wavelength of one-third-octave band `b`, m (`10^(−b/10)`).
 pub fn band_centre_m(b: i32) -> f64 {
@@ -222,7 +226,10 @@ fn number(
     if v.is_finite() && ok(v) {
         Ok(v)
     } else {
-        Err(spec_error(spec, format!("{key} must be {want}, got {v}")))
+        Err(spec_error(
+            spec,
+            format!("{key} must be {want}, got {}", crate::model::short(v)),
+        ))
     }
 }
 
@@ -232,7 +239,16 @@ fn read_pairs(path: &Path, columns: [&str; 2]) -> Result<Vec<(f64, f64)>, Config
         field: "roughness".into(),
         message: format!("{}: {message}", path.display()),
     };
-    let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+    if path.as_os_str().is_empty() {
+        return Err(ConfigError {
+            field: "roughness".into(),
+            message: "the spec names no file: give csv:FILE or spectrum=FILE".into(),
+        });
+    }
+    let text = crate::model::input::read_text(path).map_err(|message| ConfigError {
+        field: "roughness".into(),
+        message,
+    })?;
     let mut lines = text
         .lines()
         .enumerate()
@@ -241,6 +257,9 @@ fn read_pairs(path: &Path, columns: [&str; 2]) -> Result<Vec<(f64, f64)>, Config
         .next()
         .map(|(_, l)| l.split(',').map(str::trim).collect())
         .unwrap_or_default();
+    let want = columns.join(",");
+    crate::model::input::check_header(&header, columns[0], &|h| columns.contains(&h), &want)
+        .map_err(bad)?;
     if header != columns {
         return Err(bad(format!(
             "the header must be `{}`, got `{}`",
@@ -288,11 +307,19 @@ impl Roughness {
         })?;
         let magnitude = |v: f64| v.abs() <= MAX_ROUGHNESS_M;
         let max = format!("at most {MAX_ROUGHNESS_M} m in magnitude");
+        let (lo, hi) = LENGTH_RANGE_M;
+        let length_ok = |v: f64| (lo..=hi).contains(&v);
+        let length = format!(
+            "> 0 and within [{}, {}] m",
+            crate::model::short(lo),
+            crate::model::short(hi)
+        );
+        let at = format!("within ±{} m", crate::model::short(MAX_POSITION_M));
         match kind {
             "harmonic" => {
                 let kv = key_values(spec, body, &["wavelength", "amplitude"])?;
                 Ok(Roughness::Harmonic {
-                    wavelength_m: number(spec, &kv, "wavelength", |v| v > 0.0, "> 0 (m)")?,
+                    wavelength_m: number(spec, &kv, "wavelength", length_ok, &length)?,
                     amplitude_m: number(spec, &kv, "amplitude", magnitude, &max)?,
                 })
             }
@@ -300,8 +327,8 @@ impl Roughness {
                 let kv = key_values(spec, body, &["depth", "length", "at"])?;
                 Ok(Roughness::Dip {
                     depth_m: number(spec, &kv, "depth", magnitude, &max)?,
-                    length_m: number(spec, &kv, "length", |v| v > 0.0, "> 0 (m)")?,
-                    at_m: number(spec, &kv, "at", |_| true, "finite (m)")?,
+                    length_m: number(spec, &kv, "length", length_ok, &length)?,
+                    at_m: number(spec, &kv, "at", |v| v.abs() <= MAX_POSITION_M, &at)?,
                 })
             }
             "csv" => {
@@ -346,8 +373,10 @@ impl Roughness {
                             return Err(spec_error(
                                 spec,
                                 format!(
-                                    "{name}: band ({w} m, {l} dB) is not at a one-third-octave \
-                                     band centre 10^(-b/10) m with a level within ±100 dB"
+                                    "{name}: band ({} m, {} dB) is not at a one-third-octave \
+                                     band centre 10^(-b/10) m with a level within ±100 dB",
+                                    crate::model::short(w),
+                                    crate::model::short(l)
                                 ),
                             ));
                         }
@@ -410,8 +439,12 @@ impl Roughness {
                     Err(ConfigError {
                         field: "roughness".into(),
                         message: format!(
-                            "the profile covers {a} ..= {b} m but the wheels travel over \
-                             {from_m} ..= {to_m} m"
+                            "the profile covers {} ..= {} m but the wheels travel over \
+                             {} ..= {} m",
+                            crate::model::short(a),
+                            crate::model::short(b),
+                            crate::model::short(from_m),
+                            crate::model::short(to_m)
                         ),
                     })
                 }
