@@ -16,5 +16,6 @@ mod kernel_vs_direct;
 mod kernel_vs_fe;
 mod load_positions;
 mod modal_tail;
+mod module_graph;
 mod speed_profile;
 mod static_deflection;

@@ -26,7 +26,6 @@
 //! nothing in `DIR` (the tables and `index.json` are moved in together at the
 //! end).
 
-use super::precompute::accuracy_warning;
 use crate::CliError;
 use crate::output::{Staged, check_outputs, write_json};
 use railgreen_precompute::Track;
@@ -148,7 +147,7 @@ pub fn run(batch: &Path, track: &str, out_dir: &Path, quiet: bool) -> Result<(),
             }
             named(&job.name, e.into())
         })?;
-        if let Some(w) = accuracy_warning(&job.scenario, &report) {
+        if let Some(w) = report.accuracy_warning(&job.scenario) {
             say(
                 format!("railgreen: warning: scenario `{}`: {w}", job.name),
                 false,

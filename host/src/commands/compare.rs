@@ -1,10 +1,11 @@
 //! `railgreen compare`: the table kernel against the full solvers (direct convolution, FE) on one scenario.
 
 use super::precompute::build_with_progress;
-use super::simulate::{LoadSpec, parse_loads, steps_for};
+use super::simulate::{LoadSpec, parse_loads};
 use crate::CliError;
 use crate::cli::CompareArgs as Args;
 use crate::cli::values::{Against, LoadArg};
+use crate::limits::steps_for;
 use crate::output::{Csv, Staged, check_outputs, write_json};
 use railgreen_precompute::green::matrix::{choose_memory, load_distances};
 use railgreen_precompute::receptance::PeriodicTrack;

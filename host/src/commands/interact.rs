@@ -34,7 +34,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
         }
         let table = file.table(path)?;
         let duration = super::simulate::duration_on(&table, a.duration.duration)?;
-        let steps = super::simulate::steps_for(duration, table.dt_s(), table.n_loads())?;
+        let steps = crate::limits::steps_for(duration, table.dt_s(), table.n_loads())?;
         let (wheels, mut roughness) = wheels_and_roughness(a, table.n_loads())?;
         let notes = prepare_roughness(&mut roughness, &table, steps)
             .map_err(|e| CliError::input(format!("--roughness: {e}")))?;

@@ -173,27 +173,10 @@ pub fn build_with_progress_within(
         b.finish_and_clear();
     }
     let (bytes, report) = result?;
-    if let Some(w) = accuracy_warning(scenario, &report) {
+    if let Some(w) = report.accuracy_warning(scenario) {
         eprintln!("railgreen: warning: {w}");
     }
     Ok((bytes, report))
-}
-
-/// The warning for a table whose estimated error is above the accuracy asked for, and why.
-pub fn accuracy_warning(scenario: &Scenario, report: &BuildReport) -> Option<String> {
-    (report.estimated_error > scenario.accuracy).then(|| {
-        format!(
-            "the table's estimated error {:.2e} is above the accuracy asked for, {:.2e} ({}): \
-             it is stored and reported as it is",
-            report.estimated_error,
-            scenario.accuracy,
-            match (scenario.memory_s, scenario.phases) {
-                (Some(_), _) | (_, Some(_)) =>
-                    "a given --memory or --phases sets it; leave them out to choose them from --accuracy",
-                _ => "the phase count or the memory reached its cap (256 phases, 1 s)",
-            }
-        )
-    })
 }
 
 /// Build and write.

@@ -253,23 +253,6 @@ pub fn first_non_finite(w: &[Vec<f64>]) -> Option<(usize, usize)> {
         .find_map(|(n, row)| row.iter().position(|v| !v.is_finite()).map(|k| (n, k)))
 }
 
-/// Steps that fit in `duration` with step `dt`, or an error naming the duration.
-pub fn steps_for(duration: f64, dt: f64, rows_per_step: usize) -> Result<usize, CliError> {
-    if !(duration.is_finite() && duration >= dt) {
-        return Err(CliError::input(format!(
-            "--duration: must be at least one time step ({dt:e} s), got {duration}"
-        )));
-    }
-    let steps = (duration / dt).floor() + 1.0;
-    // The kernel's step and one CSV row per load, all held until written.
-    crate::limits::get().check(
-        &format!("a run of {steps:.3e} steps"),
-        railgreen_precompute::table::cost::time_run(steps, rows_per_step as f64, 2e-6),
-        "shorten --duration",
-    )?;
-    Ok(steps as usize)
-}
-
 /// Run and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
     crate::cli::limit_inputs();
@@ -290,7 +273,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     let table = file.table(path)?;
     let dt = table.dt_s();
     let duration = duration_on(&table, a.duration.duration)?;
-    let steps = steps_for(duration, dt, table.n_loads())?;
+    let steps = crate::limits::steps_for(duration, dt, table.n_loads())?;
     let loads = parse_loads(&a.loads.load, table.n_loads(), duration)?;
     let run = run_kernel(&table, steps, None, &|k, n| loads[k].at(n as f64 * dt))
         .map_err(|e| CliError::input(e.to_string()))?;

@@ -9,7 +9,7 @@ use railgreen_precompute::model::short;
 use railgreen_precompute::run::speed::{SpeedOptions, SpeedProfile};
 use std::path::Path;
 
-use super::simulate::steps_for;
+use crate::limits::steps_for;
 
 impl SpeedArgs {
     /// The `--speed-profile` CSV, if any, as an input file (outputs must not overwrite it).

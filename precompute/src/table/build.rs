@@ -18,8 +18,7 @@ use serde::Serialize;
 use std::fmt;
 use std::time::Instant;
 
-/// Longest memory the build will consider, s.
-pub const MAX_MEMORY_S: f64 = 1.0;
+pub use crate::table::scenario::MAX_MEMORY_S;
 /// Largest phase count tried when choosing it from the accuracy target.
 pub const MAX_AUTO_PHASES: usize = 256;
 /// Full-rate head of a table with a modal tail, s: the broadband first
@@ -80,6 +79,26 @@ pub struct BuildReport {
     pub bytes: usize,
     /// Wall time of the build, s.
     pub build_s: f64,
+}
+
+impl BuildReport {
+    /// The warning for a table whose estimated error is above the accuracy
+    /// `scenario` asked for, and why; `None` within it.
+    pub fn accuracy_warning(&self, scenario: &Scenario) -> Option<String> {
+        (self.estimated_error > scenario.accuracy).then(|| {
+            format!(
+                "the table's estimated error {:.2e} is above the accuracy asked for, {:.2e} ({}): \
+                 it is stored and reported as it is",
+                self.estimated_error,
+                scenario.accuracy,
+                match (scenario.memory_s, scenario.phases) {
+                    (Some(_), _) | (_, Some(_)) =>
+                        "a given --memory or --phases sets it; leave them out to choose them from --accuracy",
+                    _ => "the phase count or the memory reached its cap (256 phases, 1 s)",
+                }
+            )
+        })
+    }
 }
 
 impl fmt::Display for BuildReport {

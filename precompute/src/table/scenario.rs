@@ -5,6 +5,9 @@ use crate::model::track::{ConfigError, Track};
 use crate::table::cost::{self, Cost};
 use serde::{Deserialize, Serialize};
 
+/// Longest memory a table may have (the build considers no more), s.
+pub const MAX_MEMORY_S: f64 = 1.0;
+
 /// How a table stores its weights (core's own type: `"f32"` or `"i16"` in a scenario file).
 pub use railgreen_core::table::Storage;
 
@@ -365,7 +368,7 @@ impl Scenario {
         let dt = self.dt_s()?;
         let positions = &self.load_positions_m;
         let receivers = 2.0 * crate::green::matrix::load_distances(positions).len() as f64;
-        let observe_s = crate::table::build::MAX_MEMORY_S.max(2.0 * self.memory_s.unwrap_or(0.0));
+        let observe_s = MAX_MEMORY_S.max(2.0 * self.memory_s.unwrap_or(0.0));
         let probes = cost::memory_probes(observe_s, dt, receivers);
         let lags = (self.memory_s.unwrap_or(0.01) / dt).ceil().max(2.0);
         let matrices = cost::green_matrices(
