@@ -87,6 +87,23 @@ pub fn parse_seconds(text: &str) -> Result<f64, String> {
     }
 }
 
+/// Steps that fit in `duration` with step `dt`, or an error naming the duration.
+pub fn steps_for(duration: f64, dt: f64, rows_per_step: usize) -> Result<usize, CliError> {
+    if !(duration.is_finite() && duration >= dt) {
+        return Err(CliError::input(format!(
+            "--duration: must be at least one time step ({dt:e} s), got {duration}"
+        )));
+    }
+    let steps = (duration / dt).floor() + 1.0;
+    // The kernel's step and one CSV row per load, all held until written.
+    get().check(
+        &format!("a run of {steps:.3e} steps"),
+        railgreen_precompute::table::cost::time_run(steps, rows_per_step as f64, 2e-6),
+        "shorten --duration",
+    )?;
+    Ok(steps as usize)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -106,21 +123,4 @@ mod tests {
         assert!(parse_seconds("NaN").is_err());
         assert!(default_max_memory() >= 1e9);
     }
-}
-
-/// Steps that fit in `duration` with step `dt`, or an error naming the duration.
-pub fn steps_for(duration: f64, dt: f64, rows_per_step: usize) -> Result<usize, CliError> {
-    if !(duration.is_finite() && duration >= dt) {
-        return Err(CliError::input(format!(
-            "--duration: must be at least one time step ({dt:e} s), got {duration}"
-        )));
-    }
-    let steps = (duration / dt).floor() + 1.0;
-    // The kernel's step and one CSV row per load, all held until written.
-    get().check(
-        &format!("a run of {steps:.3e} steps"),
-        railgreen_precompute::table::cost::time_run(steps, rows_per_step as f64, 2e-6),
-        "shorten --duration",
-    )?;
-    Ok(steps as usize)
 }
