@@ -629,6 +629,25 @@ fn input_files_above_max_memory_are_refused_before_they_are_read() {
         ],
         &[b, "--max-memory"],
     );
+    // the batch file, and the track file of a command that takes no other input
+    let out_dir = tmp("never_batch");
+    refused(
+        &[
+            "--max-memory",
+            "100k",
+            "precompute",
+            "--batch",
+            b,
+            "--out",
+            s(&out_dir),
+        ],
+        &[b, "--max-memory"],
+    );
+    assert!(!out_dir.exists());
+    refused(
+        &["--max-memory", "100k", "track-info", "--track", b],
+        &[b, "--max-memory"],
+    );
     refused(
         &[
             "--max-memory",

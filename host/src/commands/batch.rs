@@ -94,7 +94,7 @@ struct Index {
 /// Build every table of `batch` into `out_dir` (all or none); `track` is
 /// the default track of scenarios whose batch file names none.
 pub fn run(batch: &Path, track: &str, out_dir: &Path, quiet: bool) -> Result<(), CliError> {
-    let text = std::fs::read_to_string(batch).map_err(|e| CliError::io(batch, e))?;
+    let text = railgreen_precompute::model::input::read_text(batch).map_err(CliError::input)?;
     let here = batch.parent().unwrap_or(Path::new("."));
     let jobs = read_batch(&text, track, here).map_err(|e| match e {
         CliError::Input(m) => CliError::input(format!("{}: {m}", batch.display())),

@@ -99,7 +99,6 @@ fn fe_layout(
 
 /// Run and report.
 pub fn run(a: &Args) -> Result<(), CliError> {
-    crate::cli::limit_inputs();
     let (csv_name, json_name) = ("compare.csv", "metrics.json");
     let (out, quiet, given_duration) = (&a.output.out, a.progress.quiet, a.duration.duration);
     let mut inputs = a.scenario.inputs(&a.track);

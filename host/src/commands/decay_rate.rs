@@ -11,7 +11,6 @@ use railgreen_precompute::table::cost;
 
 /// Compute and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
-    crate::cli::limit_inputs();
     let mut outputs = vec![("--out", a.output.out.as_path())];
     outputs.extend(a.plot.plot.as_deref().map(|p| ("--plot", p)));
     let inputs: Vec<_> = a.track.file().into_iter().collect();

@@ -132,7 +132,6 @@ fn read_measurements(path: &Path, n: usize, dt: f64) -> Result<Measurements, Cli
 
 /// Run and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
-    crate::cli::limit_inputs();
     let (path, out) = (&a.table.table, &a.output.out);
     let mut inputs = vec![
         ("--table", path.as_path()),

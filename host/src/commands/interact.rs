@@ -14,7 +14,6 @@ use std::path::Path;
 
 /// Run and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
-    crate::cli::limit_inputs();
     let (path, out) = (&a.table.table, &a.output.out);
     let mut outputs = vec![("--out", out.as_path())];
     outputs.extend(a.plot.plot.as_deref().map(|p| ("--plot", p)));

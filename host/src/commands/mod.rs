@@ -21,6 +21,8 @@ use std::path::Path;
 
 /// Run one subcommand.
 pub fn run(command: &Command) -> Result<(), CliError> {
+    // every input file is checked against --max-memory (or its default) before it is read
+    crate::cli::limit_inputs();
     match command {
         Command::Receptance(a) => receptance::run(a),
         Command::TrackInfo(a) => track_info::run(a),

@@ -181,7 +181,6 @@ pub fn build_with_progress_within(
 
 /// Build and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
-    crate::cli::limit_inputs();
     let (out, quiet) = (&a.output.out, a.progress.quiet);
     if let Some(batch) = &a.batch {
         return super::batch::run(batch, &a.track.track, out, quiet);

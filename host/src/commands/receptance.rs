@@ -20,7 +20,6 @@ const MAX_FREQUENCIES: f64 = 1e12;
 
 /// Compute and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
-    crate::cli::limit_inputs();
     let mut outputs = vec![("--out", a.output.out.as_path())];
     outputs.extend(a.plot.plot.as_deref().map(|p| ("--plot", p)));
     let inputs: Vec<_> = a.track.file().into_iter().collect();

@@ -255,7 +255,6 @@ pub fn first_non_finite(w: &[Vec<f64>]) -> Option<(usize, usize)> {
 
 /// Run and write.
 pub fn run(a: &Args) -> Result<(), CliError> {
-    crate::cli::limit_inputs();
     let (path, out) = (&a.table.table, &a.output.out);
     let mut outputs = vec![("--out", out.as_path())];
     outputs.extend(a.plot.plot.as_deref().map(|p| ("--plot", p)));

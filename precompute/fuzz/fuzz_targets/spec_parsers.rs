@@ -26,7 +26,7 @@ fuzz_target!(|data: &[u8]| {
     };
     // no file reads: a spec naming a file is kept for later by the parsers
     let (command, flag) = FLAGS[usize::from(which) % FLAGS.len()];
-    let _ = railgreen::command().try_get_matches_from([
+    let _ = railgreen_cli::command().try_get_matches_from([
         "railgreen",
         command,
         &format!("{flag}={value}"),

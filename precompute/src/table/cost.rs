@@ -80,19 +80,34 @@ pub struct TooLarge {
 }
 
 /// `bytes` as B, kB, MB, GB or TB (decimal), `unlimited` for infinity.
+///
+/// ```
+/// use railgreen_precompute::table::cost::bytes_text;
+/// assert_eq!(bytes_text(1.5e9), "1.5 GB");
+/// assert_eq!(bytes_text(1.134e300), "1.13e288 TB"); // short, not 289 digits
+/// assert_eq!(bytes_text(f64::INFINITY), "unlimited");
+/// ```
 pub fn bytes_text(bytes: f64) -> String {
     if !bytes.is_finite() {
         return "unlimited".into();
     }
     let units = [(1e12, "TB"), (1e9, "GB"), (1e6, "MB"), (1e3, "kB")];
-    units
-        .iter()
-        .find(|(u, _)| bytes >= *u)
-        .map(|(u, name)| format!("{:.1} {name}", bytes / u))
-        .unwrap_or_else(|| format!("{bytes:.0} B"))
+    match units.iter().find(|(u, _)| bytes >= *u) {
+        // beyond a thousand TB: the short scientific form, not hundreds of digits
+        Some((u, name)) if bytes / u >= 1e3 => format!("{} {name}", crate::model::short(bytes / u)),
+        Some((u, name)) => format!("{:.1} {name}", bytes / u),
+        None => format!("{bytes:.0} B"),
+    }
 }
 
 /// `s` as seconds, minutes, hours or days, `unlimited` for infinity.
+///
+/// ```
+/// use railgreen_precompute::table::cost::seconds_text;
+/// assert_eq!(seconds_text(90.0), "90.0 s");
+/// assert_eq!(seconds_text(3.0e5), "3 days");
+/// assert_eq!(seconds_text(8.64e304), "1e300 days"); // short, not 301 digits
+/// ```
 pub fn seconds_text(s: f64) -> String {
     if !s.is_finite() {
         "unlimited".into()
@@ -102,8 +117,10 @@ pub fn seconds_text(s: f64) -> String {
         format!("{:.0} min", s / 60.0)
     } else if s < 172_800.0 {
         format!("{:.0} h", s / 3600.0)
-    } else {
+    } else if s < 86_400.0 * 1e4 {
         format!("{:.0} days", s / 86_400.0)
+    } else {
+        format!("{} days", crate::model::short(s / 86_400.0))
     }
 }
 
