@@ -4,7 +4,7 @@
 
 use libfuzzer_sys::fuzz_target;
 use railgreen_core::table::crc32;
-use railgreen_core::{Kernel, Table};
+use railgreen_core::{HeapState, Kernel, Table};
 
 fuzz_target!(|data: &[u8]| {
     // The raw libFuzzer buffer has no alignment guarantee: whatever it is,
@@ -31,16 +31,16 @@ fn check(bytes: &[u8]) {
         let n = table.n_loads();
         let _ = table.load_positions_m().count();
         let _ = table.row(table.n_phases() - 1, n - 1, n - 1);
-        if let Ok(mut kernel) = Kernel::<1, 64>::new(&table) {
-            for step in 0..8 {
-                let _ = kernel.step([step as f32]);
-            }
-            let _ = kernel.push([f32::NAN]);
+        // the kernel on a state of the table's own shape (its size is bounded
+        // by the validated table's), then a refused non-finite push
+        let kernel = Kernel::new(&table);
+        let mut state = HeapState::new(&kernel);
+        let mut view = state.view();
+        let loads: Vec<f32> = (0..n).map(|i| i as f32).collect();
+        let mut w = vec![0.0f32; n];
+        for _ in 0..8 {
+            let _ = kernel.step(&mut view, &loads, &mut w);
         }
-        if let Ok(mut kernel) = Kernel::<2, 64>::new(&table) {
-            for step in 0..8 {
-                let _ = kernel.step([step as f32, 1.0]);
-            }
-        }
+        let _ = kernel.push(&mut view, &vec![f32::NAN; n]);
     }
 }
