@@ -3,14 +3,11 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn railgreen() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_railgreen"))
-}
+mod common;
+use common::{TINY_SCENARIO, railgreen};
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("railgreen-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    common::scratch("cli", name)
 }
 
 #[test]
@@ -115,23 +112,6 @@ fn time_step_longer_than_a_bay_per_step_is_rejected() {
     assert!(String::from_utf8(o.stderr).unwrap().contains("dt"));
     assert!(!out.exists());
 }
-
-/// The flags of the small scenario (N = 2 at 0 and 1.8 m, 2 phases, 2 ms
-/// memory) after the speed, up to `--out`.
-const TINY_SCENARIO: [&str; 12] = [
-    "--loads",
-    "0,1.8",
-    "--samples-per-period",
-    "16",
-    "--phases",
-    "2",
-    "--memory",
-    "0.002",
-    "--points-per-bay",
-    "8",
-    "--quiet",
-    "--out",
-];
 
 /// A small table of the small scenario at 20 m/s: built in well under a second.
 fn tiny_table(name: &str) -> PathBuf {

@@ -6,33 +6,14 @@
 
 use proptest::prelude::*;
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn railgreen() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_railgreen"))
-}
+mod common;
+use common::{TINY_SCENARIO, railgreen};
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("railgreen-hostile-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    common::scratch("hostile", name)
 }
-
-/// The small scenario of a quick table, up to `--out`.
-const TINY: [&str; 12] = [
-    "--loads",
-    "0,1.8",
-    "--samples-per-period",
-    "16",
-    "--phases",
-    "2",
-    "--memory",
-    "0.002",
-    "--points-per-bay",
-    "8",
-    "--quiet",
-    "--out",
-];
 
 fn run(args: &[&str]) -> Output {
     railgreen().args(args).output().unwrap()
@@ -82,7 +63,7 @@ fn tiny_table(name: &str) -> PathBuf {
     if !out.exists() {
         let o = run(&[
             &["precompute", "--speed", "20"][..],
-            &TINY[..],
+            &TINY_SCENARIO[..],
             &[out.to_str().unwrap()],
         ]
         .concat());
@@ -96,7 +77,7 @@ fn tiny_set(name: &str) -> PathBuf {
     if !out.exists() {
         let o = run(&[
             &["precompute", "--speeds", "20:30:5"][..],
-            &TINY[..],
+            &TINY_SCENARIO[..],
             &[out.to_str().unwrap()],
         ]
         .concat());
