@@ -58,32 +58,23 @@ fn result_or_input_error(args: &[&str]) -> Output {
     o
 }
 
-fn tiny_table(name: &str) -> PathBuf {
+/// The small scenario built at `speed` (`--speed` or `--speeds` and its
+/// value) into `name`, once per test process.
+fn tiny(name: &str, speed: [&str; 2]) -> PathBuf {
     let out = tmp(name);
     if !out.exists() {
-        let o = run(&[
-            &["precompute", "--speed", "20"][..],
-            &TINY_SCENARIO[..],
-            &[out.to_str().unwrap()],
-        ]
-        .concat());
+        let o = run(&[&["precompute"][..], &speed, &TINY_SCENARIO, &[s(&out)]].concat());
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     out
 }
 
+fn tiny_table(name: &str) -> PathBuf {
+    tiny(name, ["--speed", "20"])
+}
+
 fn tiny_set(name: &str) -> PathBuf {
-    let out = tmp(name);
-    if !out.exists() {
-        let o = run(&[
-            &["precompute", "--speeds", "20:30:5"][..],
-            &TINY_SCENARIO[..],
-            &[out.to_str().unwrap()],
-        ]
-        .concat());
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    }
-    out
+    tiny(name, ["--speeds", "20:30:5"])
 }
 
 fn s(p: &std::path::Path) -> &str {
