@@ -177,11 +177,14 @@ proptest! {
             .collect();
         let knots = SpeedProfile::from_points(points.clone()).unwrap();
         let plain = SpeedProfile::Points(points.clone());
-        // the trapezoids from 0, on a fine grid of the piecewise-linear speed
-        let n = 20_000;
-        let h = query / n as f64;
-        let reference: f64 = (0..n)
-            .map(|i| 0.5 * (plain.speed_m_per_s(i as f64 * h) + plain.speed_m_per_s((i + 1) as f64 * h)) * h)
+        // the trapezoids from 0 between every knot inside [0, query]: exact
+        // for the piecewise-linear speed
+        let mut times: Vec<f64> = points.iter().map(|p| p.0).filter(|&t| t > 0.0 && t < query).collect();
+        times.insert(0, 0.0);
+        times.push(query);
+        let reference: f64 = times
+            .windows(2)
+            .map(|w| 0.5 * (plain.speed_m_per_s(w[0]) + plain.speed_m_per_s(w[1])) * (w[1] - w[0]))
             .sum();
         let d = knots.distance_m(query);
         prop_assert!((d - reference).abs() <= 1e-6 * (1.0 + reference), "{d} vs {reference}");
