@@ -463,10 +463,10 @@ impl From<KernelError> for ContactError {
 /// let mut storage = State::<3, 10, 0>::new(&kernel)?;
 /// let wheel = Wheel { unsprung_mass_kg: 600.0, static_load_n: 75e3, hertz_n_per_m1_5: 9.4e10 };
 /// // a 2 kHz high-pass is above a fifth of the 5 kHz Nyquist frequency
-/// let config = EstimatorConfig { highpass_hz: 2e3, bias_time_constant_s: 2.0 };
+/// let config = EstimatorConfig { highpass_hz: 2e3 };
 /// let e = Estimator::new(kernel, storage.view(), [wheel; 3], config, ()).err();
 /// assert!(matches!(e, Some(EstimateError::Config { field: "highpass_hz", .. })));
-/// let config = EstimatorConfig { highpass_hz: 20.0, ..config };
+/// let config = EstimatorConfig { highpass_hz: 20.0 };
 /// let mut est = Estimator::new(kernel, storage.view(), [wheel; 3], config, ())?;
 /// let e = est.step([0.0, f32::INFINITY, 0.0], None, ()).err();
 /// assert_eq!(e, Some(EstimateError::NonFiniteInput { wheel: 1 }));
