@@ -121,10 +121,11 @@ pub(crate) enum Command {
     /// The onboard estimator over recorded axle-box accelerations: contact force, rail displacement, roughness.
     ///
     /// Writes to --out the CSV
-    /// `time_s,wheel,position_m,contact_force_n,rail_displacement_m,roughness_m`
-    /// and prints the roughness band it holds. On one table (.rgt) the train
-    /// runs at the table's speed; a table set runs along --speed-profile,
-    /// whose t = 0 is the first measurement row.
+    /// `time_s,wheel,position_m,contact_force_n,rail_displacement_m,roughness_m,settled`
+    /// (`settled` 1 from the row where the start-up is over and the estimates
+    /// are valid) and prints that time and the roughness band it holds. On
+    /// one table (.rgt) the train runs at the table's speed; a table set runs
+    /// along --speed-profile, whose t = 0 is the first measurement row.
     Estimate(EstimateArgs),
 }
 

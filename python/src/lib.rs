@@ -1049,7 +1049,9 @@ fn interact(
 /// first at the table's load positions), optionally with the suspension
 /// forces `suspension_force_n[step, wheel]` (N). Returns a dict of arrays
 /// `[step, wheel]`: contact_force_n, rail_displacement_m, roughness_m,
-/// in_contact.
+/// in_contact; `settled[step]`, true from the step where the start-up is
+/// over and the estimates are valid; and `settled_from_step`, that step's
+/// index (it may be beyond the run).
 #[pyfunction]
 #[pyo3(signature = (table, accel_m_per_s2, wheels = None, highpass_wavelength_m = 1.0, suspension_force_n = None))]
 fn estimate<'py>(
@@ -1090,6 +1092,11 @@ fn estimate<'py>(
     d.set_item("rail_displacement_m", rows_array(py, &run.rail_m, n)?)?;
     d.set_item("roughness_m", rows_array(py, &run.roughness_m, n)?)?;
     d.set_item("in_contact", rows_array(py, &run.in_contact, n)?)?;
+    let settled: Vec<bool> = (0..run.contact_force_n.len())
+        .map(|step| step >= run.settled_from_row)
+        .collect();
+    d.set_item("settled", PyArray1::from_vec(py, settled))?;
+    d.set_item("settled_from_step", run.settled_from_row)?;
     Ok(d.into_any().unbind())
 }
 

@@ -374,6 +374,9 @@ def test_interact_and_estimate_are_the_cli(tiny, cli, tmp_path):
     est = railgreen.estimate(tiny, accel)
     for k, r in enumerate(read_csv(est_csv)):
         assert est["contact_force_n"][k // 2, int(r["wheel"])] == float(r["contact_force_n"])
+        # valid from the same step as the CLI's `settled` column
+        assert est["settled"][k // 2] == (r["settled"] == "1")
+    assert est["settled"][est["settled_from_step"]:].all() and not est["settled"][:est["settled_from_step"]].any()
     with pytest.raises(railgreen.ConfigError, match="roughness"):
         railgreen.interact(tiny, "dip:depth=2e-4,length=-1,at=0", steps)
     with pytest.raises(railgreen.ConfigError, match="wheels\\[0\\]: `static_load_n` missing"):

@@ -173,7 +173,7 @@ pub fn run(a: &Args) -> Result<(), CliError> {
     .map_err(|e| run_error(e, a.highpass_wavelength, v, dt))?;
     let positions: Vec<f64> = table.load_positions_m().collect();
     write(a, &m, &positions, &|t| v * t, &run)?;
-    summary(&wheels, &run)?;
+    summary(&wheels, &run, &m.times_s)?;
     crate::out!(
         "roughness band: wavelengths {:.2} cm .. {:.1} cm (4 steps of travel .. a third of the \
          high-pass wavelength {} m)",
@@ -226,7 +226,7 @@ fn run_set(a: &Args, file: &TableFile) -> Result<(), CliError> {
         .map(|t| t.load_positions_m().collect())
         .ok_or_else(|| CliError::input(format!("{}: a table set of no table", path.display())))?;
     write(a, &m, &positions, &|t| profile.distance_m(t), &run)?;
-    summary(&wheels, &run)?;
+    summary(&wheels, &run, &m.times_s)?;
     if hi < v_set_min {
         crate::out!(
             "roughness band: none held: the run stays below the set's lowest speed, {} m/s (a \
@@ -327,6 +327,7 @@ fn write(
         "contact_force_n",
         "rail_displacement_m",
         "roughness_m",
+        "settled",
     ])?;
     let t0 = m.times_s[0];
     for (step, t) in m.times_s.iter().enumerate() {
@@ -339,14 +340,16 @@ fn write(
                 format!("{:e}", run.contact_force_n[step][k]),
                 format!("{:e}", run.rail_m[step][k]),
                 format!("{:e}", run.roughness_m[step][k]),
+                u8::from(step >= run.settled_from_row).to_string(),
             ])?;
         }
     }
     csv.save(&a.output.out)
 }
 
-/// Per wheel: static load, the estimated force's mean and dynamic RMS, steps out of contact.
-fn summary(wheels: &[Wheel], run: &EstimateRun) -> Result<(), CliError> {
+/// Per wheel: static load, the estimated force's mean and dynamic RMS, steps out of contact;
+/// then the row from which the estimates are valid (`times_s` of the rows).
+fn summary(wheels: &[Wheel], run: &EstimateRun, times_s: &[f64]) -> Result<(), CliError> {
     let steps = run.contact_force_n.len();
     for (k, w) in wheels.iter().enumerate() {
         let p: Vec<f64> = run.contact_force_n.iter().map(|r| r[k]).collect();
@@ -365,6 +368,21 @@ fn summary(wheels: &[Wheel], run: &EstimateRun) -> Result<(), CliError> {
                 String::new()
             }
         );
+    }
+    let t0 = times_s.first().copied().unwrap_or(0.0);
+    match times_s.get(run.settled_from_row) {
+        Some(t) => crate::out!(
+            "estimates valid from time_s = {} ({} s after the first measurement: the start-up; \
+             column `settled`)",
+            short(*t),
+            short(t - t0)
+        ),
+        None => crate::out!(
+            "estimates not valid in this run: the start-up takes {} measurements, the file has {} \
+             (column `settled` is 0 throughout)",
+            run.settled_from_row + 1,
+            times_s.len()
+        ),
     }
     Ok(())
 }

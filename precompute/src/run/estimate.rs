@@ -55,6 +55,9 @@ pub struct EstimateRun {
     pub roughness_m: Vec<Vec<f64>>,
     /// Whether the wheel is estimated in contact.
     pub in_contact: Vec<Vec<bool>>,
+    /// The first row whose estimates are valid: the start-up is over from
+    /// there on ([`Estimator::settling_steps`]; row n is step n + 1).
+    pub settled_from_row: usize,
 }
 
 /// Runs the estimator of `wheels` on `table` over `accel_m_per_s2[n][k]` (step n at
@@ -187,7 +190,10 @@ fn drive<C: Convolution, const N: usize>(
     motion: &dyn Fn(usize) -> C::Motion,
     (accel, forces): Measured<'_>,
 ) -> Result<EstimateRun, EstimateRunError> {
-    let mut run = EstimateRun::default();
+    let mut run = EstimateRun {
+        settled_from_row: (e.settling_steps() as usize).saturating_sub(1),
+        ..EstimateRun::default()
+    };
     for (n, a) in accel.iter().enumerate() {
         let f = match forces {
             Some(f) => Some(row::<N>(f.get(n).map_or(&[][..], Vec::as_slice), n)?),
