@@ -845,12 +845,12 @@ fn estimate_reads_interact_accelerations_and_recovers_the_force() {
         .args(["interact", "--table"])
         .arg(&table)
         .args(["--roughness", "harmonic:wavelength=0.05,amplitude=5e-6"])
-        .args(["--duration", "0.1", "--out"])
+        .args(["--duration", "0.4", "--out"])
         .arg(&run)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    // time_s and each wheel's acceleration, plus a 0.5 m/s² sensor bias on wheel 0
+    // (longer than the estimator's start-up, 0.27 s at 20 m/s) time_s and each wheel's acceleration, plus a 0.5 m/s² sensor bias on wheel 0
     let text = std::fs::read_to_string(&run).unwrap();
     let rows: Vec<Vec<f64>> = text
         .lines()
@@ -879,13 +879,27 @@ fn estimate_reads_interact_accelerations_and_recovers_the_force() {
     let mut lines = est.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "time_s,wheel,position_m,contact_force_n,rail_displacement_m,roughness_m"
+        "time_s,wheel,position_m,contact_force_n,rail_displacement_m,roughness_m,settled"
     );
     let est: Vec<Vec<f64>> = lines
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
         .collect();
     assert_eq!(est.len(), rows.len());
-    // after 0.05 s the force of wheel 1 (no bias) is the truth's to the CSV's precision
+    // `settled` is 0 through the start-up and 1 from the time stdout gives on
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let valid_from: f64 = stdout
+        .split("estimates valid from time_s = ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .map(|t| t.parse().unwrap())
+        .unwrap_or_else(|| panic!("no start-up time in {stdout}"));
+    let first = est.iter().position(|e| e[6] == 1.0).expect("a settled row");
+    assert!(
+        (est[first][0] - valid_from).abs() <= 1e-5 * valid_from,
+        "{valid_from}"
+    );
+    assert!(est[..first].iter().all(|e| e[6] == 0.0) && est[first..].iter().all(|e| e[6] == 1.0));
+    // over the second half the force of wheel 1 (no bias) is the truth's to the CSV's precision
     let (mut num, mut den) = (0.0, 0.0);
     for (e, t) in est.iter().zip(&rows).skip(rows.len() / 2) {
         assert_eq!((e[0], e[1]), (t[0], t[1]));
@@ -2074,7 +2088,7 @@ fn estimate_rows(table: &Path, meas: &Path, extra: &[&str], name: &str) -> (Vec<
     let header = std::fs::read_to_string(&out).unwrap();
     assert_eq!(
         header.lines().next().unwrap(),
-        "time_s,wheel,position_m,contact_force_n,rail_displacement_m,roughness_m"
+        "time_s,wheel,position_m,contact_force_n,rail_displacement_m,roughness_m,settled"
     );
     (
         numeric_rows(&out),
