@@ -7,6 +7,11 @@
 //! (+0.5 and −0.3 m/s²). Measured over the run after 0.2 s: the contact
 //! force error against the force's dynamic part (the force minus its mean)
 //! and the roughness's one-third-octave band levels against the truth's.
+//! Measured from the start, per step: the force error and the roughness
+//! error against the estimator's high-pass run on the true roughness from
+//! 1 s before the start (the state a wheel already rolling would have, which
+//! the estimator, started at rest, does not know); on the kernel's truth the
+//! start-up must be over by the estimator's stated start-up time.
 
 use railgreen_core::EstimatorConfig;
 use railgreen_precompute::Track;
@@ -36,6 +41,53 @@ struct Loop {
     force: Vec<f64>,
     /// `(band centre m, estimated − true level dB)` per wheel.
     bands: Vec<Vec<(f64, f64)>>,
+    /// Per step and wheel: P̂ − P (N) and r̂ − H·r (m), H the estimator's high-pass run on the
+    /// true roughness from 1 s before t_0.
+    startup: Vec<[[f64; 2]; 2]>,
+    /// Time step, s.
+    dt_s: f64,
+    /// The estimator's first valid row (`EstimateRun::settled_from_row`).
+    settled_from_row: usize,
+}
+
+/// `b(z)/a(z)` of the bilinear transform (s = 2/h·(1 − z⁻¹)/(1 + z⁻¹)) of the high-pass
+/// `s²/(s² + c s + k)`.
+fn bilinear_highpass2(c: f64, k: f64, h: f64) -> ([f64; 3], [f64; 3]) {
+    let q = 2.0 / h;
+    let a0 = q * q + c * q + k;
+    (
+        [q * q / a0, -2.0 * q * q / a0, q * q / a0],
+        [1.0, (2.0 * k - 2.0 * q * q) / a0, (q * q - c * q + k) / a0],
+    )
+}
+
+/// `x` through the direct-form filter `b/a`.
+fn filtered(x: &[f64], (b, a): ([f64; 3], [f64; 3])) -> Vec<f64> {
+    let mut y = vec![0.0; x.len()];
+    for n in 0..x.len() {
+        let at = |v: &[f64], j: usize| if n >= j { v[n - j] } else { 0.0 };
+        y[n] =
+            b[0] * x[n] + b[1] * at(x, 1) + b[2] * at(x, 2) - a[1] * at(&y, 1) - a[2] * at(&y, 2);
+    }
+    y
+}
+
+/// `b(z)/a(z)` of the bilinear transform of the first-order high-pass `s/(s + ω)` (as a
+/// second-order section).
+fn bilinear_highpass1(w: f64, h: f64) -> ([f64; 3], [f64; 3]) {
+    let q = 2.0 / h;
+    (
+        [q / (q + w), -q / (q + w), 0.0],
+        [1.0, (w - q) / (q + w), 0.0],
+    )
+}
+
+/// The estimator's roughness high-pass at `f_c` Hz on `x` sampled every `h` s: the third-order
+/// Butterworth `s³/((s + ω)(s² + ω s + ω²))`.
+fn roughness_highpass(x: &[f64], f_c: f64, h: f64) -> Vec<f64> {
+    let w = std::f64::consts::TAU * f_c;
+    let first = filtered(x, bilinear_highpass1(w, h));
+    filtered(&first, bilinear_highpass2(w, w * w, h))
 }
 
 /// Where the truth comes from: the table kernel's coupling (`interact`), or the FE track with
@@ -131,9 +183,41 @@ fn closed_loop(speed: f64, spp: f64, duration: f64, source: Truth) -> Loop {
     let est = run_estimator(&table, &wheels, config, &measured, None).unwrap();
 
     let n0 = (0.2 / dt) as usize;
+    let a: Vec<f64> = table.load_positions_m().collect();
+    let pre = (1.0 / dt).round() as usize;
+    let reference: Vec<Vec<f64>> = (0..2)
+        .map(|k| {
+            let x: Vec<f64> = (0..pre + steps)
+                .map(|i| rough.at_m(a[k] + speed * (i as f64 - pre as f64) * dt))
+                .collect();
+            let off = (0..steps)
+                .map(|n| (x[pre + n] - roughness[n][k]).abs())
+                .fold(0.0, f64::max);
+            // the reference's row n is the truth's (and the estimator's) t_n
+            assert!(
+                off < 1e-9,
+                "wheel {k}: the reference is {off:e} m off the truth"
+            );
+            roughness_highpass(&x, f64::from(config.highpass_hz), dt)[pre..].to_vec()
+        })
+        .collect();
+    let startup = (0..steps)
+        .map(|n| {
+            let e = |k: usize| {
+                [
+                    est.contact_force_n[n][k] - force[n][k],
+                    est.roughness_m[n][k] - reference[k][n],
+                ]
+            };
+            [e(0), e(1)]
+        })
+        .collect();
     let mut out = Loop {
         force: vec![],
         bands: vec![],
+        startup,
+        dt_s: dt,
+        settled_from_row: est.settled_from_row,
     };
     for k in 0..2 {
         let p: Vec<f64> = force[n0..].iter().map(|r| r[k]).collect();
@@ -177,6 +261,70 @@ fn closed_loop(speed: f64, spp: f64, duration: f64, source: Truth) -> Loop {
     out
 }
 
+/// Prints the start-up errors per window of time and the times after which the force error stays
+/// within `force_n` and the roughness error within `rough_m`; returns those times (s) per wheel.
+fn report_startup(l: &Loop, force_n: f64, rough_m: f64) -> Vec<(f64, f64)> {
+    let marks_ms = [
+        1.0, 2.0, 5.0, 10.0, 20.0, 30.0, 50.0, 100.0, 150.0, 200.0, 300.0,
+    ];
+    let mut out = vec![];
+    for k in 0..2 {
+        let mut from = 0;
+        for t in marks_ms {
+            let to = ((t * 1e-3 / l.dt_s).round() as usize).min(l.startup.len());
+            if to <= from {
+                continue;
+            }
+            let w = &l.startup[from..to];
+            let max = |j: usize| w.iter().map(|e| e[k][j].abs()).fold(0.0, f64::max);
+            let rms =
+                |j: usize| (w.iter().map(|e| e[k][j].powi(2)).sum::<f64>() / w.len() as f64).sqrt();
+            eprintln!(
+                "    wheel {k}, {:6.1} .. {t:5.0} ms: force error max {:8.1} N RMS {:8.1} N, roughness error max {:6.2} µm RMS {:6.2} µm",
+                from as f64 * l.dt_s * 1e3,
+                max(0),
+                rms(0),
+                max(1) * 1e6,
+                rms(1) * 1e6
+            );
+            from = to;
+        }
+        let last = |j: usize, limit: f64| {
+            l.startup
+                .iter()
+                .rposition(|e| e[k][j].abs() > limit)
+                .map_or(0.0, |n| (n + 1) as f64 * l.dt_s)
+        };
+        let (tf, tr) = (last(0, force_n), last(1, rough_m));
+        eprintln!(
+            "    wheel {k}: force error within {force_n:.0} N from {:.1} ms, roughness error within {:.1} µm from {:.1} ms",
+            tf * 1e3,
+            rough_m * 1e6,
+            tr * 1e3
+        );
+        out.push((tf, tr));
+    }
+    out
+}
+
+/// Asserts that the start-up is over by the estimator's own start-up time: from its first valid
+/// row on, the force error stays within 1 % of the static load and the roughness error within
+/// 1 µm (the noise keeps it within about 0.6 µm after the start).
+fn check_settling(l: &Loop) {
+    let q = f64::from(default_wheel().static_load_n);
+    let stated = l.settled_from_row as f64 * l.dt_s;
+    for (k, (force, rough)) in report_startup(l, 0.01 * q, 1e-6).into_iter().enumerate() {
+        eprintln!(
+            "    wheel {k}: the estimator's stated start-up {:.1} ms",
+            stated * 1e3
+        );
+        assert!(
+            force <= stated && rough <= stated,
+            "wheel {k}: settled at {force} s (force), {rough} s (roughness), stated {stated} s"
+        );
+    }
+}
+
 /// Asserts the targets: force within 3 %, band levels within 1 dB over `band_m` (shortest, longest).
 fn check(l: &Loop, band_m: (f64, f64)) {
     for (k, f) in l.force.iter().enumerate() {
@@ -198,12 +346,14 @@ fn check(l: &Loop, band_m: (f64, f64)) {
 #[test]
 fn closed_loop_20_m_per_s() {
     let l = closed_loop(20.0, 16.0, 2.0, Truth::Kernel);
+    check_settling(&l);
     check(&l, (0.02, 0.25));
 }
 
 #[test]
 fn closed_loop_80_m_per_s() {
     let l = closed_loop(80.0, 16.0, 1.0, Truth::Kernel);
+    check_settling(&l);
     check(&l, (0.02, 0.25));
 }
 
@@ -212,11 +362,13 @@ fn closed_loop_80_m_per_s() {
 #[test]
 fn closed_loop_20_m_per_s_fe_truth() {
     let l = closed_loop(20.0, 16.0, 0.7, Truth::Fe);
+    report_startup(&l, 750.0, 1e-6);
     check(&l, (0.02, 0.25));
 }
 
 #[test]
 fn closed_loop_80_m_per_s_fe_truth() {
     let l = closed_loop(80.0, 16.0, 0.4, Truth::Fe);
+    report_startup(&l, 750.0, 1e-6);
     check(&l, (0.02, 0.25));
 }
