@@ -515,8 +515,8 @@ fn parse_estimator(out: &str, steps: u64) -> Vec<[[f32; N]; 4]> {
     lines
 }
 
-/// The estimator variant (kernel + bias mean + drift-free integration + Hertz
-/// inverse) on `table_bytes` under QEMU against the host's `Estimator`, bit for
+/// The estimator variant (kernel + Hertz inverse + drift-free integration + bias
+/// loop) on `table_bytes` under QEMU against the host's `Estimator`, bit for
 /// bit; returns its instructions per step.
 fn estimator_matches_host(table_bytes: &[u8], path: Option<&Path>, steps: u64) -> u64 {
     use railgreen_core::Estimator;
