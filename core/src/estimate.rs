@@ -662,29 +662,30 @@ mod tests {
                 n_s as f32 >= stated && (n_s as f32) < 1.05 * stated + 3.0,
                 "{n_s} {stated}"
             );
+            // a wheel filter already moving: its state off by `osc`
+            let moving = |osc| WheelFilter {
+                osc,
+                ..WheelFilter::default()
+            };
             let starts = [
                 ("bias", 1.0f32, WheelFilter::default()),
                 (
                     "offset",
                     0.0,
-                    WheelFilter {
-                        osc: Oscillator {
-                            g: 1.0,
-                            ..Oscillator::default()
-                        },
-                        ..WheelFilter::default()
-                    },
+                    moving(Oscillator {
+                        g: 1.0,
+                        v: 0.0,
+                        acc: 0.0,
+                    }),
                 ),
                 (
                     "velocity",
                     0.0,
-                    WheelFilter {
-                        osc: Oscillator {
-                            v: 1.0,
-                            ..Oscillator::default()
-                        },
-                        ..WheelFilter::default()
-                    },
+                    moving(Oscillator {
+                        g: 0.0,
+                        v: 1.0,
+                        acc: 0.0,
+                    }),
                 ),
             ];
             for (what, a, start) in starts {
