@@ -25,6 +25,7 @@ use realfft::{ComplexToReal, RealFftPlanner};
 use std::f64::consts::PI;
 use std::ops::Range;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// `h(xi + y_j, xi, t_m)` on a receiver grid for one source.
 #[derive(Debug, Clone)]
@@ -137,20 +138,36 @@ struct Bin {
     weight: f64,
 }
 
-impl Bin {
-    /// The offset table of `source`: the shared grid table, or its own in `own`.
-    fn offsets<'a>(
-        &'a self,
-        source: &GridSource,
-        per_bay: usize,
-        own: &'a mut Vec<[Complex64; 4]>,
-    ) -> &'a [[Complex64; 4]] {
-        match source.fraction_m {
-            None => &self.grid,
-            Some(e) => {
-                *own = offset_table(&self.fl, &self.fl.transfer(e), &self.step, per_bay);
-                own
-            }
+/// The offset tables of every bin for the sources at one in-grid fraction
+/// `e` off the grid. Every source at that fraction needs the same ones, so a
+/// [`FieldScratch`] keeps the last computed for its next source and every
+/// row tile (recomputing them per tile was half the cost of an off-grid
+/// source).
+#[derive(Debug)]
+struct FractionTables {
+    /// The solver they belong to ([`FieldSolver::id`]).
+    solver: u64,
+    /// `e.to_bits()`: exact, so a cached table is the one a recomputation would give.
+    fraction_bits: u64,
+    /// Bin `b`'s table is `tables[b * M..(b + 1) * M]` (`M` points per bay).
+    tables: Vec<[Complex64; 4]>,
+}
+
+/// Where a source's offset tables are.
+#[derive(Clone, Copy)]
+enum Offsets<'a> {
+    /// On the grid: the solver's shared [`Bin::grid`] tables.
+    Grid,
+    /// Off it: the [`FractionTables`] of its fraction.
+    Fraction(&'a [[Complex64; 4]]),
+}
+
+impl Offsets<'_> {
+    /// The offset table of bin `b` (`bin` is `bins[b]`, `per_bay` points per bay).
+    fn of<'a>(&'a self, bin: &'a Bin, b: usize, per_bay: usize) -> &'a [[Complex64; 4]] {
+        match self {
+            Offsets::Grid => &bin.grid,
+            Offsets::Fraction(t) => t.get(b * per_bay..(b + 1) * per_bay).unwrap_or(&[]),
         }
     }
 }
@@ -180,12 +197,27 @@ fn real_ends(half: &mut [Complex64]) {
 pub struct FieldScratch {
     spectra: Vec<Complex64>,
     values: Vec<f64>,
+    /// The offset tables of the last off-grid source's fraction.
+    fraction: Option<FractionTables>,
 }
 
 impl FieldScratch {
     /// Keep the memory of a field that is no longer needed for the next one.
     pub fn recycle(&mut self, field: HatField) {
         self.values = field.values;
+    }
+
+    /// Whether the offset tables it keeps are those a source at `source_m`
+    /// on `solver` needs (always for a source on the grid, which needs none
+    /// of its own): such a source costs no recomputation of them.
+    pub fn serves(&self, solver: &FieldSolver, source_m: f64) -> bool {
+        match solver.grid_source(source_m).fraction_m {
+            None => true,
+            Some(e) => self
+                .fraction
+                .as_ref()
+                .is_some_and(|t| t.solver == solver.id && t.fraction_bits == e.to_bits()),
+        }
     }
 }
 
@@ -196,6 +228,9 @@ impl FieldScratch {
 /// grid and one inverse real FFT per receiver, so sources computed one by one
 /// share that work and only one source's spectra are held at a time.
 pub struct FieldSolver {
+    /// Unique among the solvers of the process: what a [`FieldScratch`]'s
+    /// cached tables are keyed by.
+    id: u64,
     spectrum: Spectrum,
     points_per_bay: usize,
     bay_m: f64,
@@ -236,7 +271,9 @@ impl FieldSolver {
             .collect::<Result<Vec<_>, SolveError>>()?;
         let short_len = spectrum.fft_len() / spectrum.oversampling.max(1);
         let c2r = RealFftPlanner::<f64>::new().plan_fft_inverse(short_len);
+        static NEXT_ID: AtomicU64 = AtomicU64::new(0);
         Ok(FieldSolver {
+            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
             spectrum: *spectrum,
             points_per_bay,
             bay_m: d,
@@ -259,6 +296,52 @@ impl FieldSolver {
     /// Receiver grid points per bay M.
     pub fn points_per_bay(&self) -> usize {
         self.points_per_bay
+    }
+
+    /// The in-grid fraction `e` of a source at `source_m` (m): sources of
+    /// one fraction share their offset tables (`None`: on the grid).
+    pub fn grid_fraction_m(&self, source_m: f64) -> Option<f64> {
+        self.grid_source(source_m).fraction_m
+    }
+
+    fn grid_source(&self, source_m: f64) -> GridSource {
+        GridSource::of(source_m, self.bay_m, self.points_per_bay)
+    }
+
+    /// The offset tables of `source` (the fraction's, cached in `cache`).
+    fn offsets<'a>(
+        &self,
+        source: &GridSource,
+        cache: &'a mut Option<FractionTables>,
+        par: Parallelism,
+    ) -> Offsets<'a> {
+        let Some(e) = source.fraction_m else {
+            return Offsets::Grid;
+        };
+        let fresh = |t: &FractionTables| t.solver == self.id && t.fraction_bits == e.to_bits();
+        if !cache.as_ref().is_some_and(fresh) {
+            let per_bay = self.points_per_bay;
+            let table = |bin: &Bin| offset_table(&bin.fl, &bin.fl.transfer(e), &bin.step, per_bay);
+            // The old tables' memory is reused.
+            let mut tables = cache.take().map(|t| t.tables).unwrap_or_default();
+            tables.clear();
+            match par {
+                Parallelism::Rayon => {
+                    let per_bin: Vec<_> = self.bins.par_iter().map(table).collect();
+                    tables.extend(per_bin.into_iter().flatten());
+                }
+                Parallelism::Sequential => tables.extend(self.bins.iter().flat_map(table)),
+            }
+            *cache = Some(FractionTables {
+                solver: self.id,
+                fraction_bits: e.to_bits(),
+                tables,
+            });
+        }
+        match cache {
+            Some(t) => Offsets::Fraction(&t.tables),
+            None => Offsets::Grid,
+        }
     }
 
     /// The hat field of one source (parallel over frequency blocks, then receivers).
@@ -291,7 +374,8 @@ impl FieldSolver {
             ));
         }
         let xi = request.source_m;
-        let source = GridSource::of(xi, self.bay_m, self.points_per_bay);
+        let source = self.grid_source(xi);
+        let offsets = self.offsets(&source, &mut scratch.fraction, par);
         // The source's wave amplitudes at every bin, shared by its row tiles.
         let amplitude = |bin: &Bin| {
             bin.fl
@@ -338,6 +422,7 @@ impl FieldSolver {
             };
             self.tile(
                 &source,
+                offsets,
                 &amplitudes,
                 &tile,
                 TileRows {
@@ -400,6 +485,7 @@ impl FieldSolver {
     fn tile(
         &self,
         source: &GridSource,
+        offsets: Offsets<'_>,
         amplitudes: &[Amplitudes],
         ranges: &[Range<i64>],
         kept: TileRows<'_>,
@@ -423,66 +509,59 @@ impl FieldSolver {
         let runs = grid_runs(source.index, self.points_per_bay as i64, ranges);
         // Folding here rather than per row afterwards: the spectra of one
         // tile are q times smaller, and each entry is written once.
-        let fill_block =
-            |own: &mut Vec<Vec<[Complex64; 4]>>,
-             (block, folded): (&mut [Complex64], &[Vec<Alias>])| {
-                own.resize_with(MAX_OVERSAMPLING, Vec::new);
-                for (f, aliases) in folded.iter().enumerate() {
-                    // Each alias's bin and offset table (its own for an off-grid source).
-                    let mut tables = heapless::Vec::<_, MAX_OVERSAMPLING>::new();
-                    for (alias, own) in aliases.iter().zip(own.iter_mut()) {
-                        let (Some(bin), Some(amp)) =
-                            (self.bins.get(alias.bin), amplitudes.get(alias.bin))
-                        else {
-                            return Err(SolveError::internal("internal: alias outside the band"));
-                        };
-                        // DC and Nyquist bins of a real signal are real.
-                        let real = alias.bin == 0 || alias.bin == last_bin;
-                        let table = bin.offsets(source, self.points_per_bay, own);
-                        let _ = tables.push((bin, amp, table, (alias.conjugate, real)));
+        let fill_block = |(block, folded): (&mut [Complex64], &[Vec<Alias>])| {
+            for (f, aliases) in folded.iter().enumerate() {
+                // Each alias's bin and offset table.
+                let mut tables = heapless::Vec::<_, MAX_OVERSAMPLING>::new();
+                for alias in aliases {
+                    let (Some(bin), Some(amp)) =
+                        (self.bins.get(alias.bin), amplitudes.get(alias.bin))
+                    else {
+                        return Err(SolveError::internal("internal: alias outside the band"));
+                    };
+                    // DC and Nyquist bins of a real signal are real.
+                    let real = alias.bin == 0 || alias.bin == last_bin;
+                    let table = offsets.of(bin, alias.bin, self.points_per_bay);
+                    let _ = tables.push((bin, amp, table, (alias.conjugate, real)));
+                }
+                let mut slots = block.chunks_exact_mut(BLOCK_BINS);
+                for run in &runs {
+                    let mut terms = heapless::Vec::<_, MAX_OVERSAMPLING>::new();
+                    for &(bin, amp, table, mode) in &tables {
+                        let term = RunTerm::new(&bin.fl, table, amp, run, bin.weight, mode)?;
+                        let _ = terms.push(term);
                     }
-                    let mut slots = block.chunks_exact_mut(BLOCK_BINS);
-                    for run in &runs {
-                        let mut terms = heapless::Vec::<_, MAX_OVERSAMPLING>::new();
-                        for &(bin, amp, table, mode) in &tables {
-                            let term = RunTerm::new(&bin.fl, table, amp, run, bin.weight, mode)?;
-                            let _ = terms.push(term);
-                        }
-                        // Two aliases (q = 2) are the common case: no inner loop.
-                        match terms.as_slice() {
-                            [a, b] if a.is_plain() && b.is_conjugate() => {
-                                let rows = a.table.iter().zip(b.table).zip(slots.by_ref());
-                                for ((ta, tb), slot) in rows {
-                                    let x = ta[a.lane] * a.c0 + ta[a.lane + 1] * a.c1;
-                                    let y = tb[b.lane].conj() * b.c0 + tb[b.lane + 1].conj() * b.c1;
-                                    slot[f] = x + y;
-                                }
+                    // Two aliases (q = 2) are the common case: no inner loop.
+                    match terms.as_slice() {
+                        [a, b] if a.is_plain() && b.is_conjugate() => {
+                            let rows = a.table.iter().zip(b.table).zip(slots.by_ref());
+                            for ((ta, tb), slot) in rows {
+                                let x = ta[a.lane] * a.c0 + ta[a.lane + 1] * a.c1;
+                                let y = tb[b.lane].conj() * b.c0 + tb[b.lane + 1].conj() * b.c1;
+                                slot[f] = x + y;
                             }
-                            terms => {
-                                for (i, slot) in (0..run.len).zip(slots.by_ref()) {
-                                    slot[f] = terms
-                                        .iter()
-                                        .fold(Complex64::new(0.0, 0.0), |acc, t| acc + t.at(i));
-                                }
+                        }
+                        terms => {
+                            for (i, slot) in (0..run.len).zip(slots.by_ref()) {
+                                slot[f] = terms
+                                    .iter()
+                                    .fold(Complex64::new(0.0, 0.0), |acc, t| acc + t.at(i));
                             }
                         }
                     }
                 }
-                Ok::<(), SolveError>(())
-            };
-        let block_state = Vec::new;
+            }
+            Ok::<(), SolveError>(())
+        };
         match par {
             Parallelism::Rayon => blocks
                 .par_chunks_mut(block_len)
                 .zip(self.fold.par_chunks(BLOCK_BINS))
-                .try_for_each_init(block_state, fill_block)?,
-            Parallelism::Sequential => {
-                let mut state = block_state();
-                blocks
-                    .chunks_mut(block_len)
-                    .zip(self.fold.chunks(BLOCK_BINS))
-                    .try_for_each(|job| fill_block(&mut state, job))?
-            }
+                .try_for_each(fill_block)?,
+            Parallelism::Sequential => blocks
+                .chunks_mut(block_len)
+                .zip(self.fold.chunks(BLOCK_BINS))
+                .try_for_each(fill_block)?,
         }
         let blocks = &*blocks;
         // Rows are transformed ROW_GROUP at a time: their runs lie side by
@@ -681,8 +760,14 @@ mod tests {
                     weight: 1.0,
                     fl,
                 };
-                let mut own = Vec::new();
-                let offsets = bin.offsets(&grid_source, 64, &mut own);
+                let own;
+                let offsets = match grid_source.fraction_m {
+                    None => &bin.grid,
+                    Some(e) => {
+                        own = offset_table(&bin.fl, &bin.fl.transfer(e), &bin.step, 64);
+                        &own
+                    }
+                };
                 let mut out = Vec::new();
                 let amp = bin.fl.source(xi, 1.0, 0.0).unwrap().amplitudes();
                 let ranges = &req.receivers;

@@ -163,7 +163,7 @@ pub fn green_matrices_with(
             }
         }
     }
-    let requests: Vec<FieldRequest> = sources
+    let mut requests: Vec<FieldRequest> = sources
         .iter()
         .map(|(&k, (ranges, paths))| FieldRequest {
             source_m: k as f64 * 1e-12,
@@ -172,6 +172,10 @@ pub fn green_matrices_with(
             paths: paths.clone(),
         })
         .collect();
+    // Sources of one in-grid fraction side by side: consecutive ones share
+    // the offset tables a scratch keeps.
+    let fraction = |r: &FieldRequest| solver.grid_fraction_m(r.source_m).map(f64::to_bits);
+    requests.sort_by_key(fraction);
     // Each source's field fills every (phase, receiver load) row it serves
     // and is dropped: memory stays at one source's spectra per thread.
     let fill = |request: &FieldRequest,
@@ -211,17 +215,24 @@ pub fn green_matrices_with(
     let filled: Vec<Vec<(usize, usize, Vec<f64>)>> = if total >= rayon::current_num_threads() {
         // One scratch per thread at a time, kept across sources (a fresh
         // one per rayon job would fault in its pages every time).
+        // A scratch that keeps the request's offset tables if there is one.
         let pool = Mutex::new(Vec::<FieldScratch>::new());
-        let take = || {
+        let take = |r: &FieldRequest| {
             pool.lock()
                 .ok()
-                .and_then(|mut p| p.pop())
+                .and_then(|mut p| {
+                    let i = p.iter().rposition(|s| s.serves(solver, r.source_m));
+                    match i {
+                        Some(i) => Some(p.swap_remove(i)),
+                        None => p.pop(),
+                    }
+                })
                 .unwrap_or_default()
         };
         requests
             .par_iter()
             .map(|r| {
-                let mut scratch = take();
+                let mut scratch = take(r);
                 let rows = fill(r, &mut scratch, Parallelism::Sequential);
                 if let Ok(mut p) = pool.lock() {
                     p.push(scratch);
