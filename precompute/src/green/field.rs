@@ -14,7 +14,9 @@
 //! period `T_p`, so `T_p` is chosen at least twice the memory and the
 //! truncated band is checked by the caller against a wider one.
 
-use super::grid::{Amplitudes, GridSource, RunTerm, grid_runs, offset_table};
+use super::grid::{
+    Amplitudes, GridSource, RunTerm, TABLE_LANES, grid_runs, offset_table, plain_plus_conjugate,
+};
 use super::path::{FieldRequest, Span, kept_samples};
 use super::spectrum::{Alias, Spectrum, fold_map};
 use crate::receptance::{BlochWaves, PeriodicTrack, SolveError};
@@ -133,7 +135,7 @@ struct Bin {
     /// Rail transfer matrix over one grid step `d / M`.
     step: Matrix4<Complex64>,
     /// [`offset_table`] of the grid offsets `m d / M` (sources on the grid use it as is).
-    grid: Vec<[Complex64; 4]>,
+    grid: Vec<f64>,
     /// Hat spectrum times the frequency step (the trapezoid weight).
     weight: f64,
 }
@@ -149,8 +151,8 @@ struct FractionTables {
     solver: u64,
     /// `e.to_bits()`: exact, so a cached table is the one a recomputation would give.
     fraction_bits: u64,
-    /// Bin `b`'s table is `tables[b * M..(b + 1) * M]` (`M` points per bay).
-    tables: Vec<[Complex64; 4]>,
+    /// Bin `b`'s table is the `b`-th of `bins` consecutive [`offset_table`]s.
+    tables: Vec<f64>,
 }
 
 /// Where a source's offset tables are.
@@ -159,15 +161,16 @@ enum Offsets<'a> {
     /// On the grid: the solver's shared [`Bin::grid`] tables.
     Grid,
     /// Off it: the [`FractionTables`] of its fraction.
-    Fraction(&'a [[Complex64; 4]]),
+    Fraction(&'a [f64]),
 }
 
 impl Offsets<'_> {
     /// The offset table of bin `b` (`bin` is `bins[b]`, `per_bay` points per bay).
-    fn of<'a>(&'a self, bin: &'a Bin, b: usize, per_bay: usize) -> &'a [[Complex64; 4]] {
+    fn of<'a>(&'a self, bin: &'a Bin, b: usize, per_bay: usize) -> &'a [f64] {
+        let len = 2 * TABLE_LANES * per_bay;
         match self {
             Offsets::Grid => &bin.grid,
-            Offsets::Fraction(t) => t.get(b * per_bay..(b + 1) * per_bay).unwrap_or(&[]),
+            Offsets::Fraction(t) => t.get(b * len..(b + 1) * len).unwrap_or(&[]),
         }
     }
 }
@@ -195,7 +198,7 @@ fn real_ends(half: &mut [Complex64]) {
 /// the value buffer of a field handed back with [`FieldScratch::recycle`].
 #[derive(Debug, Default)]
 pub struct FieldScratch {
-    spectra: Vec<Complex64>,
+    spectra: Vec<f64>,
     values: Vec<f64>,
     /// The offset tables of the last off-grid source's fraction.
     fraction: Option<FractionTables>,
@@ -478,6 +481,74 @@ impl TileRows<'_> {
     }
 }
 
+/// Entries of one row group in one block of the spectra: for each of the
+/// block's bins, the group's real parts, then its imaginary parts.
+const GROUP_BLOCK_LEN: usize = BLOCK_BINS * 2 * ROW_GROUP;
+
+/// Where the receivers `rows` of a tile keep bin `bin` of one block of the
+/// spectra: receiver `r` in group `r / ROW_GROUP`, at `r % ROW_GROUP` of the
+/// group's real parts (then imaginary parts) of the bin.
+struct SpectraSlots<'a> {
+    block: &'a mut [f64],
+    bin: usize,
+    rows: Range<usize>,
+}
+
+impl SpectraSlots<'_> {
+    /// The slots of the rows as runs within one group each: `(i, re, im)`
+    /// for the rows from `rows.start + i` on.
+    #[inline(always)]
+    fn for_each_part(self, mut part: impl FnMut(usize, &mut [f64], &mut [f64])) {
+        let mut row = self.rows.start;
+        while row < self.rows.end {
+            let (group, within) = (row / ROW_GROUP, row % ROW_GROUP);
+            let take = (ROW_GROUP - within).min(self.rows.end - row);
+            let at = group * GROUP_BLOCK_LEN + self.bin * 2 * ROW_GROUP;
+            let Some(bin) = self.block.get_mut(at..at + 2 * ROW_GROUP) else {
+                return;
+            };
+            let (re, im) = bin.split_at_mut(ROW_GROUP);
+            part(
+                row - self.rows.start,
+                &mut re[within..within + take],
+                &mut im[within..within + take],
+            );
+            row += take;
+        }
+    }
+
+    /// Every slot set to `value(i)` for its row `rows.start + i`.
+    fn fill(self, value: impl Fn(usize) -> Complex64) {
+        self.for_each_part(|from, re, im| {
+            for (i, (re, im)) in re.iter_mut().zip(im).enumerate() {
+                let v = value(from + i);
+                (*re, *im) = (v.re, v.im);
+            }
+        });
+    }
+}
+
+/// The receptances of a run where a plain and a conjugated alias meet
+/// ([`plain_plus_conjugate`]), as a [`pulp::WithSimd`] operation: inlined
+/// into pulp's function compiled for the processor's widest vectors (the
+/// default target has SSE2's two lanes only).
+struct PlainPlusConjugate<'t, 'o> {
+    a: &'t RunTerm<'t>,
+    b: &'t RunTerm<'t>,
+    slots: SpectraSlots<'o>,
+}
+
+impl pulp::WithSimd for PlainPlusConjugate<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let (a, b) = (self.a, self.b);
+        self.slots
+            .for_each_part(|from, re, im| plain_plus_conjugate(a, b, from, re, im));
+    }
+}
+
 impl FieldSolver {
     /// Hat responses of the receivers `ranges` of one source, the samples
     /// `kept` of each, into `out` (row by row), through the block-major `spectra`.
@@ -489,27 +560,33 @@ impl FieldSolver {
         amplitudes: &[Amplitudes],
         ranges: &[Range<i64>],
         kept: TileRows<'_>,
-        spectra: &mut Vec<Complex64>,
+        spectra: &mut Vec<f64>,
         out: &mut [f64],
         par: Parallelism,
     ) -> Result<(), SolveError> {
         let rows = kept.count();
         // Block-major spectra of the folded (q times shorter) transform:
-        // block b holds, receiver by receiver, its BLOCK_BINS folded bins.
-        // Every entry read below is written first, so the buffer is only
-        // grown, never cleared.
+        // block b holds its BLOCK_BINS folded bins of every receiver, group
+        // by group of ROW_GROUP receivers (see `SpectraSlot`), so that a
+        // run's receptances are contiguous and a group's FFT inputs gather
+        // contiguous memory. Every entry read below is written first, so the
+        // buffer is only grown, never cleared.
         let n_folded = self.fold.len();
-        let len = rows * n_folded.next_multiple_of(BLOCK_BINS);
+        let groups = rows.div_ceil(ROW_GROUP);
+        let block_len = groups * GROUP_BLOCK_LEN;
+        let len = block_len * n_folded.div_ceil(BLOCK_BINS);
         if spectra.len() < len {
-            spectra.resize(len, Complex64::new(0.0, 0.0));
+            spectra.resize(len, 0.0);
         }
         let blocks = &mut spectra[..len];
-        let block_len = rows * BLOCK_BINS;
         let last_bin = self.bins.len() - 1;
-        let runs = grid_runs(source.index, self.points_per_bay as i64, ranges);
+        let per_bay = self.points_per_bay;
+        let runs = grid_runs(source.index, per_bay as i64, ranges);
+        // The widest SIMD the processor has for the receptance loops.
+        let arch = pulp::Arch::new();
         // Folding here rather than per row afterwards: the spectra of one
         // tile are q times smaller, and each entry is written once.
-        let fill_block = |(block, folded): (&mut [Complex64], &[Vec<Alias>])| {
+        let fill_block = |(block, folded): (&mut [f64], &[Vec<Alias>])| {
             for (f, aliases) in folded.iter().enumerate() {
                 // Each alias's bin and offset table.
                 let mut tables = heapless::Vec::<_, MAX_OVERSAMPLING>::new();
@@ -521,34 +598,34 @@ impl FieldSolver {
                     };
                     // DC and Nyquist bins of a real signal are real.
                     let real = alias.bin == 0 || alias.bin == last_bin;
-                    let table = offsets.of(bin, alias.bin, self.points_per_bay);
+                    let table = offsets.of(bin, alias.bin, per_bay);
                     let _ = tables.push((bin, amp, table, (alias.conjugate, real)));
                 }
-                let mut slots = block.chunks_exact_mut(BLOCK_BINS);
+                let mut first = 0;
                 for run in &runs {
                     let mut terms = heapless::Vec::<_, MAX_OVERSAMPLING>::new();
                     for &(bin, amp, table, mode) in &tables {
-                        let term = RunTerm::new(&bin.fl, table, amp, run, bin.weight, mode)?;
+                        let term =
+                            RunTerm::new(&bin.fl, table, per_bay, amp, run, bin.weight, mode)?;
                         let _ = terms.push(term);
                     }
-                    // Two aliases (q = 2) are the common case: no inner loop.
+                    let slots = SpectraSlots {
+                        block: &mut *block,
+                        bin: f,
+                        rows: first..first + run.len,
+                    };
+                    // Two aliases (q = 2) are the common case: one vectorised loop.
                     match terms.as_slice() {
                         [a, b] if a.is_plain() && b.is_conjugate() => {
-                            let rows = a.table.iter().zip(b.table).zip(slots.by_ref());
-                            for ((ta, tb), slot) in rows {
-                                let x = ta[a.lane] * a.c0 + ta[a.lane + 1] * a.c1;
-                                let y = tb[b.lane].conj() * b.c0 + tb[b.lane + 1].conj() * b.c1;
-                                slot[f] = x + y;
-                            }
+                            arch.dispatch(PlainPlusConjugate { a, b, slots })
                         }
-                        terms => {
-                            for (i, slot) in (0..run.len).zip(slots.by_ref()) {
-                                slot[f] = terms
-                                    .iter()
-                                    .fold(Complex64::new(0.0, 0.0), |acc, t| acc + t.at(i));
-                            }
-                        }
+                        terms => slots.fill(|i| {
+                            terms
+                                .iter()
+                                .fold(Complex64::new(0.0, 0.0), |acc, t| acc + t.at(i))
+                        }),
                     }
+                    first += run.len;
                 }
             }
             Ok::<(), SolveError>(())
@@ -589,12 +666,19 @@ impl FieldSolver {
                 let Some(&(first, _)) = group.first() else {
                     return;
                 };
+                // The group's share of every block: its bins, one after another.
+                let at = first / ROW_GROUP * GROUP_BLOCK_LEN;
                 for (b, block) in blocks.chunks_exact(block_len).enumerate() {
-                    let runs = block[first * BLOCK_BINS..(first + group.len()) * BLOCK_BINS]
-                        .chunks_exact(BLOCK_BINS);
-                    for (input, run) in inputs.iter_mut().zip(runs) {
-                        if let Some(dst) = input.chunks_mut(BLOCK_BINS).nth(b) {
-                            dst.copy_from_slice(&run[..dst.len()]);
+                    let Some(mine) = block.get(at..at + GROUP_BLOCK_LEN) else {
+                        continue;
+                    };
+                    let start = b * BLOCK_BINS;
+                    for (f, bin) in mine.chunks_exact(2 * ROW_GROUP).enumerate() {
+                        let (re, im) = bin.split_at(ROW_GROUP);
+                        for ((input, &re), &im) in inputs.iter_mut().zip(re).zip(im) {
+                            if let Some(slot) = input.get_mut(start + f) {
+                                *slot = Complex64::new(re, im);
+                            }
                         }
                     }
                 }
