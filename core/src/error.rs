@@ -281,6 +281,14 @@ pub enum KernelError {
         /// Index of the offending load.
         load: usize,
     },
+    /// The load of this index exceeds the full scale of an i16 table's
+    /// load quanta ([`LOAD_FULL_SCALE_N`](crate::kernel::LOAD_FULL_SCALE_N)).
+    LoadBeyondFullScale {
+        /// Index of the offending load.
+        load: usize,
+        /// The full scale (N).
+        full_scale_n: i32,
+    },
     /// The state's storage does not fit the table (or the loads/outputs
     /// slices have the wrong length): it needs N loads, a ring of ≥ 2·H
     /// samples per load and room for ≥ M modes per load.
@@ -334,6 +342,11 @@ impl fmt::Display for KernelError {
             Self::NonFiniteLoad { load } => {
                 write!(f, "load {load} is not finite; kernel state left unchanged")
             }
+            Self::LoadBeyondFullScale { load, full_scale_n } => write!(
+                f,
+                "load {load} exceeds the i16 table's full scale of {full_scale_n} N \
+                 (an f32 table takes any finite load); kernel state left unchanged"
+            ),
             Self::ShapeMismatch {
                 table_loads,
                 table_lags,

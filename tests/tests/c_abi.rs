@@ -129,7 +129,9 @@ fn check_example_output(out: &str, bytes: &[u8]) {
     }
     let aligned = AlignedBytes::new(bytes);
     let table = Table::from_bytes(aligned.bytes()).expect("table");
-    let state_bytes = 64 + 4 * table.n_loads() * (2 * table.n_lags() + 2 * table.n_modes());
+    // the header, N·(2H + 2M) floats and N·2H int16 load quanta, to 8 bytes
+    let (n, h, m) = (table.n_loads(), table.n_lags(), table.n_modes());
+    let state_bytes = (64 + 4 * n * (2 * h + 2 * m) + 2 * n * 2 * h).next_multiple_of(8);
     let shape = format!(
         "table n_loads {} n_lags {} n_modes {} state_bytes {state_bytes}",
         table.n_loads(),

@@ -282,8 +282,9 @@ fn firmware_under_qemu_matches_host_kernel_bit_for_bit() {
         "firmware and host differ: max {max_ulps} ulp, first at {first_bad:?}"
     );
     // The state the firmware reports is the same type as on the host but
-    // with 32-bit usize; it is dominated by the ring, N·R·4 bytes.
-    let ring = N * R * 4;
+    // with 32-bit usize; it is dominated by the ring, N·R·(4 + 2) bytes
+    // (each load as f32 and as its i16 quanta).
+    let ring = N * R * (4 + 2);
     assert!(
         (ring..ring + 256).contains(&kernel_bytes),
         "firmware State<2, 256, 0> is {kernel_bytes} bytes"
@@ -329,31 +330,7 @@ fn firmware_runs_the_paper_tables_bit_for_bit_within_the_m7_budget() {
     for speed in [20.0, 80.0] {
         let (bytes, report) = paper_table(speed);
         assert!(report.modes > 0 && bytes.len() <= 262_144, "{report}");
-        let dir = tempfile::tempdir().expect("temp dir");
-        let path = dir.path().join("paper.rgt");
-        std::fs::write(&path, &bytes).expect("write table");
-        let steps = 200;
-        let elf = build_firmware_with(Some(&path), steps, Variant::Kernel);
-        let (_, lines) = parse_steps(&run_qemu(&elf, &[]), steps);
-        let aligned = railgreen_precompute::run::simulate::AlignedBytes::new(&bytes);
-        let table = aligned.table().expect("valid table");
-        let kernel = Kernel::new(&table);
-        let mut state = railgreen_core::HeapState::new(&kernel);
-        let mut view = state.view();
-        kernel
-            .prefill(&mut view, &[scenario::STATIC_N; N])
-            .expect("prefill");
-        assert_steps_bit_for_bit(&lines, table.dt_s(), &format!("V = {speed}"), |p| {
-            let mut w = [0.0f32; N];
-            kernel.step(&mut view, &p, &mut w).expect("host step");
-            w
-        });
-        let count = instructions_per_step(&elf, steps);
-        eprintln!(
-            "firmware: paper table V = {speed} ({} B; {report}) bit-identical to host over \
-             {steps} steps; {count} instructions per step",
-            bytes.len()
-        );
+        let count = paper_kernel_matches_host(&bytes, &format!("V = {speed} ({report})"));
         assert!(
             count <= 14_000,
             "V = {speed}: {count} instructions per step"
@@ -361,12 +338,83 @@ fn firmware_runs_the_paper_tables_bit_for_bit_within_the_m7_budget() {
     }
 }
 
+/// The paper tables stored as i16 (V = 20 and 80 m/s, `--accuracy 1e-2`):
+/// each fits a 128 KiB DTCM and steps bit for bit with the host, its
+/// kernel and its estimator within the real-time budget of 14,000
+/// instructions.
+#[test]
+#[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test --workspace --test integration -- --ignored firmware::`"]
+fn firmware_runs_the_i16_paper_tables_from_a_dtcm_bit_for_bit() {
+    for speed in [20.0, 80.0] {
+        let (bytes, report) = paper_table_stored(speed, Storage::I16);
+        assert!(
+            bytes.len() <= 131_072,
+            "V = {speed}: {} bytes ({report})",
+            bytes.len()
+        );
+        let count = paper_kernel_matches_host(&bytes, &format!("i16, V = {speed} ({report})"));
+        assert!(
+            count <= 14_000,
+            "V = {speed}: {count} instructions per step"
+        );
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("paper_i16.rgt");
+        std::fs::write(&path, &bytes).expect("write table");
+        let estimator = estimator_matches_host(&bytes, Some(&path), 50);
+        eprintln!(
+            "firmware estimator: i16 paper table V = {speed}: {estimator} instructions per step"
+        );
+        assert!(
+            estimator <= 14_000,
+            "V = {speed}: estimator {estimator} instructions per step"
+        );
+    }
+}
+
+/// The firmware around the table `bytes` (the paper's loads, prefilled
+/// with the static load) bit for bit with the host kernel over 200 steps;
+/// its instructions per step.
+fn paper_kernel_matches_host(bytes: &[u8], label: &str) -> u64 {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("paper.rgt");
+    std::fs::write(&path, bytes).expect("write table");
+    let steps = 200;
+    let elf = build_firmware_with(Some(&path), steps, Variant::Kernel);
+    let (_, lines) = parse_steps(&run_qemu(&elf, &[]), steps);
+    let aligned = railgreen_precompute::run::simulate::AlignedBytes::new(bytes);
+    let table = aligned.table().expect("valid table");
+    let kernel = Kernel::new(&table);
+    let mut state = railgreen_core::HeapState::new(&kernel);
+    let mut view = state.view();
+    kernel
+        .prefill(&mut view, &[scenario::STATIC_N; N])
+        .expect("prefill");
+    assert_steps_bit_for_bit(&lines, table.dt_s(), label, |p| {
+        let mut w = [0.0f32; N];
+        kernel.step(&mut view, &p, &mut w).expect("host step");
+        w
+    });
+    let count = instructions_per_step(&elf, steps);
+    eprintln!(
+        "firmware: paper table {label}, {} B, bit-identical to host over {steps} steps; \
+         {count} instructions per step",
+        bytes.len()
+    );
+    count
+}
+
 /// The paper scenario's table at `speed` (m/s), `--accuracy 1e-2`
 /// ([`railgreen_tests::build`]: built once per test binary, shared with the
 /// C-ABI test's).
 fn paper_table(speed: f64) -> (Vec<u8>, BuildReport) {
+    paper_table_stored(speed, Storage::F32)
+}
+
+/// [`paper_table`] with its weights stored as `storage`.
+fn paper_table_stored(speed: f64, storage: Storage) -> (Vec<u8>, BuildReport) {
     let mut scenario = Scenario::paper(speed);
     scenario.accuracy = 1e-2;
+    scenario.storage = storage;
     let built = railgreen_tests::build(&railgreen_precompute::Track::paper(), &scenario);
     (built.bytes.bytes().to_vec(), built.report.clone())
 }
@@ -611,13 +659,7 @@ fn firmware_speed_kernel_matches_host_within_the_step_budget() {
 #[test]
 #[ignore = "needs qemu-system-arm and the thumbv7em-none-eabihf target: run with `cargo test --workspace --test integration -- --ignored firmware::`"]
 fn firmware_speed_kernel_on_an_i16_bracket_within_the_step_budget() {
-    let i16_table = |v: f64| {
-        let mut scenario = Scenario::paper(v);
-        scenario.accuracy = 1e-2;
-        scenario.storage = Storage::I16;
-        let built = railgreen_tests::build(&railgreen_precompute::Track::paper(), &scenario);
-        built.bytes.bytes().to_vec()
-    };
+    let i16_table = |v: f64| paper_table_stored(v, Storage::I16).0;
     let (constant, _) = paper_table(60.9);
     speed_steps_within(
         &[i16_table(60.9), i16_table(68.2)],

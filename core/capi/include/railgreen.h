@@ -14,9 +14,10 @@
 #include <stdint.h>
 /* Bytes of a kernel state block for a table of N loads, H full-rate lags and
  * M tail modes (what rg_kernel_state_bytes returns), for static storage:
- *   static uint64_t state[RG_KERNEL_STATE_BYTES(2, 256, 62) / 8];  */
+ *   static uint64_t state[RG_KERNEL_STATE_BYTES(2, 256, 62) / 8];
+ * the header, N·(2H + 2M) floats, N·2H int16 load quanta, to a multiple of 8. */
 #define RG_KERNEL_STATE_BYTES(N, H, M) \
-  (RG_KERNEL_STATE_HEADER_BYTES + 4u * (size_t)(N) * (2u * (size_t)(H) + 2u * (size_t)(M)))
+  ((RG_KERNEL_STATE_HEADER_BYTES + (size_t)(N) * (12u * (size_t)(H) + 8u * (size_t)(M)) + 7u) / 8u * 8u)
 
 // 64-bit words of an [`rg_table`] (room for the parsed table on 32- and 64-bit targets).
 #define RG_TABLE_WORDS 96
@@ -66,6 +67,10 @@ typedef enum rg_status {
   // loads too large for `float`). Do not use the outputs; reset or
   // prefill the state before trusting it again.
   RG_ERR_NON_FINITE_OUTPUT = 15,
+  // A load exceeds the full scale of an i16 table's load quanta
+  // (262,136 N; an f32 table takes any finite load); kernel state left
+  // unchanged.
+  RG_ERR_LOAD_BEYOND_FULL_SCALE = 16,
 } rg_status;
 
 // A kernel state inside caller storage (from [`rg_kernel_init`]).

@@ -73,6 +73,10 @@ pub enum rg_status {
     /// loads too large for `float`). Do not use the outputs; reset or
     /// prefill the state before trusting it again.
     RG_ERR_NON_FINITE_OUTPUT = 15,
+    /// A load exceeds the full scale of an i16 table's load quanta
+    /// (262,136 N; an f32 table takes any finite load); kernel state left
+    /// unchanged.
+    RG_ERR_LOAD_BEYOND_FULL_SCALE = 16,
 }
 
 /// 64-bit words of an [`rg_table`] (room for the parsed table on 32- and 64-bit targets).
@@ -102,7 +106,8 @@ struct TableSlot {
 }
 
 /// The start of a kernel state block; its `float`s follow at
-/// [`RG_KERNEL_STATE_HEADER_BYTES`]: N rings of 2·H, then N·2·M tail values.
+/// [`RG_KERNEL_STATE_HEADER_BYTES`]: N rings of 2·H, then N·2·M tail values;
+/// after them the N rings of 2·H load quanta (`int16_t`).
 #[repr(C)]
 struct StateHeader {
     magic: u64,
@@ -139,6 +144,7 @@ fn table_status(e: TableError) -> rg_status {
 fn kernel_status(e: KernelError) -> rg_status {
     match e {
         KernelError::NonFiniteLoad { .. } => rg_status::RG_ERR_NON_FINITE_LOAD,
+        KernelError::LoadBeyondFullScale { .. } => rg_status::RG_ERR_LOAD_BEYOND_FULL_SCALE,
         KernelError::ShapeMismatch { .. } => rg_status::RG_ERR_SHAPE_MISMATCH,
         _ => rg_status::RG_ERR_OTHER,
     }
@@ -180,11 +186,19 @@ fn state_floats(kernel: &Kernel<'_>) -> Option<usize> {
     kernel.n_loads().checked_mul(per_load)
 }
 
-/// Bytes of a state block for `kernel` (0 if it overflows).
+/// Bytes of a state block for `kernel` (0 if it overflows): the header,
+/// the floats, the N·2·H load quanta, rounded up to a whole number of the
+/// 8-byte words a C caller declares it in.
 fn state_bytes(kernel: &Kernel<'_>) -> usize {
+    let quanta = kernel
+        .n_loads()
+        .checked_mul(kernel.n_lags())
+        .and_then(|n| n.checked_mul(2 * size_of::<i16>()));
     state_floats(kernel)
         .and_then(|n| n.checked_mul(size_of::<f32>()))
+        .and_then(|n| n.checked_add(quanta?))
         .and_then(|n| n.checked_add(RG_KERNEL_STATE_HEADER_BYTES))
+        .and_then(|n| n.checked_next_multiple_of(RG_KERNEL_STATE_ALIGN))
         .unwrap_or(0)
 }
 
@@ -218,16 +232,22 @@ unsafe fn view_of<'s>(state: *mut rg_kernel) -> Result<StateView<'s>, rg_status>
     let (Some(ring_floats), Some(mode_floats)) = (ring_floats, mode_floats) else {
         return Err(rg_status::RG_ERR_NOT_INITIALISED);
     };
-    // SAFETY: `rg_kernel_init` checked that the block holds the header and
-    // these floats (4-byte aligned after the 8-aligned header), disjoint from
-    // the header borrowed above.
-    let floats = unsafe {
-        core::slice::from_raw_parts_mut(
-            state
-                .cast::<u8>()
-                .add(RG_KERNEL_STATE_HEADER_BYTES)
-                .cast::<f32>(),
-            ring_floats + mode_floats,
+    let floats_start = state
+        .cast::<u8>()
+        .wrapping_add(RG_KERNEL_STATE_HEADER_BYTES);
+    // SAFETY: `rg_kernel_init` checked that the block holds the header,
+    // these floats (4-byte aligned after the 8-aligned header) and then the
+    // ring's quanta (2-byte aligned after the floats), each disjoint from
+    // the others and from the header borrowed above.
+    let (floats, quanta) = unsafe {
+        (
+            core::slice::from_raw_parts_mut(floats_start.cast::<f32>(), ring_floats + mode_floats),
+            core::slice::from_raw_parts_mut(
+                floats_start
+                    .add((ring_floats + mode_floats) * size_of::<f32>())
+                    .cast::<i16>(),
+                ring_floats,
+            ),
         )
     };
     let (ring, modes) = floats
@@ -235,6 +255,7 @@ unsafe fn view_of<'s>(state: *mut rg_kernel) -> Result<StateView<'s>, rg_status>
         .ok_or(rg_status::RG_ERR_NOT_INITIALISED)?;
     StateView::new(
         ring,
+        quanta,
         modes,
         &mut head.cursor,
         loads,
@@ -437,7 +458,8 @@ unsafe fn init(
         return Err(rg_status::RG_ERR_OUT_OF_RANGE);
     };
     // SAFETY: `needed ≤ storage_bytes` writable bytes, 8-aligned: the
-    // header, then `needed − 64` bytes of floats, zeroed (0.0f32 is all zero bits).
+    // header, then `needed − 64` bytes of floats and quanta, zeroed (0.0f32
+    // is all zero bits).
     unsafe {
         storage.cast::<StateHeader>().write(StateHeader {
             magic: STATE_MAGIC,
@@ -577,6 +599,7 @@ pub extern "C" fn rg_status_message(code: i32) -> *const c_char {
         13 => c"rg_table not opened or kernel state not initialised by railgreen",
         14 => c"a failure this version of the C ABI has no code for",
         15 => c"a displacement is not finite (loads too large); the step was taken",
+        16 => c"a load exceeds the i16 table's full scale of 262136 N; kernel state left unchanged",
         _ => c"unknown railgreen status",
     };
     text.as_ptr()

@@ -92,7 +92,8 @@ fn state_storage_is_checked() {
     let need = unsafe { rg_kernel_state_bytes(&*t) };
     assert_eq!(
         need,
-        RG_KERNEL_STATE_HEADER_BYTES + 4 * (2 * 2 + 2) /* N·(2H + 2M) floats */
+        // N·(2H + 2M) floats and N·2H i16 quanta (N = 1, H = 2, M = 1), to 8 bytes
+        (RG_KERNEL_STATE_HEADER_BYTES + 4 * (2 * 2 + 2) + 2 * (2 * 2)).next_multiple_of(8)
     );
     let mut mem = storage(need + 8);
     let base = mem.as_mut_ptr().cast::<u8>();

@@ -248,8 +248,10 @@ impl<'s, C: Convolution, const N: usize> Coupling<'s, C, N> {
     /// assert_eq!(c.forces_n(), [75e3; 3]); // in static equilibrium
     /// assert_eq!(c.wheel_velocity_m_per_s(), [0.0; 3]); // at rest
     /// // caller storage with rings of 8 < 2·H samples does not fit the table
-    /// let (mut ring, mut modes, mut cursor) = ([0.0f32; 3 * 8], [0.0f32; 0], Cursor::default());
-    /// let short = StateView::new(&mut ring, &mut modes, &mut cursor, 3, 8, 0).ok_or("sizes")?;
+    /// let (mut ring, mut quanta, mut modes) = ([0.0f32; 3 * 8], [0i16; 3 * 8], [0.0f32; 0]);
+    /// let mut cursor = Cursor::default();
+    /// let short = StateView::new(&mut ring, &mut quanta, &mut modes, &mut cursor, 3, 8, 0)
+    ///     .ok_or("sizes")?;
     /// let e = Coupling::new(kernel, short, [wheel; 3], [0.0; 3], ()).err();
     /// let shape = KernelError::ShapeMismatch {
     ///     table_loads: 3, table_lags: 5, table_modes: 0,

@@ -1,5 +1,7 @@
 //! The inner products of the hot loop: lanes of four `f32` sums over a
-//! row of weights (`f32`, or `i16` widened) against the ring of past loads.
+//! row of weights (`f32`, or `i16` widened) against the ring of past loads
+//! or the tail's states, and exact 64-bit sums of `i16` weights against
+//! the loads' quanta.
 
 use crate::proven::Proven;
 
@@ -80,6 +82,35 @@ pub(super) fn dot2<W: Weight>(a: &[W], b: &[W], x: &[f32]) -> (f32, f32) {
             (ta + a.widen() * x, tb + b.widen() * x)
         });
     (reduce(sa) + ta, reduce(sb) + tb)
+}
+
+/// `(Σ a_j·x_j, Σ b_j·x_j)` of two i16 rows against the load quanta over
+/// the common length, exact in 64 bits (|a_j·x_j| < 2^30), so that the order
+/// of the sums, and the target, cannot change a bit.
+#[inline(always)]
+pub(super) fn dot2_i16(a: &[i16], b: &[i16], x: &[i16]) -> (i64, i64) {
+    let (mut sa, mut sb) = (0i64, 0i64);
+    // on a Cortex-M DSP the leading blocks of eight lags (`smlald`)
+    let done = railgreen_dsp::dot2_i16_blocks(a, b, x, &mut sa, &mut sb);
+    let (a, b, x) = (
+        a.get(done..).proven(),
+        b.get(done..).proven(),
+        x.get(done..).proven(),
+    );
+    for ((&a, &b), &x) in a.iter().zip(b).zip(x) {
+        sa += i64::from(i32::from(a) * i32::from(x));
+        sb += i64::from(i32::from(b) * i32::from(x));
+    }
+    (sa, sb)
+}
+
+/// An exact integer sum as `f32`: its high part (above 16 bits, exact in
+/// `f32` below 2^40) plus its low part, one rounding, the same on every
+/// target; the nearest `f32` for |s| < 2^40 (a head of H < 1024 lags).
+#[inline(always)]
+pub(super) fn sum_to_f32(s: i64) -> f32 {
+    let (hi, lo) = ((s >> 16) as i32, (s & 0xffff) as i32);
+    hi as f32 * 65_536.0 + lo as f32
 }
 
 /// `out_j = ((1 − g)·sa)·a_j + (g·sb)·b_j`: one row segment of the speed

@@ -2,26 +2,33 @@
 //! stored phases around the wheels' place in the bay, dotted with the ring.
 
 use super::dot::*;
+use super::ring::LOAD_QUANTUM_N;
 use super::{Cursor, Kernel, Parts};
 use crate::proven::Proven;
 use crate::table::Payload;
 
 impl Kernel<'_> {
     /// For rows r0 and r1 (the two stored phases):
-    /// `Σ_{l=1}^{H-1} W(r, l) · past_l`, `past` newest first (m).
+    /// `Σ_{l=1}^{H-1} W(r, l) · past_l`, the past loads newest first from
+    /// ring position `at` (m): against the `f32` loads for f32 weights,
+    /// against their quanta (exact integer sums, one rounding to `f32`) for
+    /// i16 weights.
     #[inline(always)]
-    pub(super) fn head_dots(&self, r0: usize, r1: usize, past: &[f32]) -> (f32, f32) {
+    pub(super) fn head_dots(&self, r0: usize, r1: usize, s: &Parts<'_>, at: usize) -> (f32, f32) {
         let lags = |row: usize| row * self.lags + 1..(row + 1) * self.lags;
+        let past = at..at + self.lags - 1;
         match self.table.payload() {
             Payload::F32(w) => {
                 let row = |r: usize| w.get(lags(r)).proven();
-                dot2(row(r0), row(r1), past)
+                dot2(row(r0), row(r1), s.ring.get(past).proven())
             }
             Payload::I16 { scales, values } => {
+                let past_q = s.quanta.get(past).proven();
                 let row = |r: usize| values.get(lags(r)).proven();
                 let scale = |r: usize| scales.get(r).copied().proven();
-                let (d0, d1) = dot2(row(r0), row(r1), past);
-                (scale(r0) * d0, scale(r1) * d1)
+                let (d0, d1) = dot2_i16(row(r0), row(r1), past_q);
+                let newtons = |d: i64| LOAD_QUANTUM_N * sum_to_f32(d);
+                (scale(r0) * newtons(d0), scale(r1) * newtons(d1))
             }
         }
     }
@@ -51,7 +58,7 @@ impl Kernel<'_> {
     /// `(p0, p1, f)` of [`Self::phase_rows`].
     #[inline]
     pub(crate) fn history_at(&self, s: &Parts<'_>, rows: (usize, usize, f32), k: usize) -> f32 {
-        self.history_by(s, rows, k, |_, r0, r1, past| self.head_dots(r0, r1, past))
+        self.history_by(s, rows, k, |_, r0, r1, at| self.head_dots(r0, r1, s, at))
     }
 
     /// [`Self::history_at`] with the head rows of p0 and p1 read from
@@ -66,19 +73,21 @@ impl Kernel<'_> {
         k: usize,
     ) -> f32 {
         let h = self.lags;
-        self.history_by(s, rows, k, |i, _, _, past| {
+        self.history_by(s, rows, k, |i, _, _, at| {
             let j = k * self.n + i;
             let lags = j * h + 1..(j + 1) * h;
             let (a, b) = (c0.get(lags.clone()), c1.get(lags));
+            let past = s.ring.get(at..at + h - 1).proven();
             dot2(a.proven(), b.proven(), past)
         })
     }
 
     /// The history sum over the sources i, with the head dots of rows
-    /// (p0, k, i), (p1, k, i) from `head(i, r0, r1, past)`: one loop for
-    /// table rows and cached rows, so that both run the same arithmetic.
+    /// (p0, k, i), (p1, k, i) from `head(i, r0, r1, at)`, `at` the ring
+    /// position of source i's lag 1: one loop for table rows and cached
+    /// rows, so that both run the same arithmetic.
     #[inline(always)]
-    pub(super) fn history_by<F: Fn(usize, usize, usize, &[f32]) -> (f32, f32)>(
+    pub(super) fn history_by<F: Fn(usize, usize, usize, usize) -> (f32, f32)>(
         &self,
         s: &Parts<'_>,
         (p0, p1, f): (usize, usize, f32),
@@ -86,17 +95,15 @@ impl Kernel<'_> {
         head: F,
     ) -> f32 {
         let g = 1.0 - f;
-        let past_len = self.lags - 1;
         let tail_len = 2 * self.modes.len();
         let pos = s.cursor.pos;
         let mut acc = 0.0;
         for i in 0..self.n {
             let ring = i * s.ring_len + pos;
-            let past = s.ring.get(ring..ring + past_len).proven();
             let modes = i * 2 * s.mode_capacity;
             let tail = s.modes.get(modes..modes + tail_len).proven();
             let (r0, r1) = (self.row_index(p0, k, i), self.row_index(p1, k, i));
-            let (h0, h1) = self.plus_tail_dots(head(i, r0, r1, past), r0, r1, tail);
+            let (h0, h1) = self.plus_tail_dots(head(i, r0, r1, ring), r0, r1, tail);
             acc += g * h0 + f * h1;
         }
         acc

@@ -51,6 +51,8 @@ mod tail;
 mod tests;
 
 pub use dot::row_pair_dot;
+pub(crate) use ring::check_loads;
+pub use ring::{LOAD_FULL_SCALE_N, LOAD_QUANTUM_N};
 #[cfg(feature = "std")]
 pub use state::HeapState;
 pub use state::{Cursor, State, StateView};
@@ -94,6 +96,7 @@ pub struct Kernel<'t> {
 /// A state's storage as plain slices: what every kernel operation works on.
 pub(crate) struct Parts<'a> {
     pub(crate) ring: &'a [f32],
+    pub(crate) quanta: &'a [i16],
     pub(crate) ring_len: usize,
     pub(crate) modes: &'a [f32],
     pub(crate) mode_capacity: usize,
@@ -254,11 +257,17 @@ impl<'t> Kernel<'t> {
         (p * self.n + k) * self.n + i
     }
 
-    pub(crate) fn check(loads: &[f32]) -> Result<(), KernelError> {
-        match loads.iter().position(|x| !x.is_finite()) {
-            Some(load) => Err(KernelError::NonFiniteLoad { load }),
-            None => Ok(()),
-        }
+    /// Whether this table's head reads the ring's load quanta (i16 weights).
+    #[inline(always)]
+    pub(crate) fn quantized(&self) -> bool {
+        matches!(self.table.payload(), crate::table::Payload::I16 { .. })
+    }
+
+    /// Loads this kernel takes: finite, and for an i16 table within
+    /// [`LOAD_FULL_SCALE_N`].
+    #[inline(always)]
+    pub(crate) fn check(&self, loads: &[f32]) -> Result<(), KernelError> {
+        ring::check_loads(loads, self.quantized())
     }
 
     /// One step: the rail displacement under each load (m) into `out`,
@@ -288,7 +297,7 @@ impl<'t> Kernel<'t> {
         self.shape(state.loads, state.ring_len, state.mode_capacity)?;
         self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
         self.shape(out.len(), state.ring_len, state.mode_capacity)?;
-        Self::check(loads)?;
+        self.check(loads)?;
         self.response_into(&state.parts(), loads, out);
         self.push_into(state, loads);
         Ok(())
@@ -317,15 +326,8 @@ impl<'t> Kernel<'t> {
     pub fn prefill(&self, state: &mut StateView<'_>, loads: &[f32]) -> Result<(), KernelError> {
         self.shape(state.loads, state.ring_len, state.mode_capacity)?;
         self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
-        Self::check(loads)?;
-        for (i, &x) in loads.iter().enumerate() {
-            if let Some(ring) = state
-                .ring
-                .get_mut(i * state.ring_len..(i + 1) * state.ring_len)
-            {
-                ring.fill(x);
-            }
-        }
+        self.check(loads)?;
+        Self::fill_ring((state.ring, state.quanta), state.ring_len, loads);
         self.prefill_tails(state.modes, state.mode_capacity, loads);
         Ok(())
     }
@@ -370,7 +372,7 @@ impl Convolution for Kernel<'_> {
         // checked before the reset, so that a refusal leaves the state as it was
         self.shape(state.loads, state.ring_len, state.mode_capacity)?;
         self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
-        Self::check(loads)?;
+        self.check(loads)?;
         state.reset();
         Kernel::prefill(self, state, loads)
     }
@@ -398,7 +400,7 @@ impl Convolution for Kernel<'_> {
     fn advance(&self, state: &mut StateView<'_>, loads: &[f32], (): ()) -> Result<(), KernelError> {
         self.shape(state.loads, state.ring_len, state.mode_capacity)?;
         self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
-        Self::check(loads)?;
+        self.check(loads)?;
         self.push_into(state, loads);
         Ok(())
     }

@@ -40,7 +40,8 @@ impl Cursor {
     }
 }
 
-/// Size-erased view of a kernel state: N rings of `ring_len` samples and N
+/// Size-erased view of a kernel state: N rings of `ring_len` samples (as
+/// `f32`, and as the `i16` load quanta that an i16 table's head reads), N
 /// tail slots of `2·mode_capacity` values in caller storage, and a cursor.
 ///
 /// ```
@@ -50,8 +51,10 @@ impl Cursor {
 /// // tests/data/modal_f32.rgt: N = 1, P = 2, H = 2, M = 1
 /// let kernel = Kernel::new(&Table::from_bytes(table_bytes)?);
 /// // storage for N = 1 load: a ring of 2·H = 4 samples, 2·M = 2 tail values
-/// let (mut ring, mut modes, mut cursor) = ([0.0f32; 4], [0.0f32; 2], Cursor::default());
-/// let mut view = StateView::new(&mut ring, &mut modes, &mut cursor, 1, 4, 1).ok_or("sizes")?;
+/// let (mut ring, mut quanta, mut modes) = ([0.0f32; 4], [0i16; 4], [0.0f32; 2]);
+/// let mut cursor = Cursor::default();
+/// let mut view = StateView::new(&mut ring, &mut quanta, &mut modes, &mut cursor, 1, 4, 1)
+///     .ok_or("sizes")?;
 /// let mut w = [0.0f32; 1];
 /// kernel.step(&mut view, &[1e5], &mut w)?;
 /// assert!((w[0] - 4e-4).abs() < 1e-10);
@@ -61,6 +64,7 @@ impl Cursor {
 #[derive(Debug)]
 pub struct StateView<'s> {
     pub(super) ring: &'s mut [f32],
+    pub(super) quanta: &'s mut [i16],
     pub(super) modes: &'s mut [f32],
     pub(super) cursor: &'s mut Cursor,
     pub(super) loads: usize,
@@ -69,17 +73,20 @@ pub struct StateView<'s> {
 }
 
 impl<'s> StateView<'s> {
-    /// A view of `loads` rings of `ring_len` samples (`ring`, `loads·ring_len`
-    /// values) and tail slots of `2·mode_capacity` values (`modes`,
-    /// `loads·2·mode_capacity` values). `None` if a slice has the wrong length.
+    /// A view of `loads` rings of `ring_len` samples (`ring` and `quanta`,
+    /// `loads·ring_len` values each) and tail slots of `2·mode_capacity`
+    /// values (`modes`, `loads·2·mode_capacity` values). `None` if a slice
+    /// has the wrong length.
     ///
     /// ```
     /// use railgreen_core::kernel::{Cursor, StateView};
-    /// let (mut ring, mut modes, mut cursor) = ([0.0f32; 2 * 16], [0.0f32; 2 * 2 * 4], Cursor::default());
-    /// assert!(StateView::new(&mut ring, &mut modes, &mut cursor, 2, 16, 4).is_some());
+    /// let (mut ring, mut quanta, mut modes) = ([0.0f32; 2 * 16], [0i16; 2 * 16], [0.0f32; 2 * 2 * 4]);
+    /// let mut cursor = Cursor::default();
+    /// assert!(StateView::new(&mut ring, &mut quanta, &mut modes, &mut cursor, 2, 16, 4).is_some());
     /// ```
     pub fn new(
         ring: &'s mut [f32],
+        quanta: &'s mut [i16],
         modes: &'s mut [f32],
         cursor: &'s mut Cursor,
         loads: usize,
@@ -87,12 +94,14 @@ impl<'s> StateView<'s> {
         mode_capacity: usize,
     ) -> Option<Self> {
         let fits = loads.checked_mul(ring_len) == Some(ring.len())
+            && quanta.len() == ring.len()
             && loads
                 .checked_mul(mode_capacity)
                 .and_then(|x| x.checked_mul(2))
                 == Some(modes.len());
         fits.then_some(Self {
             ring,
+            quanta,
             modes,
             cursor,
             loads,
@@ -104,6 +113,7 @@ impl<'s> StateView<'s> {
     pub(super) fn parts(&self) -> Parts<'_> {
         Parts {
             ring: self.ring,
+            quanta: self.quanta,
             ring_len: self.ring_len,
             modes: self.modes,
             mode_capacity: self.mode_capacity,
@@ -134,13 +144,14 @@ impl<'s> StateView<'s> {
     /// ```
     pub fn reset(&mut self) {
         self.ring.fill(0.0);
+        self.quanta.fill(0);
         self.modes.fill(0.0);
         *self.cursor = Cursor::default();
     }
 }
 
 /// A kernel state in const-generic arrays: `N` loads, rings of `R ≥ 2·H`
-/// samples, room for `M ≥` the table's modes. `N·(R + 2M)·4` bytes plus a
+/// samples, room for `M ≥` the table's modes. `N·(6R + 8M)` bytes plus a
 /// few words; no allocation.
 ///
 /// ```
@@ -160,6 +171,7 @@ impl<'s> StateView<'s> {
 #[derive(Clone, Debug)]
 pub struct State<const N: usize, const R: usize, const M: usize> {
     pub(super) ring: [[f32; R]; N],
+    pub(super) quanta: [[i16; R]; N],
     pub(super) modes: [[[f32; M]; 2]; N],
     pub(super) cursor: Cursor,
 }
@@ -185,6 +197,7 @@ impl<const N: usize, const R: usize, const M: usize> State<N, R, M> {
         kernel.shape(N, R, M)?;
         Ok(Self {
             ring: [[0.0; R]; N],
+            quanta: [[0; R]; N],
             modes: [[[0.0; M]; 2]; N],
             cursor: Cursor::default(),
         })
@@ -207,6 +220,7 @@ impl<const N: usize, const R: usize, const M: usize> State<N, R, M> {
     pub fn view(&mut self) -> StateView<'_> {
         StateView {
             ring: self.ring.as_flattened_mut(),
+            quanta: self.quanta.as_flattened_mut(),
             modes: self.modes.as_flattened_mut().as_flattened_mut(),
             cursor: &mut self.cursor,
             loads: N,
@@ -276,6 +290,7 @@ impl<const N: usize, const R: usize, const M: usize> State<N, R, M> {
 #[derive(Clone, Debug)]
 pub struct HeapState {
     pub(super) ring: std::vec::Vec<f32>,
+    pub(super) quanta: std::vec::Vec<i16>,
     pub(super) modes: std::vec::Vec<f32>,
     pub(super) cursor: Cursor,
     pub(super) loads: usize,
@@ -304,6 +319,7 @@ impl HeapState {
         let (n, h, m) = (kernel.n_loads(), kernel.n_lags(), kernel.n_modes());
         Self {
             ring: std::vec![0.0; n * 2 * h],
+            quanta: std::vec![0; n * 2 * h],
             modes: std::vec![0.0; n * 2 * m],
             cursor: Cursor::default(),
             loads: n,
@@ -330,6 +346,7 @@ impl HeapState {
     pub fn view(&mut self) -> StateView<'_> {
         StateView {
             ring: &mut self.ring,
+            quanta: &mut self.quanta,
             modes: &mut self.modes,
             cursor: &mut self.cursor,
             loads: self.loads,

@@ -81,10 +81,13 @@ fn instant<const N: usize, const R: usize, const M: usize>(
 }
 
 /// Direct f64 evaluation of the documented convolution from the stored
-/// weights: step n, loads `hist[m]` for m ≤ n (`before` for m < 0).
+/// weights: step n, loads `hist[m]` for m ≤ n (`before` for m < 0), an
+/// i16 table's head lags 1..H−1 on the loads' quanta, as the kernel reads them.
 /// Returns (w_k, T_k = Σ |W P| over both interpolated rows, ‖W P‖₂).
 struct Reference {
     w: Vec<f64>,
+    /// Lags 1..this read the loads' quanta (an i16 table's head; 0 for f32).
+    quantized_to: usize,
     n: usize,
     p: usize,
     l: usize,
@@ -100,6 +103,11 @@ impl Reference {
     fn expanded(t: &Table<'_>, lags: usize) -> Self {
         Self {
             w: expanded_weights(t, lags),
+            quantized_to: if matches!(t.payload(), crate::table::Payload::I16 { .. }) {
+                t.n_lags()
+            } else {
+                0
+            },
             n: t.n_loads(),
             p: t.n_phases(),
             l: lags,
@@ -121,7 +129,11 @@ impl Reference {
                 } else {
                     before[i]
                 };
-                let load = f64::from(load);
+                let load = if (1..self.quantized_to).contains(&lag) {
+                    f64::from(super::ring::quantize(load)) * f64::from(super::LOAD_QUANTUM_N)
+                } else {
+                    f64::from(load)
+                };
                 let w0 = self.w[((p0 * self.n + k) * self.n + i) * self.l + lag];
                 let w1 = self.w[((p1 * self.n + k) * self.n + i) * self.l + lag];
                 w += ((1.0 - f) * w0 + f * w1) * load;
@@ -229,6 +241,118 @@ fn i16_storage_matches_its_own_stored_weights() {
     compare::<3, 600>(bytes.as_slice(), 1000, 5);
 }
 
+/// An i16 table's head reads the loads' quanta: against the unquantized
+/// loads its error stays within the quantization bound
+/// Σ_{l=1}^{H−1} |W_l|·q/2 (plus the rounding bound), and loads beyond the
+/// full scale are refused with the state unchanged, where an f32 table
+/// takes them.
+#[test]
+fn i16_head_reads_load_quanta_within_their_bound() {
+    let spec = |storage| Spec {
+        n: 2,
+        p: 4,
+        l: 64,
+        storage,
+        ..Spec::default()
+    };
+    let bytes = AlignedBuf::new(&random_table(&spec(Storage::I16), 9));
+    let t = Table::from_bytes(bytes.as_slice()).unwrap();
+    let weights = expanded_weights(&t, t.n_lags());
+    let kernel = Kernel::new(&t);
+    let mut state = State::<2, 128, 0>::new(&kernel).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let (mut hist, mut worst) = (Vec::new(), 0.0f64);
+    for n in 0..300 {
+        let loads: [f32; 2] = random_loads(&mut rng, 2).try_into().unwrap();
+        hist.push(loads);
+        let w = state.step(&kernel, loads).unwrap();
+        for (k, &wk) in w.iter().enumerate() {
+            // the unquantized convolution and the bound, both rows of the bracket
+            let (mut exact, mut bound) = (0.0f64, 0.0f64);
+            let q = (u64::from(t.phase_step()) * n as u64) % (1 << 32);
+            let x = q * t.n_phases() as u64;
+            let (p0, f) = (
+                (x >> 32) as usize,
+                (x % (1 << 32)) as f64 / crate::table::PHASE_ONE,
+            );
+            let p1 = (p0 + 1) % t.n_phases();
+            for lag in 0..t.n_lags().min(n + 1) {
+                for (i, &load) in hist[n - lag].iter().enumerate() {
+                    let row = |p: usize| ((p * 2 + k) * 2 + i) * t.n_lags() + lag;
+                    let wl = (1.0 - f) * weights[row(p0)] + f * weights[row(p1)];
+                    exact += wl * f64::from(load);
+                    if lag >= 1 {
+                        bound += wl.abs() * f64::from(LOAD_QUANTUM_N) / 2.0;
+                    }
+                }
+            }
+            let err = (f64::from(wk) - exact).abs();
+            assert!(
+                err <= bound * 1.001 + 1e-5 * exact.abs(),
+                "step {n}: {err:e} > {bound:e}"
+            );
+            worst = worst.max(err / bound);
+        }
+    }
+    // rounding to quanta uses the bound, not just a corner of it
+    assert!(worst > 0.01, "{worst}");
+    let snapshot = state.clone();
+    let e = state.step(&kernel, [0.0, 1.1 * LOAD_FULL_SCALE_N]).err();
+    assert_eq!(
+        e,
+        Some(KernelError::LoadBeyondFullScale {
+            load: 1,
+            full_scale_n: 262_136
+        })
+    );
+    assert_eq!(state.cursor(), snapshot.cursor());
+    assert!(
+        state
+            .step(&kernel, [LOAD_FULL_SCALE_N, -LOAD_FULL_SCALE_N])
+            .is_ok()
+    );
+    let f32_bytes = AlignedBuf::new(&random_table(&spec(Storage::F32), 9));
+    let f32_table = Table::from_bytes(f32_bytes.as_slice()).unwrap();
+    let f32_kernel = Kernel::new(&f32_table);
+    let mut f32_state = State::<2, 128, 0>::new(&f32_kernel).unwrap();
+    assert!(f32_state.step(&f32_kernel, [0.0, 1e7]).is_ok());
+}
+
+/// The exact integer head sums: `dot2_i16` is the naive i64 sum and
+/// `sum_to_f32` the nearest f32 below 2^40 (fixed seed, the extremes too).
+#[test]
+fn integer_head_sums_are_exact_and_round_once() {
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    for len in [0, 1, 2, 7, 8, 9, 255] {
+        let v = |rng: &mut ChaCha8Rng| -> Vec<i16> { (0..len).map(|_| rng.random()).collect() };
+        let (a, b, x) = (v(&mut rng), v(&mut rng), v(&mut rng));
+        let naive = |w: &[i16]| {
+            w.iter()
+                .zip(&x)
+                .map(|(&w, &x)| i64::from(w) * i64::from(x))
+                .sum()
+        };
+        assert_eq!(super::dot::dot2_i16(&a, &b, &x), (naive(&a), naive(&b)));
+    }
+    let extremes = [
+        0,
+        1,
+        -1,
+        (1 << 40) - 1,
+        -(1 << 40) + 1,
+        255 * (1 << 30),
+        0x1_2345_6789,
+    ];
+    let random = (0..10_000).map(|_| rng.random_range(-(1i64 << 40) + 1..1 << 40));
+    for s in extremes.into_iter().chain(random) {
+        assert_eq!(
+            super::dot::sum_to_f32(s).to_bits(),
+            (s as f32).to_bits(),
+            "{s}"
+        );
+    }
+}
+
 #[test]
 fn ring_wraps_at_block_edges() {
     // L = 1 (no history at all), L = R/2 exactly, R > 2L, many wraps.
@@ -309,8 +433,10 @@ fn shape_mismatch_is_rejected() {
         Err(KernelError::ShapeMismatch { .. })
     ));
     let mut small = State::<2, 16, 0>::new(&k).unwrap();
-    let (mut ring, mut modes, mut cursor) = ([0.0f32; 2 * 8], [0.0f32; 0], Cursor::default());
-    let mut short = StateView::new(&mut ring, &mut modes, &mut cursor, 2, 8, 0).unwrap();
+    let (mut ring, mut quanta, mut modes) = ([0.0f32; 2 * 8], [0i16; 2 * 8], [0.0f32; 0]);
+    let mut cursor = Cursor::default();
+    let mut short =
+        StateView::new(&mut ring, &mut quanta, &mut modes, &mut cursor, 2, 8, 0).unwrap();
     assert!(matches!(
         k.advance(&mut short, &[1.0, 2.0], ()),
         Err(KernelError::ShapeMismatch { .. })

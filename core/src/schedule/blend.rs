@@ -7,7 +7,7 @@ use super::state::SpeedStateView;
 use super::{STANDSTILL, SpeedBlend, SpeedKernel, SpeedStep};
 use crate::convolution::Convolution;
 use crate::error::KernelError;
-use crate::kernel::{Kernel, fit_rail_terms};
+use crate::kernel::{Kernel, check_loads, fit_rail_terms};
 use crate::proven::Proven;
 
 /// The two tables of a [`SpeedBlend::Interpolated`] output.
@@ -76,20 +76,13 @@ impl<'k, 't> Convolution for SpeedKernel<'k, 't> {
         self.shape(state.loads, state.ring_len, state.mode_capacity)?;
         self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
         self.check_heads(state)?;
-        Kernel::check(loads)?;
+        check_loads(loads, self.quantized)?;
         // Checked on a fresh cursor first, so that a refusal leaves the state as it was.
         self.check_speed(travelled_m)?;
         state.reset();
         state.cursor.prefilled = true;
         let plan = self.plan(state, travelled_m)?;
-        for (i, &x) in loads.iter().enumerate() {
-            if let Some(ring) = state
-                .ring
-                .get_mut(i * state.ring_len..(i + 1) * state.ring_len)
-            {
-                ring.fill(x);
-            }
-        }
+        Kernel::fill_ring((state.ring, state.quanta), state.ring_len, loads);
         let len = state.slot_len();
         for (&j, t) in plan.slots.iter().zip([plan.lo, plan.hi]) {
             if let (Some(kernel), Some(slot)) = (
@@ -173,7 +166,7 @@ impl<'k, 't> Convolution for SpeedKernel<'k, 't> {
         self.shape(state.loads, state.ring_len, state.mode_capacity)?;
         self.shape(loads.len(), state.ring_len, state.mode_capacity)?;
         self.check_heads(state)?;
-        Kernel::check(loads)?;
+        check_loads(loads, self.quantized)?;
         let plan = self.plan(state, travelled_m)?;
         self.ensure_heads(state, &plan);
         self.advance_with(state, loads, &plan);
@@ -198,7 +191,7 @@ impl<'k, 't> Convolution for SpeedKernel<'k, 't> {
             }
         }
         self.check_heads(state)?;
-        Kernel::check(loads)?;
+        check_loads(loads, self.quantized)?;
         let plan = self.plan(state, travelled_m)?;
         self.ensure_heads(state, &plan);
         let step = self.output(state, loads, &plan, out);
@@ -211,10 +204,12 @@ impl<'k, 't> SpeedKernel<'k, 't> {
     /// Pushes the loads once, feeds both slots' tails, advances by odometry.
     #[inline(always)]
     pub(super) fn advance_with(&self, state: &mut SpeedStateView<'_>, loads: &[f32], plan: &Plan) {
+        // the interpolated blend's heads are the f32 cache: no head reads quanta
+        let quantize = self.quantized && !self.blend.uses_head_cache();
         let pos = Kernel::push_ring(
             self.lags,
-            state.ring,
-            state.ring_len,
+            (&mut *state.ring, &mut *state.quanta),
+            (state.ring_len, quantize),
             &mut state.cursor.cursor.pos,
             loads,
         );

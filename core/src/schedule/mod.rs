@@ -158,6 +158,9 @@ pub struct SpeedKernel<'k, 't> {
     /// inside it are blended too.
     fast_modulus2: f32,
     pub(super) blend: SpeedBlend,
+    /// Whether a table's head reads the ring's load quanta (an i16 table):
+    /// loads beyond the full scale are refused.
+    pub(super) quantized: bool,
     /// Stored phases P (the same in every table).
     pub(super) phases: usize,
     /// Head weights the [`SpeedBlend::Interpolated`] blender writes per
@@ -239,6 +242,7 @@ impl<'k, 't> SpeedKernel<'k, 't> {
             split_angle: (1.0, 0.0),
             fast_modulus2: fast_modulus2(t0.dt_s()),
             blend: SpeedBlend::Interpolated,
+            quantized: kernels.iter().any(Kernel::quantized),
             phases: t0.n_phases(),
             head_chunk: 1,
             q_range: (0, 0),

@@ -91,8 +91,10 @@ impl SpeedCursor {
 /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
 /// // the nearer table's output needs no head cache
 /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::Nearest);
-/// let (mut ring, mut tails, mut cursor) = ([0.0f32; 4], [0.0f32; 4], SpeedCursor::default());
-/// let mut view = SpeedStateView::new(&mut ring, &mut tails, &mut cursor, 1, 4, 1).ok_or("sizes")?;
+/// let (mut ring, mut quanta, mut tails) = ([0.0f32; 4], [0i16; 4], [0.0f32; 4]);
+/// let mut cursor = SpeedCursor::default();
+/// let mut view = SpeedStateView::new(&mut ring, &mut quanta, &mut tails, &mut cursor, 1, 4, 1)
+///     .ok_or("sizes")?;
 /// let mut w = [0.0f32];
 /// schedule.step(&mut view, &[1e5], 2e-3, &mut w)?; // 20 m/s
 /// assert!((w[0] - 4e-4).abs() < 1e-9);
@@ -102,6 +104,7 @@ impl SpeedCursor {
 #[derive(Debug)]
 pub struct SpeedStateView<'s> {
     pub(super) ring: &'s mut [f32],
+    pub(super) quanta: &'s mut [i16],
     pub(super) tails: &'s mut [f32],
     pub(super) cursor: &'s mut SpeedCursor,
     pub(super) loads: usize,
@@ -112,17 +115,20 @@ pub struct SpeedStateView<'s> {
 }
 
 impl<'s> SpeedStateView<'s> {
-    /// A view of caller storage: `ring` of `loads·ring_len`, `tails` of
-    /// `2·loads·2·mode_capacity` values. `None` if the lengths disagree.
+    /// A view of caller storage: `ring` and `quanta` of `loads·ring_len`
+    /// values each, `tails` of `2·loads·2·mode_capacity`. `None` if the
+    /// lengths disagree.
     ///
     /// ```
     /// use railgreen_core::{SpeedCursor, SpeedStateView};
-    /// let (mut ring, mut tails, mut c) = ([0.0f32; 8], [0.0f32; 8], SpeedCursor::default());
-    /// assert!(SpeedStateView::new(&mut ring, &mut tails, &mut c, 2, 4, 1).is_some());
-    /// assert!(SpeedStateView::new(&mut ring, &mut tails, &mut c, 2, 4, 2).is_none());
+    /// let (mut ring, mut quanta, mut tails) = ([0.0f32; 8], [0i16; 8], [0.0f32; 8]);
+    /// let mut c = SpeedCursor::default();
+    /// assert!(SpeedStateView::new(&mut ring, &mut quanta, &mut tails, &mut c, 2, 4, 1).is_some());
+    /// assert!(SpeedStateView::new(&mut ring, &mut quanta, &mut tails, &mut c, 2, 4, 2).is_none());
     /// ```
     pub fn new(
         ring: &'s mut [f32],
+        quanta: &'s mut [i16],
         tails: &'s mut [f32],
         cursor: &'s mut SpeedCursor,
         loads: usize,
@@ -131,9 +137,11 @@ impl<'s> SpeedStateView<'s> {
     ) -> Option<Self> {
         let slot = loads.checked_mul(mode_capacity)?.checked_mul(2)?;
         let fits = loads.checked_mul(ring_len) == Some(ring.len())
+            && quanta.len() == ring.len()
             && slot.checked_mul(2) == Some(tails.len());
         fits.then_some(Self {
             ring,
+            quanta,
             tails,
             cursor,
             loads,
@@ -155,8 +163,10 @@ impl<'s> SpeedStateView<'s> {
     /// let set = TableSet::from_bytes(set_bytes)?; // N = 1, P = 2, H = 2, M = 1
     /// let kernels: Vec<Kernel> = (0..set.n_speeds()).filter_map(|s| set.kernel(s)).collect();
     /// let schedule = SpeedKernel::new(&kernels)?.with_blend(SpeedBlend::Interpolated);
-    /// let (mut ring, mut tails, mut cursor) = ([0.0f32; 4], [0.0f32; 4], SpeedCursor::default());
-    /// let mut view = SpeedStateView::new(&mut ring, &mut tails, &mut cursor, 1, 4, 1).ok_or("sizes")?;
+    /// let (mut ring, mut quanta, mut tails) = ([0.0f32; 4], [0i16; 4], [0.0f32; 4]);
+    /// let mut cursor = SpeedCursor::default();
+    /// let mut view = SpeedStateView::new(&mut ring, &mut quanta, &mut tails, &mut cursor, 1, 4, 1)
+    ///     .ok_or("sizes")?;
     /// let mut w = [0.0f32];
     /// let e = schedule.step(&mut view, &[1e5], 1.5e-3, &mut w).err(); // no cache
     /// assert_eq!(e, Some(KernelError::HeadCacheMismatch { needed: 4, len: 0 }));
@@ -184,14 +194,17 @@ impl<'s> SpeedStateView<'s> {
     ///
     /// ```
     /// use railgreen_core::{SpeedCursor, SpeedStateView};
-    /// let (mut ring, mut tails, mut c) = ([1.0f32; 4], [1.0f32; 4], SpeedCursor::default());
-    /// let mut view = SpeedStateView::new(&mut ring, &mut tails, &mut c, 1, 4, 1).ok_or("sizes")?;
+    /// let (mut ring, mut quanta, mut tails) = ([1.0f32; 4], [1i16; 4], [1.0f32; 4]);
+    /// let mut c = SpeedCursor::default();
+    /// let mut view = SpeedStateView::new(&mut ring, &mut quanta, &mut tails, &mut c, 1, 4, 1)
+    ///     .ok_or("sizes")?;
     /// view.reset();
     /// assert_eq!(ring, [0.0; 4]);
     /// # Ok::<(), &str>(())
     /// ```
     pub fn reset(&mut self) {
         self.ring.fill(0.0);
+        self.quanta.fill(0);
         self.tails.fill(0.0);
         self.heads.fill(0.0);
         *self.cursor = SpeedCursor::default();
@@ -217,6 +230,7 @@ impl<'s> SpeedStateView<'s> {
         let len = self.slot_len();
         Parts {
             ring: self.ring,
+            quanta: self.quanta,
             ring_len: self.ring_len,
             modes: self.tails.get(j * len..(j + 1) * len).proven(),
             mode_capacity: self.mode_capacity,
@@ -229,7 +243,7 @@ impl<'s> SpeedStateView<'s> {
 /// `R ≥ 2·H` samples, two tail slots of room for `M ≥` the largest table's
 /// modes, and `C` values of head cache: P·N·N·H for
 /// [`SpeedBlend::Interpolated`](crate::SpeedBlend::Interpolated) ([`SpeedKernel::head_cache_len`]), any
-/// (0 saves the room) for the other blends. `N·(R + 4M)·4 + 4·C` bytes plus
+/// (0 saves the room) for the other blends. `N·(6R + 16M) + 4·C` bytes plus
 /// a few words; no allocation (at N = 2, P = 32, H = 256 the cache is
 /// 128 KiB: put the state in a `static`, not on a small stack).
 ///
@@ -249,6 +263,7 @@ impl<'s> SpeedStateView<'s> {
 #[derive(Clone, Debug)]
 pub struct SpeedState<const N: usize, const R: usize, const M: usize, const C: usize> {
     pub(super) ring: [[f32; R]; N],
+    pub(super) quanta: [[i16; R]; N],
     pub(super) tails: [[[[f32; M]; 2]; N]; 2],
     pub(super) heads: [f32; C],
     pub(super) cursor: SpeedCursor,
@@ -281,6 +296,7 @@ impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedState<
         schedule.check_cache_len(C)?;
         Ok(Self {
             ring: [[0.0; R]; N],
+            quanta: [[0; R]; N],
             tails: [[[[0.0; M]; 2]; N]; 2],
             heads: [0.0; C],
             cursor: SpeedCursor::default(),
@@ -305,6 +321,7 @@ impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedState<
     pub fn view(&mut self) -> SpeedStateView<'_> {
         SpeedStateView {
             ring: self.ring.as_flattened_mut(),
+            quanta: self.quanta.as_flattened_mut(),
             tails: self
                 .tails
                 .as_flattened_mut()
@@ -369,6 +386,7 @@ impl<const N: usize, const R: usize, const M: usize, const C: usize> SpeedState<
 #[derive(Clone, Debug)]
 pub struct HeapSpeedState {
     pub(super) ring: std::vec::Vec<f32>,
+    pub(super) quanta: std::vec::Vec<i16>,
     pub(super) tails: std::vec::Vec<f32>,
     pub(super) heads: std::vec::Vec<f32>,
     pub(super) cursor: SpeedCursor,
@@ -397,6 +415,7 @@ impl HeapSpeedState {
         let (n, h, m) = (schedule.n, schedule.lags, schedule.max_modes);
         Self {
             ring: std::vec![0.0; n * 2 * h],
+            quanta: std::vec![0; n * 2 * h],
             tails: std::vec![0.0; 2 * n * 2 * m],
             heads: if schedule.blend.uses_head_cache() {
                 std::vec![0.0; schedule.head_cache_len()]
@@ -424,6 +443,7 @@ impl HeapSpeedState {
     pub fn view(&mut self) -> SpeedStateView<'_> {
         SpeedStateView {
             ring: &mut self.ring,
+            quanta: &mut self.quanta,
             tails: &mut self.tails,
             cursor: &mut self.cursor,
             loads: self.loads,
