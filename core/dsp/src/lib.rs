@@ -9,9 +9,6 @@
 //! portable loop does all the work.
 #![no_std]
 
-/// Lags per block of [`dot2_i16_blocks`]' unrolled loop.
-pub const I16_BLOCK: usize = 8;
-
 /// Adds the first `2·k` lags of `a·x` into `sa` and of `b·x` into `sb`
 /// (16-bit weights and samples, exact 64-bit sums), for the largest `k`
 /// the shortest slice allows (all but an odd last lag), and returns `2·k`,

@@ -90,7 +90,7 @@ pub(super) fn dot2<W: Weight>(a: &[W], b: &[W], x: &[f32]) -> (f32, f32) {
 #[inline(always)]
 pub(super) fn dot2_i16(a: &[i16], b: &[i16], x: &[i16]) -> (i64, i64) {
     let (mut sa, mut sb) = (0i64, 0i64);
-    // on a Cortex-M DSP the leading blocks of eight lags (`smlald`)
+    // on a Cortex-M DSP all lag pairs (`smlald`); the loop below takes the rest
     let done = railgreen_dsp::dot2_i16_blocks(a, b, x, &mut sa, &mut sb);
     let (a, b, x) = (
         a.get(done..).proven(),

@@ -302,7 +302,7 @@ fn i16_head_reads_load_quanta_within_their_bound() {
         e,
         Some(KernelError::LoadBeyondFullScale {
             load: 1,
-            full_scale_n: 262_136
+            full_scale_n: LOAD_FULL_SCALE_N as i32
         })
     );
     assert_eq!(state.cursor(), snapshot.cursor());
